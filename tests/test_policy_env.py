@@ -8,10 +8,17 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from decograsp.policy import ENV_ID
-from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEPS, TRIGGER_STEPS, GraspEnv
+from decograsp.policy.env import (
+    EPSILON,
+    JAW_LEVER,
+    MAX_STEP_XY,
+    MAX_STEPS,
+    TRIGGER_STEPS,
+    GraspEnv,
+)
 from decograsp.policy.observation import POSITION_SCALE, build_observation
 from decograsp.policy.scripted import ScriptedController
-from decograsp.types import ObjectPose
+from decograsp.types import ObjectPose, wrap_half_turn
 
 
 @pytest.fixture(scope="module")
@@ -57,10 +64,29 @@ def test_reward_terms_match_the_paper(env: GraspEnv) -> None:
     d2 = info["distance"]
     assert d2 > d1
     assert r == pytest.approx(-d2 - 0.1)
-    # The distance is the planar TCP-to-object distance.
+    # d_t is the planar distance plus the jaw term of the yaw error.
     obj = env.world.object_state(env._target).pose
     tcp = env.robot.state().tcp
-    assert d2 == pytest.approx(math.hypot(obj.x - tcp.x, obj.y - tcp.y))
+    position = math.hypot(obj.x - tcp.x, obj.y - tcp.y)
+    yaw = abs(wrap_half_turn(obj.theta - tcp.theta))
+    assert info["position_error"] == pytest.approx(position)
+    assert info["yaw_error"] == pytest.approx(yaw)
+    assert d2 == pytest.approx(position + JAW_LEVER * yaw)
+
+
+def test_turning_the_jaws_counts_only_through_the_jaw_term(env: GraspEnv) -> None:
+    obs, info = env.reset(seed=11)
+    turn = np.array([0.0, 0.0, np.sign(ScriptedController().predict(obs)[0][2])], np.float32)
+    assert info["yaw_error"] > math.radians(20)  # this seed starts far from aligned
+    _, _, _, _, info = env.step(turn)
+    assert info["reward_terms"]["progress"] == 0.1  # aligning the jaws is approaching
+    literal = GraspEnv(jaw_lever=0.0)
+    literal.reset(seed=11)
+    _, r, _, _, info = literal.step(turn)
+    assert abs(info["distance"] - info["position_error"]) < 1e-12
+    assert info["reward_terms"]["progress"] == 0.0 and r == pytest.approx(-info["distance"])
+    with pytest.raises(ValueError, match="jaw_lever"):
+        GraspEnv(jaw_lever=-1.0)
 
 
 def test_grasp_trigger_fires_after_k_small_actions(env: GraspEnv) -> None:
@@ -83,7 +109,7 @@ def test_grasp_trigger_fires_after_k_small_actions(env: GraspEnv) -> None:
     for k in range(TRIGGER_STEPS):
         obs, r, term, _, info = env.step(tiny)
         assert term == (k == TRIGGER_STEPS - 1)
-    if info["distance"] > 0.12:
+    if info["position_error"] > 0.12:
         assert not info["success"] and r == -1.0
 
 

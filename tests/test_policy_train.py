@@ -101,3 +101,28 @@ def test_scripted_controller_is_the_path_efficiency_reference() -> None:
     assert report["path_efficiency"] == pytest.approx(1.0, abs=0.05)
     world = evaluate(ScriptedController(), 4, seed=3, objects="world", progress=False)
     assert world["success_rate"] == 1.0 and world["objects"] == "world"
+
+
+def test_ship_writes_a_loadable_folder_with_metrics_and_card(smoke_run, tmp_path) -> None:
+    evals = []
+    for model in (str(smoke_run / "model"), "scripted"):
+        path = tmp_path / f"{len(evals)}.json"
+        result = runner.invoke(
+            app, ["policy", "eval", "--model", model, "--episodes", "2", "--json", str(path)]
+        )
+        assert result.exit_code == 0, result.output
+        evals += ["--eval", str(path)]
+    out = tmp_path / "shipped"
+    result = runner.invoke(
+        app, ["policy", "ship", "--run", str(smoke_run), "--out", str(out), *evals]
+    )
+    assert result.exit_code == 0, result.output
+    loaded = load_policy(out)
+    assert set(loaded.config["metrics"]) == {"policy_train", "scripted_train"}
+    card = (out / "MODEL_CARD.md").read_text()
+    assert "decograsp policy train --preset fast" in card and "| train | 2 | 1000 |" in card
+    assert (out / "reward_curve.png").is_file()
+    only_scripted = runner.invoke(
+        app, ["policy", "ship", "--run", str(smoke_run), "--out", str(out), *evals[2:]]
+    )
+    assert only_scripted.exit_code == 2 and "evaluation JSON of the policy" in only_scripted.output

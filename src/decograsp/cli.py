@@ -321,6 +321,7 @@ def perception_train(
     iterations: Annotated[int, typer.Option(help="Optimizer steps.")] = 6000,
     batch_size: Annotated[int, typer.Option(help="Images per step.")] = 4,
     lr: Annotated[float, typer.Option(help="Peak learning rate (AdamW).")] = 6e-4,
+    warmup: Annotated[int, typer.Option(help="Linear warm-up steps before the cosine.")] = 300,
     seed: Annotated[int, typer.Option(help="Seed of batches, augmentation, init.")] = 0,
     time_budget: Annotated[
         float | None, typer.Option(help="Stop cleanly after this many minutes.")
@@ -331,10 +332,12 @@ def perception_train(
     ] = None,
     threads: Annotated[int | None, typer.Option(help="Torch CPU threads.")] = None,
 ) -> None:
-    """Train a Mask R-CNN segmenter from scratch on a dataset folder.
+    """Train a Mask R-CNN segmenter on a dataset folder, from scratch or --init-weights.
 
-    Checkpoints are written atomically every 200 steps and at the end; --resume continues
-    with exactly the batches an uninterrupted run would have seen.
+    To fine-tune a shipped model, pass --init-weights models/perception/weights.safetensors
+    with a lower --lr and a short --warmup. Checkpoints are written atomically every 200
+    steps and at the end; --resume continues with exactly the batches an uninterrupted run
+    would have seen.
     """
     import torch
 
@@ -348,6 +351,7 @@ def perception_train(
         iterations=iterations,
         batch_size=batch_size,
         lr=lr,
+        warmup=warmup,
         seed=seed,
         init_weights=str(init_weights) if init_weights else None,
     )
@@ -529,6 +533,40 @@ def policy_eval(
     if json_out is not None:
         atomic_write_json(json_out, report)
     typer.echo(json.dumps({k: v for k, v in report.items() if k != "episodes"}, indent=2))
+
+
+@policy_app.command("ship")
+@_friendly
+def policy_ship(
+    run: Annotated[Path, typer.Option(help="Training run folder (with model/).")],
+    eval_json: Annotated[
+        list[Path],
+        typer.Option("--eval", help="`policy eval` JSONs, scripted ones too (repeatable)."),
+    ],
+    out: Annotated[Path, typer.Option(help="Policy folder to write.")] = Path("models/policy"),
+    machine: Annotated[str, typer.Option(help="Where it was trained, for the card.")] = (
+        "2 CPU cores"
+    ),
+    checkpoint: Annotated[
+        str, typer.Option(help="best (best periodic evaluation) or model (final weights).")
+    ] = "best",
+) -> None:
+    """Copy a run's policy into a model folder with its metrics, curve and model card.
+
+    Evaluate the same weights first (`policy eval --model RUN/best`) and pass the JSONs.
+    """
+    from decograsp.policy.model_card import ship
+
+    typer.echo(f"shipped {ship(run, eval_json, out, machine, checkpoint)}")
+
+
+def _register_experiments() -> None:
+    from decograsp.experiments.commands import experiment
+
+    app.command("experiment")(_friendly(experiment))
+
+
+_register_experiments()
 
 
 if __name__ == "__main__":

@@ -104,6 +104,8 @@ class GraspResult:
         lifted_height: Rise of the lifted object's origin, metres (0 if none).
         object_name: Instance that left the table with the gripper, if any.
         fully_closed: The fingers closed on nothing (width below the closed threshold).
+        object_class: Class of the lifted instance, where the robot can tell (simulation);
+            a real gripper only knows that it holds something.
 
     """
 
@@ -112,6 +114,7 @@ class GraspResult:
     lifted_height: float
     object_name: str | None
     fully_closed: bool
+    object_class: str | None = None
 
 
 @dataclass(frozen=True)
@@ -178,3 +181,28 @@ class Instance:
     score: float
     mask: NDArray[np.bool_]
     box: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One object found in a frame, turned into physical quantities (perception's output).
+
+    Attributes:
+        class_name: Class of the instance.
+        score: Segmenter confidence in [0, 1] (1 for ground truth).
+        pose: Table-frame pose from the mask's PCA and the camera calibration.
+        mask_ratio: The paper's r = m / M, visible over full top-view mask area (about 1
+            when unoccluded).
+        ambiguous: Orientation undefined (round or square top view); ``pose.theta`` is
+            the fallback angle.
+        n_pixels: Mask area m in pixels.
+        on_border: The mask touches the image border (pose may be cut off).
+    """
+
+    class_name: str
+    score: float
+    pose: ObjectPose
+    mask_ratio: float
+    ambiguous: bool
+    n_pixels: int
+    on_border: bool

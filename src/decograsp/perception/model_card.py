@@ -26,10 +26,18 @@ def _card(
     t = manifest.get("training", {})
     seg = manifest["segmenter"]
     size_mb = manifest.get("weights_mb", 0.0)
+    lineage = manifest.get("lineage", [])
+    origin = (
+        "Trained from scratch on decograsp's own synthetic renders (no pretrained weights)."
+        if not lineage
+        else f"Fine-tuned from `{t.get('init_weights')}`, which came from the stage(s) listed "
+        "under *Earlier stages*; every stage was trained on decograsp's own synthetic renders, "
+        "starting from scratch (no pretrained weights)."
+    )
     lines = [
         f"# Segmenter `{seg['name']}` (Mask R-CNN, {seg['backbone']})",
         "",
-        "Trained from scratch on decograsp's own synthetic renders (no pretrained weights).",
+        origin,
         "",
         "## Training",
         "",
@@ -37,7 +45,9 @@ def _card(
         f"{dataset.get('images')} --seed {dataset.get('seed')}` then",
         f"  `decograsp perception train --data {t.get('data')} --config {t.get('config')} "
         f"--out {run} --iterations {t.get('iterations')} --batch-size {t.get('batch_size')} "
-        f"--seed {t.get('seed')}{manifest.get('time_budget_flag', '')}`",
+        f"--seed {t.get('seed')} --lr {t.get('lr')} --warmup {t.get('warmup')}"
+        + (f" --init-weights {t['init_weights']}" if t.get("init_weights") else "")
+        + f"{manifest.get('time_budget_flag', '')}`",
         f"- data: {t.get('dataset_images')} synthetic images at {dataset.get('width')}x"
         f"{dataset.get('height')}, {len(seg['classes'])} classes, generator v"
         f"{dataset.get('version')}, seed {dataset.get('seed')}",
@@ -64,6 +74,17 @@ def _card(
             f"{e['recall_iou50']} | {e['center_err_mm_median']} | "
             f"{e['angle_err_deg_median']} | {e['infer_ms_median']} |"
         )
+    if lineage:
+        lines += ["", "## Earlier stages", ""]
+        for k, stage in enumerate(lineage, 1):
+            lines.append(
+                f"{k}. {stage.get('iterations_done')} steps (lr {stage.get('lr')}, batch "
+                f"{stage.get('batch_size')}, seed {stage.get('seed')}, init "
+                f"{stage.get('init_weights') or 'scratch'}) on {stage.get('dataset_images')} "
+                f"images from `{stage.get('data')}`, {stage.get('wall_seconds', 0) / 60:.1f} min"
+            )
+        total = sum(st.get("wall_seconds", 0) for st in lineage) + t.get("wall_seconds", 0)
+        lines.append(f"\nTotal training wall time over all stages: {total / 60:.1f} min.")
     lines += [
         "",
         "Medians; angle error on elongated objects only (eigenvalue ratio above "
@@ -78,6 +99,16 @@ def _card(
     return "\n".join(lines)
 
 
+def _lineage(manifest: dict[str, Any]) -> list[dict[str, Any]]:
+    """The training stages behind ``init_weights``, oldest first, when its folder records them."""
+    init = manifest.get("training", {}).get("init_weights")
+    if not init or not (Path(init).parent / CONFIG).is_file():
+        return []
+    parent = read_manifest(Path(init).parent)
+    stage = {**parent.get("training", {}), "machine": parent.get("machine")}
+    return [*parent.get("lineage", []), stage]
+
+
 def ship(
     run: str | Path,
     evals: Sequence[str | Path],
@@ -90,6 +121,7 @@ def ship(
     model = run / "model"
     load_segmenter(model)  # refuse to ship anything that does not load cleanly
     manifest = read_manifest(model)
+    manifest["lineage"] = _lineage(manifest)  # read before ``out`` may be overwritten
     reports = [json.loads(Path(e).read_text()) for e in evals]
     if not reports:
         raise ConfigError("ship needs at least one evaluation JSON (--eval)")

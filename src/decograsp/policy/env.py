@@ -6,15 +6,24 @@
 angles / (pi/2).
 
 **Action** (``Box(3,)`` in [-1, 1]): ``(dx, dy, dtheta)`` scaled by ``MAX_STEP_XY`` =
-0.03 m and ``MAX_STEP_YAW`` = 15 deg per control step, executed at the hover height by the
+0.03 m and ``MAX_STEP_YAW`` = 20 deg per control step, executed at the hover height by the
 UR5 Cartesian controller (IK + joint servos under physics). Actions outside [-1, 1] are
 clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raise ``ValueError`` before
 anything moves.
 
-**Reward** (the paper's, with d_t the planar TCP-to-object distance in metres):
-``-d_t + 0.1`` when d_t decreased, ``-d_t - 0.1`` otherwise, ``+1`` on grasp success,
-``-1`` on grasp failure (the grasp step gets only the +-1). The terms are in
-``info["reward_terms"]``.
+**Reward** (the paper's four cases): ``-d_t + 0.1`` when d_t decreased (approaching),
+``-d_t - 0.1`` when it increased (moving away), ``+1`` on grasp success, ``-1`` on grasp
+failure (the grasp step gets only the +-1). The terms are in ``info["reward_terms"]``.
+
+The paper defines d_t as "the distance between the end effector's current and target
+position" without saying how the jaws' angle counts. Here d_t is the distance of the
+open jaws from their grasping pose: ``d_t = |p_obj - p_tcp| + JAW_LEVER * |wrap(theta -
+theta_r)|`` in metres, where ``JAW_LEVER`` = 0.055 m (half the RG2's opening) turns a yaw
+error into how far it swings the finger pads. With ``jaw_lever=0`` it is the planar
+position distance alone, the narrowest reading of the paper: the policy then learns the
+jaws' angle only from grasp failures, and measurably far more slowly (docs/policy.md). A
+change of d_t under ``PROGRESS_DEADBAND`` = 1 mm (holding still) is neither approaching
+nor moving away and earns ``-d_t`` alone.
 
 **Grasp trigger** (the paper's rule): when the action norm stays below ``EPSILON`` = 0.25
 for ``TRIGGER_STEPS`` = 2 consecutive steps, the physical grasp runs (descend to the
@@ -30,10 +39,11 @@ or the 21 world classes), a random pose in the workspace, and a random initial a
 configuration (TCP anywhere over the workspace at the hover height, any jaw yaw).
 
 ``info``: ``success`` (bool; evaluation reads this, ``is_success`` mirrors it for SB3),
-``distance``, ``reward_terms``, ``grasp_triggered``, ``clamped`` (safety-layer clamps),
-``action_clipped``, ``unreachable``, ``sim_unstable``, ``object_class``, ``steps``.
+``distance`` (d_t), ``position_error`` (m), ``yaw_error`` (rad), ``reward_terms``,
+``grasp_triggered``, ``clamped`` (safety-layer clamps), ``action_clipped``,
+``unreachable``, ``sim_unstable``, ``object_class``, ``steps``.
 
-Version history: v0 - first release.
+Version history: v0 - first release (d_t with the jaw term, 20 deg yaw steps).
 """
 
 from __future__ import annotations
@@ -53,12 +63,16 @@ from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.catalog import ObjectSet, classes_in
+from decograsp.sim.gripper import STROKE
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, SimWorld
-from decograsp.types import GraspResult, ObjectPose
+from decograsp.types import GraspResult, ObjectPose, wrap_half_turn
 
 MAX_STEP_XY = 0.03  # m per control step at |action| = 1
-MAX_STEP_YAW = math.radians(15.0)  # rad per control step at |action| = 1
+MAX_STEP_YAW = math.radians(20.0)  # rad per control step at |action| = 1 (the safety cap)
+# |change of d_t| below this is neither approaching nor moving away (e.g. turning in place).
+PROGRESS_DEADBAND = 0.001  # m
+JAW_LEVER = STROKE / 2  # m per rad of yaw error in d_t (see the module docstring)
 EPSILON = 0.25  # action-norm threshold of the grasp trigger
 TRIGGER_STEPS = 2  # consecutive small actions that trigger the grasp
 MAX_STEPS = 40
@@ -71,12 +85,21 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     Args:
         objects: ``"train"`` (the paper's 7 YCB classes) or ``"world"`` (the 21 others).
         render_mode: ``None`` or ``"rgb_array"`` (overhead camera, 240x240).
+        jaw_lever: Metres of d_t per radian of jaw yaw error (0: position only).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, objects: ObjectSet = "train", render_mode: str | None = None) -> None:
+    def __init__(
+        self,
+        objects: ObjectSet = "train",
+        render_mode: str | None = None,
+        jaw_lever: float = JAW_LEVER,
+    ) -> None:
         super().__init__()
+        if not (math.isfinite(jaw_lever) and jaw_lever >= 0):
+            raise ValueError(f"jaw_lever must be a finite length >= 0, got {jaw_lever!r}")
+        self.jaw_lever = jaw_lever
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"unsupported render_mode {render_mode!r}")
         self.objects = objects
@@ -100,9 +123,16 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def _obs(self) -> NDArray[np.float32]:
         return build_observation(self._object_pose(), self.robot.state().tcp)
 
-    def _planar_distance(self) -> float:
+    def _errors(self) -> dict[str, float]:
+        """d_t and its parts: planar position error (m) and jaw yaw error (rad)."""
         obj, tcp = self._object_pose(), self.robot.state().tcp
-        return math.hypot(obj.x - tcp.x, obj.y - tcp.y)
+        position = math.hypot(obj.x - tcp.x, obj.y - tcp.y)
+        yaw = abs(wrap_half_turn(obj.theta - tcp.theta))
+        return {
+            "distance": position + self.jaw_lever * yaw,
+            "position_error": position,
+            "yaw_error": yaw,
+        }
 
     def _initial_arm(self) -> NDArray[np.float64]:
         rng = self.np_random
@@ -129,13 +159,11 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         layout = layouts.single(self.world, self.np_random, object_set=self.objects)
         layouts.apply(self.world, layout, arm_q=arm_q)
         self._target = layout.placements[0].name
-        self._distance = self._planar_distance()
+        errors = self._errors()
+        self._distance = errors["distance"]
         self._small = 0
         self._steps = 0
-        return self._obs(), {
-            "distance": self._distance,
-            "object_class": self.world.class_of(self._target),
-        }
+        return self._obs(), {**errors, "object_class": self.world.class_of(self._target)}
 
     def step(
         self, action: NDArray[np.float32]
@@ -169,17 +197,22 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 info["unreachable"] = True  # refused before moving: the arm stays put
             if self._small >= TRIGGER_STEPS:
                 return self._grasp(info)
-            d = self._planar_distance()
+            errors = self._errors()
         except SimulationError:
             info.update(sim_unstable=True, distance=self._distance, steps=self._steps)
             info["is_success"] = False
             self.world.reset()  # the data were reset by MuJoCo; leave a clean state
             return np.zeros(6, np.float32), 0.0, True, False, info
-        progress = 0.1 if d < self._distance else -0.1
+        d = errors["distance"]
+        progress = 0.0
+        if d < self._distance - PROGRESS_DEADBAND:
+            progress = 0.1
+        elif d > self._distance + PROGRESS_DEADBAND:
+            progress = -0.1
         self._distance = d
         reward = -d + progress
         info.update(
-            distance=d,
+            **errors,
             steps=self._steps,
             is_success=False,
             reward_terms={"distance": -d, "progress": progress, "grasp": 0.0},
@@ -191,6 +224,7 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self, info: dict[str, Any]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         obs = self._obs()  # the state in which the policy decided to grasp
+        info.update(self._errors())
         result: GraspResult = self.robot.grasp()
         success = result.success and result.object_name == self._target
         reward = 1.0 if success else -1.0
@@ -198,7 +232,6 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             grasp_triggered=True,
             success=success,
             is_success=success,
-            distance=self._distance,
             steps=self._steps,
             grasp=result,
             reward_terms={"distance": 0.0, "progress": 0.0, "grasp": reward},

@@ -6,6 +6,7 @@ A run folder keeps together::
     monitor.csv          one row per training episode (return, length, time): SB3 Monitor
     evals.json           periodic deterministic evaluations (timesteps, episodes, wall, success)
     checkpoint/          policy folder + trainer_state.pt (optimizer, counters), atomic
+    best/                the policy at the best periodic evaluation (what ``ship`` takes)
     tb/                  TensorBoard
     reward_curve.png     returns against episodes, like the paper's Fig. 3
     model/               the exported policy (policy.safetensors + config.json)
@@ -76,6 +77,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 TRAIN_CONFIG = "train_config.json"
 EVALS = "evals.json"
 TRAINER_STATE = "trainer_state.pt"
+BEST = "best"  # the policy at the best periodic evaluation so far
 
 
 @dataclass(frozen=True)
@@ -168,6 +170,8 @@ class _Progress(BaseCallback):
             "success_rate": report["success_rate"],
             "mean_steps": report["mean_steps"],
         }
+        if report["success_rate"] > max((e["success_rate"] for e in self.evals), default=-1.0):
+            save_policy(self.model.policy, self.run / BEST, extra={"evaluation": entry})
         self.evals.append(entry)
         self.logger.record("eval/success_rate", report["success_rate"])
         self.logger.record("eval/mean_steps", report["mean_steps"])

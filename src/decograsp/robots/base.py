@@ -17,6 +17,11 @@ from decograsp.closing import Closing
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.types import GraspResult, RobotState
 
+# The heights of the paper's 3-DOF grasp, shared by every robot (sim and real).
+HOVER_Z = 0.18  # TCP height while the policy moves: pads clear the tallest object
+GRASP_Z = 0.02  # fixed grasp height (the RG2 pads span 5..35 mm above the table)
+LIFT_Z = 0.20  # TCP height after lifting
+
 
 @dataclass(frozen=True)
 class MoveReport:
@@ -55,8 +60,8 @@ class Robot(Closing, abc.ABC):
         """Move the TCP to an absolute target (rejected if outside the motion box)."""
 
     @abc.abstractmethod
-    def move_by(self, dx: float, dy: float, dyaw: float) -> MoveReport:
-        """Move the TCP by a planar step at its current height, clamped to the caps."""
+    def move_by(self, dx: float, dy: float, dyaw: float, dz: float = 0.0) -> MoveReport:
+        """Move the TCP by a planar step (plus an optional descent ``dz``), clamped to the caps."""
 
     @abc.abstractmethod
     def grasp(self) -> GraspResult:

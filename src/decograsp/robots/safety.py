@@ -105,9 +105,12 @@ class SafetyLimits:
             )
 
     def clamp_step(
-        self, current: CartesianTarget, dx: float, dy: float, dyaw: float
+        self, current: CartesianTarget, dx: float, dy: float, dyaw: float, dz: float = 0.0
     ) -> tuple[CartesianTarget, tuple[str, ...]]:
         """Apply a relative step, clamped to the step caps and the workspace.
+
+        ``dz`` (the moving-object variant's descent) is not clamped: a target below
+        ``min_z`` is rejected by :meth:`check_target` instead.
 
         Returns:
             The new target and the names of the clamps that acted (``"step"``,
@@ -117,8 +120,8 @@ class SafetyLimits:
             SafetyViolation: if any input is non-finite (a NaN is never clipped).
 
         """
-        if not all(math.isfinite(v) for v in (dx, dy, dyaw, *current.values())):
-            raise SafetyViolation(f"non-finite step ({dx}, {dy}, {dyaw}): command rejected")
+        if not all(math.isfinite(v) for v in (dx, dy, dyaw, dz, *current.values())):
+            raise SafetyViolation(f"non-finite step ({dx}, {dy}, {dyaw}, {dz}): command rejected")
         flags = []
         norm = math.hypot(dx, dy)
         if norm > self.max_step:
@@ -132,4 +135,4 @@ class SafetyLimits:
         cy = min(max(y, self.workspace_y[0]), self.workspace_y[1])
         if (cx, cy) != (x, y):
             flags.append("workspace")
-        return CartesianTarget(cx, cy, current.z, current.yaw + dyaw), tuple(flags)
+        return CartesianTarget(cx, cy, current.z + dz, current.yaw + dyaw), tuple(flags)

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.errors import ConfigError, SafetyViolation, UnreachableError
-from decograsp.robots.base import MoveReport, Robot
+from decograsp.robots.base import GRASP_Z, HOVER_Z, LIFT_Z, MoveReport, Robot
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.sim.gripper import STROKE
 from decograsp.sim.ik import DLSSolver, down_quat, tool_yaw
@@ -23,9 +23,6 @@ from decograsp.sim.ur5 import JOINT_NAMES
 from decograsp.sim.world import HOME_Q, SimWorld
 from decograsp.types import GraspResult, ObjectPose, RobotState, wrap_half_turn
 
-HOVER_Z = 0.18  # TCP height while the policy moves: pads clear the tallest object
-GRASP_Z = 0.02  # fixed grasp height of the 3-DOF setting (pads span 5..35 mm)
-LIFT_Z = 0.20  # TCP height after lifting
 LIFT_CLEAR = 0.05  # an object counts as lifted when it rose at least this much (m)
 CLOSED_WIDTH = 0.004  # below this opening the gripper closed on nothing (m)
 DROP_TARGET = CartesianTarget(0.42, 0.0, 0.22, 0.0)  # beside the workspace, out of view
@@ -117,10 +114,10 @@ class SimUR5(Robot):
         self.limits.check_speed(speed)
         return self._move(target, speed, clamped=())
 
-    def move_by(self, dx: float, dy: float, dyaw: float) -> MoveReport:
-        """Planar step at the current height, clamped to the step caps and the workspace."""
+    def move_by(self, dx: float, dy: float, dyaw: float, dz: float = 0.0) -> MoveReport:
+        """Planar step (and ``dz``), clamped to the step caps and the workspace."""
         current = self.current_target()
-        target, clamped = self.limits.clamp_step(current, dx, dy, dyaw)
+        target, clamped = self.limits.clamp_step(current, dx, dy, dyaw, dz)
         self.limits.check_target(target)
         return self._move(target, self.speed, clamped)
 
@@ -244,6 +241,7 @@ class SimUR5(Robot):
             lifted_height=lifted,
             object_name=lifted_name,
             fully_closed=fully_closed,
+            object_class=None if lifted_name is None else w.class_of(lifted_name),
         )
 
     def place_outside(self) -> None:

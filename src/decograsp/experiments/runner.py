@@ -1,0 +1,288 @@
+"""Run an experiment protocol on the simulated cell with the full vision loop.
+
+Trial ``i`` of a run with seed ``s`` draws its scene from ``default_rng(s * 1000 + i)``
+(and, for each background, the same scene), so two perception or controller variants
+run on the same trials. Results are written atomically after every trial and a run
+resumes from its JSON when it is started again with the same settings.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from PIL import Image
+from tqdm import tqdm
+
+from decograsp.cameras.sim import SimCamera
+from decograsp.errors import ConfigError, UnreachableError
+from decograsp.experiments.protocols import MAX_FAILURES, Protocol
+from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
+from decograsp.perception.tracking import largest_mask_ratio, named
+from decograsp.policy.evaluate import Controller
+from decograsp.robots.safety import CartesianTarget
+from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
+from decograsp.sim import layouts
+from decograsp.sim.scene import SceneConfig
+from decograsp.sim.world import HOME_Q, SimWorld
+from decograsp.storage import atomic_write_gif, atomic_write_json
+from decograsp.system import Attempt, GraspingSystem, LoopSettings
+
+PerceptionKind = Literal["maskrcnn", "oracle"]
+ControllerKind = Literal["policy", "scripted"]
+DEFAULT_PERCEPTION = Path("models/perception")
+DEFAULT_POLICY = Path("models/policy")
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """What a run uses besides the protocol (all recorded in its JSON)."""
+
+    trials: int
+    seed: int
+    perception: PerceptionKind = "maskrcnn"
+    controller: ControllerKind = "policy"
+    ordering: Literal["mask_ratio", "none"] = "mask_ratio"
+    latency_ms: float | None = None  # None: the loop's measured compute time (moving)
+    descend: bool = False  # the paper's simultaneous z descent while tracking (moving)
+    perception_model: str = str(DEFAULT_PERCEPTION)
+    policy_model: str = str(DEFAULT_POLICY)
+
+
+def load_controller(kind: ControllerKind, folder: str) -> Controller:
+    """The shipped PPO policy (or any policy folder), or the scripted controller."""
+    from decograsp.policy.scripted import ScriptedController
+
+    if kind == "scripted":
+        return ScriptedController()
+    from decograsp.policy.checkpoint import load_policy
+
+    return load_policy(folder)
+
+
+def make_detector(
+    kind: PerceptionKind, folder: str, world: SimWorld, camera: SimCamera
+) -> Detector:
+    """Mask R-CNN (shipped or given folder) or ground-truth masks, both through PCA."""
+    if kind == "oracle":
+        return OracleDetector(world.class_of, camera.model)
+    from decograsp.perception.checkpoint import load_segmenter
+    from decograsp.perception.synthetic import world_classes
+
+    return SegmenterDetector(load_segmenter(folder, classes=world_classes()), camera.model)
+
+
+def _random_arm(robot: SimUR5, rng: np.random.Generator, lift: float = 0.0) -> np.ndarray:
+    """Joints with the TCP over the workspace at (hover + ``lift``) height, any jaw yaw."""
+    for _ in range(20):
+        target = CartesianTarget(
+            float(rng.uniform(-0.22, 0.22)),
+            float(rng.uniform(-0.22, 0.22)),
+            HOVER_Z + lift,
+            float(rng.uniform(-math.pi / 2, math.pi / 2)),
+        )
+        try:
+            return robot.solve(target, HOME_Q + rng.uniform(-0.3, 0.3, 6))
+        except UnreachableError:
+            continue
+    return HOME_Q.copy()
+
+
+class Runner:
+    """Runs the trials of one protocol under one set of run settings."""
+
+    def __init__(self, protocol: Protocol, settings: RunSettings, video_dir: Path | None = None):
+        self.protocol, self.settings, self.video_dir = protocol, settings, video_dir
+        self.controller = load_controller(settings.controller, settings.policy_model)
+        self.timings: list[float] = []
+
+    # -------------------------------------------------------------------- one world
+    def _system(
+        self, world: SimWorld, robot: SimUR5, camera: SimCamera, on_step: Callable[[], None] | None
+    ) -> GraspingSystem:
+        s = self.settings
+        latency = None if s.latency_ms is None else s.latency_ms / 1000
+        moving = self.protocol.task == "moving"
+        return GraspingSystem(
+            camera,
+            make_detector(s.perception, s.perception_model, world, camera),
+            self.controller,
+            robot,
+            wait=world.settle if moving else None,
+            settings=LoopSettings(latency=latency, descend=moving and s.descend),
+            on_step=on_step,
+        )
+
+    def run_trial(self, world: SimWorld, trial: int, background: str) -> dict[str, Any]:
+        """One trial; returns its record."""
+        p, s = self.protocol, self.settings
+        rng = np.random.default_rng(s.seed * 1000 + trial)
+        robot = SimUR5(world)
+        speed = p.speeds[trial // s.trials] if p.speeds else None  # trials per speed
+        layout = self._layout(world, rng, speed)
+        arm = _random_arm(robot, rng) if p.random_arm_start else None
+        layouts.apply(world, layout, arm_q=arm)
+        frames: list[Image.Image] = []
+        record_video = self.video_dir is not None and trial == 0
+        video_cam = (
+            SimCamera(world, width=200, height=200, segmentation=False) if record_video else None
+        )
+        if video_cam is not None:
+            world.observe(lambda: frames.append(Image.fromarray(video_cam.read().rgb)), 0.2)
+        step = {"n": 0, "disturbed": False}
+
+        def on_step() -> None:
+            step["n"] += 1
+            if p.disturb_at_step is not None and step["n"] == p.disturb_at_step:
+                robot.set_joints(_random_arm(robot, rng, lift=float(rng.uniform(0.0, 0.06))))
+                step["disturbed"] = True
+
+        camera = SimCamera(world, segmentation=s.perception == "oracle")
+        system = self._system(world, robot, camera, on_step)
+        n_objects = len(world.objects_on_table())
+        try:
+            attempts = self._task(system, world, rng, n_objects)
+        finally:
+            world.observe(None)
+            camera.close()
+            if video_cam is not None:
+                video_cam.close()
+        self.timings += system.step_seconds
+        if frames and self.video_dir is not None:
+            atomic_write_gif(self.video_dir / f"{p.name}_{background}.gif", frames, 0.1)
+        left = len(world.objects_on_table())
+        grasps = [a for a in attempts if a.outcome in ("grasped", "missed")]
+        if p.task == "clear":
+            goal = left == 0
+        elif p.task == "semantic":
+            goal = all(a.success for a in attempts) and len(attempts) == p.targets_per_trial
+        else:
+            goal = bool(attempts) and attempts[-1].success
+        return {
+            "trial": trial,
+            "background": background,
+            "layout_seed": s.seed * 1000 + trial,
+            "speed": speed,
+            "objects": n_objects,
+            "objects_left": left,
+            "disturbed": step["disturbed"],
+            "success": goal,
+            "grasp_attempts": len(grasps),
+            "grasps_succeeded": sum(a.success for a in grasps),
+            "attempts": [a.as_dict() for a in attempts],
+        }
+
+    def _layout(self, world: SimWorld, rng: np.random.Generator, speed: float | None) -> Any:
+        p = self.protocol
+        if p.layout == "single":
+            return layouts.single(world, rng, class_name=p.class_name)
+        if p.layout == "moving":
+            return layouts.moving(
+                world, rng, class_name=p.class_name or "toy_mouse", speed=speed or 0.0
+            )
+        n = int(rng.integers(p.n_objects[0], p.n_objects[1] + 1))
+        return layouts.make_layout(p.layout, world, rng, n_objects=n)
+
+    def _task(
+        self, system: GraspingSystem, world: SimWorld, rng: np.random.Generator, n_objects: int
+    ) -> list[Attempt]:
+        p = self.protocol
+        if p.task == "clear":
+            if self.settings.ordering == "mask_ratio":
+                choose = largest_mask_ratio
+            else:  # ordering off: any detection, drawn at random
+                choose = lambda d: d[int(rng.integers(len(d)))] if d else None  # noqa: E731
+            return system.clear(choose, MAX_FAILURES, 2 * n_objects)
+        if p.task == "semantic":
+            attempts = []
+            for _ in range(p.targets_per_trial):
+                present = sorted({s.class_name for s in world.objects_on_table()})
+                if not present:
+                    break
+                wanted = present[int(rng.integers(len(present)))]
+                attempts.append(system.grasp(named(wanted, system.robot.state().tcp)))
+            return attempts
+        return [system.grasp(largest_mask_ratio)]
+
+    # ----------------------------------------------------------------------- the run
+    def run(self, out: Path | None = None, progress: bool = True) -> dict[str, Any]:
+        """All trials on every background; resumes from ``out`` if it holds this run."""
+        p, s = self.protocol, self.settings
+        report = _resume(out, p, s)
+        done = {(r["background"], r["trial"]) for r in report["trials"]}
+        n = s.trials * max(1, len(p.speeds))
+        todo = [(bg, t) for bg in p.backgrounds for t in range(n) if (bg, t) not in done]
+        worlds: dict[str, SimWorld] = {}
+        for bg, trial in tqdm(todo, desc=p.name, disable=not progress):
+            world = worlds.setdefault(bg, SimWorld(SceneConfig(background=bg)))
+            report["trials"].append(self.run_trial(world, trial, bg))
+            report.update(summarise(report["trials"], p))
+            report["loop_ms"] = _percentiles(self.timings)
+            if out is not None:
+                atomic_write_json(out, report)
+        return report
+
+
+def _resume(out: Path | None, p: Protocol, s: RunSettings) -> dict[str, Any]:
+    header = {"experiment": p.name, "title": p.title, "settings": asdict(s), "paper": p.paper}
+    if out is not None and out.is_file():
+        old = json.loads(out.read_text())
+        if old.get("experiment") != p.name or old.get("settings") != header["settings"]:
+            raise ConfigError(
+                f"{out} holds a different run ({old.get('experiment')}, {old.get('settings')}); "
+                "choose another --json path"
+            )
+        return old
+    return {**header, "trials": []}
+
+
+def _percentiles(seconds: list[float]) -> dict[str, float]:
+    if not seconds:
+        return {}
+    ms = 1000 * np.asarray(seconds)
+    return {f"p{q}": round(float(np.percentile(ms, q)), 1) for q in (50, 90, 99)}
+
+
+def summarise(trials: list[dict[str, Any]], p: Protocol) -> dict[str, Any]:
+    """The headline rates over trials (overall, per background and per speed)."""
+
+    def rates(rows: list[dict[str, Any]]) -> dict[str, Any]:
+        attempts = sum(r["grasp_attempts"] for r in rows)
+        out = {
+            "n_trials": len(rows),
+            "success_rate": round(sum(r["success"] for r in rows) / len(rows), 4),
+            "grasp_success": round(sum(r["grasps_succeeded"] for r in rows) / attempts, 4)
+            if attempts
+            else 0.0,
+        }
+        if p.task == "clear":
+            out["remove_completion"] = round(
+                sum(r["objects_left"] == 0 for r in rows) / len(rows), 4
+            )
+        return out
+
+    summary = rates(trials)
+    if len(p.backgrounds) > 1:
+        summary["per_background"] = {
+            bg: rates([r for r in trials if r["background"] == bg])
+            for bg in p.backgrounds
+            if any(r["background"] == bg for r in trials)
+        }
+    if p.speeds:
+        summary["per_speed"] = {
+            f"{v:.2f}": rates([r for r in trials if r["speed"] == v])
+            for v in p.speeds
+            if any(r["speed"] == v for r in trials)
+        }
+    if p.disturb_at_step is not None:
+        disturbed = [r for r in trials if r["disturbed"]]
+        summary["recovery_rate"] = (
+            round(sum(r["success"] for r in disturbed) / len(disturbed), 4) if disturbed else None
+        )
+        summary["n_disturbed"] = len(disturbed)
+    return summary

@@ -1,0 +1,100 @@
+"""From a camera frame to table-frame detections: segment, PCA, calibrate (section III-A).
+
+Two detectors share everything after the masks:
+
+- :class:`SegmenterDetector`: masks from the trained Mask R-CNN (the paper's perception);
+- :class:`OracleDetector`: the simulator's ground-truth instance masks (the same PCA and
+  calibration), which separates perception errors from control errors in experiments.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from decograsp.errors import PerceptionError
+from decograsp.perception.calibration import PixelToTable, mid_height, table_pose
+from decograsp.perception.pose import mask_ratio, pca_pose
+from decograsp.perception.segmenter import Segmenter
+from decograsp.types import Detection, Frame
+
+
+class Detector(Protocol):
+    """Anything that turns a frame into detections."""
+
+    def detect(self, frame: Frame) -> list[Detection]:
+        """The objects visible in ``frame``, with table-frame poses."""
+        ...
+
+
+def detections_from_masks(
+    masks: Iterable[tuple[str, float, NDArray[np.bool_]]], mapping: PixelToTable
+) -> list[Detection]:
+    """PCA pose, calibration and mask ratio of ``(class, score, mask)`` triples.
+
+    Masks too small for a pose are dropped (never a NaN pose).
+    """
+    out = []
+    for class_name, score, mask in masks:
+        pixel = pca_pose(mask)
+        if pixel is None:
+            continue
+        out.append(
+            Detection(
+                class_name=class_name,
+                score=score,
+                pose=table_pose(pixel, mapping, z=mid_height(class_name)),
+                mask_ratio=mask_ratio(mask, class_name),
+                ambiguous=pixel.ambiguous,
+                n_pixels=pixel.n_pixels,
+                on_border=pixel.on_border,
+            )
+        )
+    return out
+
+
+class SegmenterDetector:
+    """The paper's perception: Mask R-CNN masks -> PCA -> calibration.
+
+    Args:
+        segmenter: A loaded segmenter (:func:`~decograsp.perception.checkpoint.load_segmenter`).
+        mapping: The camera's pixel -> table mapping (pinhole model or fitted calibration).
+    """
+
+    def __init__(self, segmenter: Segmenter, mapping: PixelToTable) -> None:
+        self.segmenter = segmenter
+        self.mapping = mapping
+
+    def detect(self, frame: Frame) -> list[Detection]:
+        """Segment the frame and turn each instance into a table-frame detection."""
+        instances = self.segmenter.predict(frame.rgb)
+        return detections_from_masks(
+            ((i.class_name, i.score, i.mask) for i in instances), self.mapping
+        )
+
+
+class OracleDetector:
+    """Ground-truth instance masks from the simulated camera, then the same pose pipeline.
+
+    Args:
+        class_of: Instance name -> class name (``SimWorld.class_of``).
+        mapping: The camera's pixel -> table mapping.
+    """
+
+    def __init__(self, class_of: Callable[[str], str], mapping: PixelToTable) -> None:
+        self.class_of = class_of
+        self.mapping = mapping
+
+    def detect(self, frame: Frame) -> list[Detection]:
+        """Detections of every instance visible in the frame's ground-truth id image."""
+        if frame.instance_ids is None:
+            raise PerceptionError("oracle perception needs a camera that renders instance ids")
+        ids = frame.instance_ids
+        present = np.unique(ids[ids >= 0])
+        return detections_from_masks(
+            ((self.class_of(frame.instance_names[k]), 1.0, ids == k) for k in present),
+            self.mapping,
+        )

@@ -1,0 +1,125 @@
+"""Choosing the target among the detections, and following it from frame to frame.
+
+**Choice** (once per grasp attempt):
+
+- :func:`largest_mask_ratio` - the paper's clutter ordering: the object with the largest
+  r = m / M is the least occluded, so it is grasped first. Ties (within
+  ``RATIO_TIE`` = 0.05) go to the higher segmenter score, then to the object nearest the
+  robot base (smallest y), whose grasp disturbs nothing still to be picked.
+- :func:`named` - semantic grasping: the highest-scoring detection of a class, ties
+  (within 0.05 in score) to the one nearest the gripper.
+
+**Tracking** (every control step): :class:`TargetTracker` keeps the target's class and
+matches the nearest detection of that class within ``MAX_JUMP`` of where it expects the
+object. The arm hangs between the overhead camera and the object during the approach and
+hides part of it, which biases the centre of a cut-down mask; a match whose visible area
+falls below ``MIN_VISIBLE`` of the largest area seen is therefore treated as occluded and
+only the prediction is used. The prediction is the last good pose moved by a smoothed
+velocity estimate (zero for still objects, the belt speed for moving ones). After
+``lost_frames`` frames in a row with no match at all the target is lost.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+
+from decograsp.types import Detection, ObjectPose
+
+RATIO_TIE = 0.05
+SCORE_TIE = 0.05
+MAX_JUMP = 0.06  # m between expected and detected centre
+MIN_VISIBLE = 0.85  # fraction of the largest visible area still trusted
+MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
+VELOCITY_GAIN = 0.5  # weight of a new velocity measurement in the smoothed estimate
+
+Chooser = Callable[[Sequence[Detection]], Detection | None]
+
+
+def largest_mask_ratio(detections: Sequence[Detection]) -> Detection | None:
+    """The paper's clutter ordering (see the module docstring for the tie-break)."""
+    if not detections:
+        return None
+    best = max(d.mask_ratio for d in detections)
+    tied = [d for d in detections if d.mask_ratio >= best - RATIO_TIE]
+    top = max(d.score for d in tied)
+    return min((d for d in tied if d.score >= top - SCORE_TIE), key=lambda d: d.pose.y)
+
+
+def named(class_name: str, gripper: ObjectPose | None = None) -> Chooser:
+    """A chooser of the best detection of ``class_name`` (semantic grasping)."""
+
+    def choose(detections: Sequence[Detection]) -> Detection | None:
+        of_class = [d for d in detections if d.class_name == class_name]
+        if not of_class:
+            return None
+        top = max(d.score for d in of_class)
+        tied = [d for d in of_class if d.score >= top - SCORE_TIE]
+        if gripper is None:
+            return max(tied, key=lambda d: d.score)
+        return min(tied, key=lambda d: math.hypot(d.pose.x - gripper.x, d.pose.y - gripper.y))
+
+    return choose
+
+
+class TargetTracker:
+    """Follows one chosen object across frames (see the module docstring).
+
+    Args:
+        first: The chosen detection.
+        timestamp: Capture time of its frame, seconds.
+        lost_frames: Frames in a row without a good match before the target is lost.
+    """
+
+    def __init__(self, first: Detection, timestamp: float, lost_frames: int = 5) -> None:
+        self.class_name = first.class_name
+        self.last = first
+        self.last_time = timestamp
+        self.best_pixels = first.n_pixels
+        self.vx = self.vy = 0.0
+        self.lost_frames = lost_frames
+        self.missed = 0
+        self.occluded = False
+
+    @property
+    def lost(self) -> bool:
+        """True once the target has been missing for ``lost_frames`` frames."""
+        return self.missed >= self.lost_frames
+
+    def predict(self, timestamp: float) -> ObjectPose:
+        """Where the target is expected at ``timestamp``."""
+        dt = max(0.0, timestamp - self.last_time)
+        p = self.last.pose
+        return ObjectPose(p.x + self.vx * dt, p.y + self.vy * dt, p.theta)
+
+    def update(self, detections: Sequence[Detection], timestamp: float) -> ObjectPose | None:
+        """The target's pose at ``timestamp`` given this frame's detections (None: lost)."""
+        expected = self.predict(timestamp)
+        candidates = [
+            (math.hypot(d.pose.x - expected.x, d.pose.y - expected.y), d)
+            for d in detections
+            if d.class_name == self.class_name
+        ]
+        candidates = [(dist, d) for dist, d in candidates if dist <= MAX_JUMP]
+        match = min(candidates, key=lambda c: c[0])[1] if candidates else None
+        self.occluded = match is not None and match.n_pixels < MIN_VISIBLE * self.best_pixels
+        if self.occluded:  # still there, partly hidden (usually by the arm): predict
+            return expected
+        if match is None:
+            self.missed += 1
+            return None if self.lost else expected
+        dt = timestamp - self.last_time
+        if dt > 1e-6:
+            vx = (match.pose.x - self.last.pose.x) / dt
+            vy = (match.pose.y - self.last.pose.y) / dt
+            if math.hypot(vx, vy) <= MAX_SPEED:
+                self.vx += VELOCITY_GAIN * (vx - self.vx)
+                self.vy += VELOCITY_GAIN * (vy - self.vy)
+        if match.ambiguous:  # a round object's angle is arbitrary: keep the jaws' course
+            match = replace(
+                match, pose=ObjectPose(match.pose.x, match.pose.y, self.last.pose.theta)
+            )
+        self.last, self.last_time, self.missed = match, timestamp, 0
+        self.best_pixels = max(self.best_pixels, match.n_pixels)
+        return match.pose

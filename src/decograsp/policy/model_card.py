@@ -1,0 +1,148 @@
+"""Shipping a trained policy: the policy folder, its metrics and a model card from records.
+
+Everything in the card comes from files the pipeline wrote: the run's exported model
+(training settings, counters), its periodic evaluations (``evals.json``) and the
+``decograsp policy eval`` JSONs given at ship time; nothing is typed in by hand.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from decograsp.errors import ConfigError
+from decograsp.policy.checkpoint import CONFIG, WEIGHTS, load_policy
+from decograsp.policy.train import BEST, EVALS, first_reaching
+from decograsp.storage import atomic_write_bytes, atomic_write_json, read_manifest
+
+CARD = "MODEL_CARD.md"
+CURVE = "reward_curve.png"
+
+
+def _reached(evals: list[dict[str, Any]], level: float) -> str:
+    episodes = first_reaching(evals, level, "episodes")
+    if episodes is None:
+        return "not reached"
+    wall = first_reaching(evals, level, "wall_seconds")
+    steps = first_reaching(evals, level, "timesteps")
+    return f"{episodes} episodes, {steps} steps, {wall:.0f} s"
+
+
+def _card(
+    manifest: dict[str, Any], reports: list[dict[str, Any]], curve: list[dict[str, Any]], run: Path
+) -> str:
+    t = manifest["training"]
+    policies = [r for r in reports if r["model"] != "scripted"]
+    scripted = {(r["objects"], r["seed"]): r for r in reports if r["model"] == "scripted"}
+    lines = [
+        f"# PPO grasping policy (`{t['preset']}` preset, the paper's 6-512-512 network)",
+        "",
+        "Trained in simulation on privileged object poses (decograsp/Grasp-v0, the 7 YCB-like "
+        "training classes); it never saw the 21 world classes.",
+        "",
+        "## Training",
+        "",
+        f"- command: `decograsp policy train --preset {t['preset']} --timesteps {t['timesteps']} "
+        f"--seed {t['seed']} --eval-every {t['eval_every']} --eval-episodes "
+        f"{t['eval_episodes']}"
+        + (f" --stop-at {t['stop_at']}" if t.get("stop_at") else "")
+        + f" --out {run}`",
+        f"- done: {t['timesteps_done']} environment steps, {t['episodes']} training episodes, "
+        f"{t['wall_seconds']:.0f} s wall on {manifest.get('machine', '?')} "
+        f"({t['n_envs']} worker environments, evaluations included)",
+        f"- PPO settings: {json.dumps(t['preset_settings'])}",
+        f"- periodic evaluation ({t['eval_episodes']} fixed episodes, seed {t['eval_seed']}): "
+        f"90% first reached at {_reached(curve, 0.90)}; 95% at {_reached(curve, 0.95)}",
+        "- shipped weights: "
+        + (
+            f"the best periodic evaluation ({sel['success_rate']:.2f} at {sel['timesteps']} "
+            f"steps, {sel['episodes']} episodes, {sel['wall_seconds']:.0f} s); the held-out "
+            "figures below use other seeds, so they carry no selection bias"
+            if (sel := manifest.get("selected"))
+            else "the final weights of the run"
+        ),
+        "",
+        "## Held-out evaluation",
+        "",
+        "`decograsp policy eval`: seeded episodes never used in training; deterministic "
+        "(mean) actions; path efficiency = straight-line optimal steps / steps taken, over "
+        "successful episodes (the scripted controller scores 1.0 by construction).",
+        "",
+        "| objects | episodes | seed | success | mean steps | path efficiency | "
+        "vs scripted | scripted success |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in policies:
+        ref = scripted.get((r["objects"], r["seed"]))
+        ratio = (
+            f"{r['path_efficiency'] / ref['path_efficiency']:.3f}"
+            if ref and ref["path_efficiency"]
+            else "-"
+        )
+        lines.append(
+            f"| {r['objects']} | {r['n_episodes']} | {r['seed']} | {r['success_rate']:.3f} | "
+            f"{r['mean_steps']} | {r['path_efficiency']:.3f} | {ratio} | "
+            f"{ref['success_rate'] if ref else '-'} |"
+        )
+    lines += ["", "Per-class success:", ""]
+    for r in policies:
+        per = ", ".join(f"{k} {v:.2f}" for k, v in r["per_class_success"].items())
+        lines.append(f"- {r['objects']}: {per}")
+    lines += ["", f"![training curve]({CURVE})", ""]
+    return "\n".join(lines)
+
+
+def ship(
+    run: str | Path,
+    evals: Sequence[str | Path],
+    out: str | Path,
+    machine: str,
+    checkpoint: str = BEST,
+) -> Path:
+    """Copy a run's policy to ``out`` with metrics in its config, the curve and a card.
+
+    Args:
+        run: The training run folder.
+        evals: ``policy eval`` JSONs (of the shipped weights, and scripted references).
+        out: The model folder to write.
+        machine: Where it was trained, for the card.
+        checkpoint: ``best`` (the best periodic evaluation) or ``model`` (the final one).
+
+    Raises:
+        ConfigError: no evaluation of the policy itself was given, or unknown checkpoint.
+        CheckpointError: the chosen weights do not load cleanly.
+    """
+    run, out = Path(run), Path(out)
+    if checkpoint not in (BEST, "model"):
+        raise ConfigError(f"checkpoint must be {BEST!r} or 'model', got {checkpoint!r}")
+    model = run / checkpoint
+    load_policy(model)  # refuse to ship anything that does not load cleanly
+    manifest = read_manifest(run / "model" / CONFIG, "policy")  # the training record
+    if checkpoint == BEST:
+        manifest["selected"] = read_manifest(model / CONFIG, "policy").get("evaluation")
+    manifest["sha256"] = read_manifest(model / CONFIG, "policy")["sha256"]
+    reports = [json.loads(Path(e).read_text()) for e in evals]
+    if not any(r.get("model") != "scripted" for r in reports):
+        raise ConfigError("ship needs at least one evaluation JSON of the policy (--eval)")
+    curve = json.loads((run / EVALS).read_text()) if (run / EVALS).is_file() else []
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / f".{WEIGHTS}.tmp"
+    shutil.copyfile(model / WEIGHTS, tmp)
+    tmp.replace(out / WEIGHTS)
+    if (run / CURVE).is_file():
+        atomic_write_bytes(out / CURVE, (run / CURVE).read_bytes())
+    manifest["machine"] = machine
+    manifest["metrics"] = {
+        f"{r['model'] if r['model'] == 'scripted' else 'policy'}_{r['objects']}": {
+            k: v for k, v in r.items() if k != "episodes"
+        }
+        for r in reports
+    }
+    manifest["training_curve"] = curve
+    atomic_write_json(out / CONFIG, manifest)
+    atomic_write_bytes(out / CARD, _card(manifest, reports, curve, run).encode())
+    load_policy(out)
+    return out

@@ -1,0 +1,23 @@
+"""Regression tests of the shipped policy (models/policy)."""
+
+from pathlib import Path
+
+from decograsp.policy.checkpoint import load_policy
+from decograsp.policy.evaluate import evaluate
+
+MODEL = Path(__file__).resolve().parents[1] / "models" / "policy"
+
+
+def test_shipped_policy_keeps_its_success_on_fixed_episodes() -> None:
+    policy = load_policy(MODEL)
+    assert policy.config["training"]["preset"] == "fast"
+    report = evaluate(policy, 50, seed=4242, progress=False)
+    assert report["success_rate"] >= 0.95
+    assert report["path_efficiency"] >= 0.8
+
+
+def test_shipped_policy_card_records_its_evaluations() -> None:
+    config = load_policy(MODEL).config
+    assert config["metrics"]["policy_train"]["n_episodes"] >= 200
+    assert config["metrics"]["policy_world"]["n_episodes"] >= 200
+    assert "decograsp policy train" in (MODEL / "MODEL_CARD.md").read_text()

@@ -1,0 +1,75 @@
+import math
+
+from decograsp.perception.tracking import (
+    MAX_JUMP,
+    TargetTracker,
+    largest_mask_ratio,
+    named,
+)
+from decograsp.types import Detection, ObjectPose
+
+
+def det(
+    cls: str,
+    x: float,
+    y: float,
+    ratio: float = 1.0,
+    score: float = 0.9,
+    pixels: int = 1000,
+    theta: float = 0.3,
+    ambiguous: bool = False,
+) -> Detection:
+    return Detection(cls, score, ObjectPose(x, y, theta), ratio, ambiguous, pixels, False)
+
+
+def test_largest_mask_ratio_orders_clutter_and_breaks_ties_documentedly() -> None:
+    buried, free = det("corn", 0.0, 0.1, ratio=0.4), det("apple", 0.1, 0.1, ratio=0.95)
+    assert largest_mask_ratio([buried, free]) is free
+    near_base = det("lemon", 0.0, -0.2, ratio=0.93)
+    assert largest_mask_ratio([buried, free, near_base]) is near_base  # tie -> smallest y
+    unsure = det("lemon", 0.0, -0.25, ratio=0.97, score=0.6)
+    assert largest_mask_ratio([free, unsure]) is free  # tie -> higher score first
+    assert largest_mask_ratio([]) is None
+
+
+def test_named_chooser_picks_the_class_nearest_the_gripper() -> None:
+    a, b = det("corn", 0.2, 0.0), det("corn", -0.1, 0.0)
+    choose = named("corn", gripper=ObjectPose(-0.12, 0.0, 0.0))
+    assert choose([a, b, det("apple", -0.12, 0.0)]) is b
+    assert named("banana")([a, b]) is None
+
+
+def test_tracker_follows_the_nearest_of_its_class_and_ignores_others() -> None:
+    tr = TargetTracker(det("corn", 0.0, 0.0), 0.0)
+    pose = tr.update([det("corn", 0.01, 0.0), det("corn", 0.2, 0.0), det("apple", 0.0, 0.0)], 0.1)
+    assert pose is not None and math.isclose(pose.x, 0.01)
+    # A jump beyond MAX_JUMP is another object: not a match.
+    far = tr.update([det("corn", 0.01 + 2 * MAX_JUMP, 0.0)], 0.2)
+    assert far is not None and tr.missed == 1 and math.isclose(far.x, tr.predict(0.2).x)
+
+
+def test_occluded_target_keeps_the_prediction_and_is_lost_after_n_frames() -> None:
+    tr = TargetTracker(det("corn", 0.0, 0.0, pixels=1000), 0.0, lost_frames=3)
+    for k in range(1, 6):
+        pose = tr.update([det("corn", 0.03, 0.0, pixels=300)], 0.1 * k)  # arm covers 70%
+        assert tr.occluded and pose is not None and math.isclose(pose.x, 0.0)
+    assert not tr.lost  # partly hidden is not lost
+    for k in range(6, 8):
+        assert tr.update([], 0.1 * k) is not None  # gone: predicted for a while
+    assert tr.update([], 0.8) is None and tr.lost
+    again = tr.update([det("corn", 0.0, 0.0)], 0.9)  # re-detected
+    assert again is not None and not tr.lost
+
+
+def test_tracker_estimates_the_velocity_of_a_moving_target() -> None:
+    tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0)
+    for k in range(1, 8):
+        tr.update([det("toy_mouse", 0.01 * k, 0.0)], 0.1 * k)  # 10 cm/s along x
+    assert abs(tr.vx - 0.1) < 0.01 and abs(tr.vy) < 1e-9
+    assert math.isclose(tr.predict(0.9).x, 0.07 + 0.2 * tr.vx)
+
+
+def test_round_objects_keep_the_jaw_course_instead_of_an_arbitrary_angle() -> None:
+    tr = TargetTracker(det("apple", 0.0, 0.0, theta=0.4), 0.0)
+    pose = tr.update([det("apple", 0.0, 0.0, theta=-1.2, ambiguous=True)], 0.1)
+    assert pose is not None and pose.theta == 0.4
