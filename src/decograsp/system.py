@@ -29,7 +29,12 @@ import numpy as np
 from decograsp.cameras.base import Camera
 from decograsp.errors import UnreachableError
 from decograsp.perception.detect import Detector
-from decograsp.perception.tracking import Chooser, TargetTracker, largest_mask_ratio
+from decograsp.perception.tracking import (
+    MIN_VISIBLE,
+    Chooser,
+    TargetTracker,
+    largest_mask_ratio,
+)
 from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEP_YAW, TRIGGER_STEPS
 from decograsp.policy.evaluate import Controller
 from decograsp.policy.observation import build_observation
@@ -121,6 +126,12 @@ class GraspingSystem:
         s = self.settings
         frame = self.camera.read()
         first = choose(self.detector.detect(frame))
+        if first is not None and first.mask_ratio < MIN_VISIBLE:
+            # The best target is partly hidden, often by the arm itself: look again from
+            # home, where the arm is out of the way, before committing to a target.
+            self.robot.home()
+            frame = self.camera.read()
+            first = choose(self.detector.detect(frame))
         if first is None:
             return Attempt("", "nothing to grasp", False, 0, 0.0)
         tracker = TargetTracker(first, frame.timestamp, s.lost_frames)

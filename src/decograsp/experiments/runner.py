@@ -77,19 +77,29 @@ def make_detector(
     return SegmenterDetector(load_segmenter(folder, classes=world_classes()), camera.model)
 
 
-def _random_arm(robot: SimUR5, rng: np.random.Generator, lift: float = 0.0) -> np.ndarray:
-    """Joints with the TCP over the workspace at (hover + ``lift``) height, any jaw yaw."""
+def _random_arm(robot: SimUR5, rng: np.random.Generator, perturb: float = 0.0) -> np.ndarray:
+    """Joints with the TCP over the workspace at the hover height, any jaw yaw.
+
+    ``perturb`` > 0 adds uniform joint noise (radians) to the first four joints: the
+    TCP then sits at a height and tilt the policy never saw (the disturbance protocol).
+    """
     for _ in range(20):
         target = CartesianTarget(
             float(rng.uniform(-0.22, 0.22)),
             float(rng.uniform(-0.22, 0.22)),
-            HOVER_Z + lift,
+            HOVER_Z,
             float(rng.uniform(-math.pi / 2, math.pi / 2)),
         )
         try:
-            return robot.solve(target, HOME_Q + rng.uniform(-0.3, 0.3, 6))
+            q = robot.solve(target, HOME_Q)  # the home branch: elbow up, wrist down
         except UnreachableError:
             continue
+        if perturb > 0:
+            q = q + np.concatenate([rng.uniform(-perturb, perturb, 4), np.zeros(2)])
+            z = robot.ik.site_pose(q)[0][2]
+            if not (HOVER_Z - 0.02 <= z <= HOVER_Z + 0.1):
+                continue
+        return q
     return HOME_Q.copy()
 
 
@@ -139,7 +149,7 @@ class Runner:
         def on_step() -> None:
             step["n"] += 1
             if p.disturb_at_step is not None and step["n"] == p.disturb_at_step:
-                robot.set_joints(_random_arm(robot, rng, lift=float(rng.uniform(0.0, 0.06))))
+                robot.set_joints(_random_arm(robot, rng, perturb=0.15))
                 step["disturbed"] = True
 
         camera = SimCamera(world, segmentation=s.perception == "oracle")

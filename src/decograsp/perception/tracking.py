@@ -16,7 +16,9 @@ hides part of it, which biases the centre of a cut-down mask; a match whose visi
 falls below ``MIN_VISIBLE`` of the largest area seen is therefore treated as occluded and
 only the prediction is used. The prediction is the last good pose moved by a smoothed
 velocity estimate (zero for still objects, the belt speed for moving ones). After
-``lost_frames`` frames in a row with no match at all the target is lost.
+``lost_frames`` frames in a row with no match at all the target is lost. A target chosen
+in a view the arm already cut (mask ratio under ``MIN_VISIBLE``) is not trusted: the
+search radius doubles until a clean view of it comes.
 """
 
 from __future__ import annotations
@@ -76,7 +78,10 @@ class TargetTracker:
         self.class_name = first.class_name
         self.last = first
         self.last_time = timestamp
-        self.best_pixels = first.n_pixels
+        # The full top-view area M (= m / r): a first view already cut by the arm is known
+        # as such and does not become the reference.
+        self.best_pixels = max(first.n_pixels, first.n_pixels / max(first.mask_ratio, 1e-3))
+        self.trusted = first.n_pixels >= MIN_VISIBLE * self.best_pixels
         self.vx = self.vy = 0.0
         self.lost_frames = lost_frames
         self.missed = 0
@@ -101,7 +106,9 @@ class TargetTracker:
             for d in detections
             if d.class_name == self.class_name
         ]
-        candidates = [(dist, d) for dist, d in candidates if dist <= MAX_JUMP]
+        # An estimate from an occluded view may be off by a few centimetres: look wider.
+        radius = MAX_JUMP if self.trusted else 2 * MAX_JUMP
+        candidates = [(dist, d) for dist, d in candidates if dist <= radius]
         match = min(candidates, key=lambda c: c[0])[1] if candidates else None
         self.occluded = match is not None and match.n_pixels < MIN_VISIBLE * self.best_pixels
         if self.occluded:  # still there, partly hidden (usually by the arm): predict
@@ -110,7 +117,7 @@ class TargetTracker:
             self.missed += 1
             return None if self.lost else expected
         dt = timestamp - self.last_time
-        if dt > 1e-6:
+        if dt > 1e-6 and self.trusted:
             vx = (match.pose.x - self.last.pose.x) / dt
             vy = (match.pose.y - self.last.pose.y) / dt
             if math.hypot(vx, vy) <= MAX_SPEED:
@@ -120,6 +127,6 @@ class TargetTracker:
             match = replace(
                 match, pose=ObjectPose(match.pose.x, match.pose.y, self.last.pose.theta)
             )
-        self.last, self.last_time, self.missed = match, timestamp, 0
+        self.last, self.last_time, self.missed, self.trusted = match, timestamp, 0, True
         self.best_pixels = max(self.best_pixels, match.n_pixels)
         return match.pose
