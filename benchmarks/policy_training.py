@@ -37,9 +37,9 @@ def _fmt(values: list[float | None], unit: str = "") -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--timesteps", type=int, default=20_000)
+    parser.add_argument("--timesteps", type=int, default=16_384)
     parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--eval-every", type=int, default=2048)
+    parser.add_argument("--eval-every", type=int, default=4096)
     parser.add_argument("--eval-episodes", type=int, default=20)
     args = parser.parse_args()
     torch.set_num_threads(1)

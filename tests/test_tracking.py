@@ -73,3 +73,12 @@ def test_round_objects_keep_the_jaw_course_instead_of_an_arbitrary_angle() -> No
     tr = TargetTracker(det("apple", 0.0, 0.0, theta=0.4), 0.0)
     pose = tr.update([det("apple", 0.0, 0.0, theta=-1.2, ambiguous=True)], 0.1)
     assert pose is not None and pose.theta == 0.4
+
+
+def test_a_target_hidden_right_under_the_gripper_is_not_lost() -> None:
+    tr = TargetTracker(det("corn", 0.1, 0.1), 0.0, lost_frames=2)
+    for k in range(1, 6):
+        pose = tr.update([], 0.1 * k, gripper=ObjectPose(0.11, 0.1, 0.0))
+        assert pose is not None and not tr.lost
+    assert tr.update([], 0.6, gripper=ObjectPose(-0.1, 0.1, 0.0)) is not None
+    assert tr.update([], 0.7, gripper=ObjectPose(-0.1, 0.1, 0.0)) is None

@@ -193,77 +193,39 @@ def demo(
     out: Annotated[Path, typer.Option(help="Folder for demo.gif and summary.json.")] = Path(
         "demo_out"
     ),
+    perception: Annotated[
+        str, typer.Option(help="maskrcnn (shipped segmenter) or oracle (true masks).")
+    ] = "maskrcnn",
+    controller: Annotated[str, typer.Option(help="policy (shipped PPO) or scripted.")] = "policy",
     gif_size: Annotated[int, typer.Option(help="GIF frame size, px.")] = 240,
+    viewer: Annotated[
+        bool, typer.Option("--viewer", help="Show MuJoCo's viewer (needs a display).")
+    ] = False,
 ) -> None:
-    """Clear a table in the simulator: ground-truth poses, scripted grasps, a GIF.
+    """Clear a simulated table with the whole system and the shipped models.
 
-    Shows the simulated cell end to end (layout, camera, IK, gripper physics, success
-    check, placing outside the workspace) before any learned model is involved.
+    Camera -> Mask R-CNN -> PCA pose -> PPO policy -> UR5 + RG2, re-perceiving every
+    control step (the paper's Algorithm 1); prints each attempt live and writes a GIF.
     """
-    import time
+    import torch
 
-    import numpy as np
-    from PIL import Image
-    from rich.console import Console
-    from rich.table import Table
+    from decograsp.demo import DemoSettings, run_demo
 
-    from decograsp.cameras.sim import SimCamera
-    from decograsp.experiments.scripted_clearing import ClearingRecord, clear_table
-    from decograsp.robots.sim_ur5 import SimUR5
-    from decograsp.sim import layouts
-    from decograsp.sim.scene import SceneConfig
-    from decograsp.sim.world import SimWorld
-    from decograsp.storage import atomic_write_gif, atomic_write_json
-
-    console = Console()
-    world = SimWorld(SceneConfig(background=background))
-    layout = layouts.scattered(world, np.random.default_rng(seed), n_objects=objects)
-    layouts.apply(world, layout)
-    robot = SimUR5(world)
-    camera = SimCamera(world, width=gif_size, height=gif_size, segmentation=False)
-    frames: list[Image.Image] = []
-    world.observe(lambda: frames.append(Image.fromarray(camera.read().rgb)), period=0.2)
-
-    table = Table("attempt", "object", "result", "width mm", "sim s")
-
-    def report(rec: ClearingRecord) -> None:
-        table.add_row(
-            str(rec.attempt),
-            rec.class_name,
-            "[green]ok" if rec.success else "[red]fail",
-            f"{rec.finger_width_mm:.1f}",
-            f"{rec.sim_time:.1f}",
-        )
-        console.print(
-            f"{rec.attempt:>3}  {rec.class_name:<18} {'grasped' if rec.success else 'FAILED'}"
-        )
-
-    t0 = time.perf_counter()
-    records = clear_table(world, robot, on_attempt=report)
-    wall = time.perf_counter() - t0
-    world.observe(None)
-    left = len(world.objects_on_table())
-    console.print(table)
-    ok = sum(r.success for r in records)
-    summary = {
-        "seed": seed,
-        "objects": objects,
-        "background": background,
-        "grasp_attempts": len(records),
-        "grasp_success": ok / max(len(records), 1),
-        "objects_left": left,
-        "remove_completion": left == 0,
-        "sim_seconds": round(world.time, 2),
-        "wall_seconds": round(wall, 2),
-        "attempts": [r.as_dict() for r in records],
-    }
-    atomic_write_gif(out / "demo.gif", frames, frame_seconds=0.1)
-    atomic_write_json(out / "summary.json", summary)
-    camera.close()
-    console.print(
-        f"{ok}/{len(records)} grasps succeeded, {left} objects left, "
-        f"{world.time:.0f} s simulated in {wall:.0f} s; wrote {out}/demo.gif and summary.json"
+    if perception not in ("maskrcnn", "oracle") or controller not in ("policy", "scripted"):
+        raise typer.BadParameter("--perception maskrcnn|oracle, --controller policy|scripted")
+    if objects < 1:
+        raise typer.BadParameter("--objects must be at least 1")
+    torch.set_num_threads(2)
+    settings = DemoSettings(
+        objects=objects,
+        seed=seed,
+        background=background,
+        perception=perception,  # type: ignore[arg-type]
+        controller=controller,  # type: ignore[arg-type]
+        gif_size=gif_size,
+        viewer=viewer,
     )
+    run_demo(settings, out)
 
 
 data_app = typer.Typer(
@@ -478,9 +440,16 @@ def policy_train(
     stop_at: Annotated[
         float | None, typer.Option(help="Stop once an evaluation reaches this success rate.")
     ] = None,
+    envs: Annotated[
+        int, typer.Option(help="Environments (>1: worker processes; 1 is fastest on 2 cores).")
+    ] = 1,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the run in --out.")] = False,
 ) -> None:
-    """Train the paper's PPO policy on decograsp/Grasp-v0 with privileged poses."""
+    """Train the paper's PPO policy on decograsp/Grasp-v0 with privileged poses.
+
+    Evaluates every --eval-every steps on fixed episodes, keeps the best weights in
+    OUT/best (what `policy ship` takes), and draws OUT/reward_curve.png.
+    """
     import torch
 
     from decograsp.policy.train import PolicyTrainConfig, train_policy
@@ -493,6 +462,7 @@ def policy_train(
         eval_every=eval_every,
         eval_episodes=eval_episodes,
         stop_at=stop_at,
+        n_envs=envs,
     )
     result = train_policy(cfg, out, resume=resume)
     last = result.evals[-1]["success_rate"] if result.evals else None

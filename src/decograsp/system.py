@@ -126,9 +126,9 @@ class GraspingSystem:
         s = self.settings
         frame = self.camera.read()
         first = choose(self.detector.detect(frame))
-        if first is not None and first.mask_ratio < MIN_VISIBLE:
-            # The best target is partly hidden, often by the arm itself: look again from
-            # home, where the arm is out of the way, before committing to a target.
+        if first is None or first.mask_ratio < MIN_VISIBLE:
+            # Nothing seen, or the best target partly hidden - often by the arm itself:
+            # look again from home, where the arm is out of the way, before committing.
             self.robot.home()
             frame = self.camera.read()
             first = choose(self.detector.detect(frame))
@@ -140,7 +140,9 @@ class GraspingSystem:
             t0 = time.perf_counter()
             if step > 1:  # the first frame was read to choose the target
                 frame = self.camera.read()
-                pose = tracker.update(self.detector.detect(frame), frame.timestamp)
+                pose = tracker.update(
+                    self.detector.detect(frame), frame.timestamp, self.robot.state().tcp
+                )
             else:
                 pose = first.pose
             if pose is None:

@@ -15,10 +15,12 @@ object. The arm hangs between the overhead camera and the object during the appr
 hides part of it, which biases the centre of a cut-down mask; a match whose visible area
 falls below ``MIN_VISIBLE`` of the largest area seen is therefore treated as occluded and
 only the prediction is used. The prediction is the last good pose moved by a smoothed
-velocity estimate (zero for still objects, the belt speed for moving ones). After
-``lost_frames`` frames in a row with no match at all the target is lost. A target chosen
-in a view the arm already cut (mask ratio under ``MIN_VISIBLE``) is not trusted: the
-search radius doubles until a clean view of it comes.
+velocity estimate (zero for still objects, the belt speed for moving ones), measured
+only between two clean views (at least ``CLEAN_VIEW`` of the area). After
+``lost_frames`` frames in a row with no match at all the target is lost, unless it is
+expected right under the gripper (``UNDER_GRIPPER``), where the arm hides it completely.
+A target chosen in a view the arm already cut (mask ratio under ``MIN_VISIBLE``) is not
+trusted: the search radius doubles until a clean view of it comes.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ RATIO_TIE = 0.05
 SCORE_TIE = 0.05
 MAX_JUMP = 0.06  # m between expected and detected centre
 MIN_VISIBLE = 0.85  # fraction of the largest visible area still trusted
+UNDER_GRIPPER = 0.05  # m: a target this close under the TCP may vanish behind the arm
+CLEAN_VIEW = 0.95  # fraction of it needed for a velocity measurement
 MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
 VELOCITY_GAIN = 0.5  # weight of a new velocity measurement in the smoothed estimate
 
@@ -82,6 +86,7 @@ class TargetTracker:
         # as such and does not become the reference.
         self.best_pixels = max(first.n_pixels, first.n_pixels / max(first.mask_ratio, 1e-3))
         self.trusted = first.n_pixels >= MIN_VISIBLE * self.best_pixels
+        self.last_clean = first.n_pixels >= CLEAN_VIEW * self.best_pixels
         self.vx = self.vy = 0.0
         self.lost_frames = lost_frames
         self.missed = 0
@@ -98,8 +103,17 @@ class TargetTracker:
         p = self.last.pose
         return ObjectPose(p.x + self.vx * dt, p.y + self.vy * dt, p.theta)
 
-    def update(self, detections: Sequence[Detection], timestamp: float) -> ObjectPose | None:
-        """The target's pose at ``timestamp`` given this frame's detections (None: lost)."""
+    def update(
+        self,
+        detections: Sequence[Detection],
+        timestamp: float,
+        gripper: ObjectPose | None = None,
+    ) -> ObjectPose | None:
+        """The target's pose at ``timestamp`` given this frame's detections (None: lost).
+
+        ``gripper``: where the TCP is; a target missing right under it (within
+        ``UNDER_GRIPPER``) is hidden by the arm, not lost.
+        """
         expected = self.predict(timestamp)
         candidates = [
             (math.hypot(d.pose.x - expected.x, d.pose.y - expected.y), d)
@@ -114,10 +128,16 @@ class TargetTracker:
         if self.occluded:  # still there, partly hidden (usually by the arm): predict
             return expected
         if match is None:
+            under = gripper is not None and (
+                math.hypot(gripper.x - expected.x, gripper.y - expected.y) < UNDER_GRIPPER
+            )
+            if under:
+                return expected
             self.missed += 1
             return None if self.lost else expected
         dt = timestamp - self.last_time
-        if dt > 1e-6 and self.trusted:
+        clean = match.n_pixels >= CLEAN_VIEW * self.best_pixels
+        if dt > 1e-6 and self.trusted and clean and self.last_clean:
             vx = (match.pose.x - self.last.pose.x) / dt
             vy = (match.pose.y - self.last.pose.y) / dt
             if math.hypot(vx, vy) <= MAX_SPEED:
@@ -128,5 +148,6 @@ class TargetTracker:
                 match, pose=ObjectPose(match.pose.x, match.pose.y, self.last.pose.theta)
             )
         self.last, self.last_time, self.missed, self.trusted = match, timestamp, 0, True
+        self.last_clean = clean
         self.best_pixels = max(self.best_pixels, match.n_pixels)
         return match.pose

@@ -52,7 +52,7 @@ def _card(
         + f" --out {run}`",
         f"- done: {t['timesteps_done']} environment steps, {t['episodes']} training episodes, "
         f"{t['wall_seconds']:.0f} s wall on {manifest.get('machine', '?')} "
-        f"({t['n_envs']} worker environments, evaluations included)",
+        f"({t['n_envs']} environment(s), evaluations included)",
         f"- PPO settings: {json.dumps(t['preset_settings'])}",
         f"- periodic evaluation ({t['eval_episodes']} fixed episodes, seed {t['eval_seed']}): "
         f"90% first reached at {_reached(curve, 0.90)}; 95% at {_reached(curve, 0.95)}",
@@ -69,7 +69,8 @@ def _card(
         "",
         "`decograsp policy eval`: seeded episodes never used in training; deterministic "
         "(mean) actions; path efficiency = straight-line optimal steps / steps taken, over "
-        "successful episodes (the scripted controller scores 1.0 by construction).",
+        "successful episodes (the scripted controller scores about 1.0 by construction; a little "
+        "above when its last step needs less than a full action).",
         "",
         "| objects | episodes | seed | success | mean steps | path efficiency | "
         "vs scripted | scripted success |",

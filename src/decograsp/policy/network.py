@@ -29,7 +29,10 @@ from torch import nn
 
 HIDDEN = 512
 LOG_STD_BOUNDS = (-4.0, 0.5)
-LOG_STD_INIT = -1.2  # initial std about 0.3 in action units
+# Initial std about 0.5 in action units. With 0.3 the paper's trigger (|a| < 0.25 twice)
+# fires by chance so often that early policies learn to grasp at once, anywhere (a
+# -1 beats a long walk of -d_t steps) and never leave that local optimum.
+LOG_STD_INIT = -0.7
 
 
 class PaperTrunk(BaseFeaturesExtractor):

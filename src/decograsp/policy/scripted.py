@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.policy.env import MAX_STEP_XY, MAX_STEP_YAW
+from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEP_YAW
 from decograsp.policy.observation import ANGLE_SCALE, POSITION_SCALE
 from decograsp.types import wrap_half_turn
 
@@ -37,6 +37,19 @@ class ScriptedController:
 
 
 def optimal_steps(obs: NDArray[np.float32], trigger_steps: int) -> int:
-    """Fewest control steps from ``obs`` to a grasp: the straight-line moves + the trigger."""
-    a = np.abs(relative_action(obs))
-    return int(np.ceil(a.max() - 1e-9)) + trigger_steps if a.max() > 0 else trigger_steps
+    """Fewest control steps from ``obs`` to a grasp, on an ideal arm.
+
+    Each step moves by the whole remaining error clipped to the action bounds (a straight
+    line at full speed); the count ends when the trigger fires, i.e. after
+    ``trigger_steps`` consecutive actions under ``EPSILON`` - the last moves of the
+    approach can already be among them.
+    """
+    remaining = relative_action(obs)
+    steps = small = 0
+    while True:
+        action = np.clip(remaining, -1.0, 1.0)
+        remaining = remaining - action
+        steps += 1
+        small = small + 1 if float(np.linalg.norm(action)) < EPSILON else 0
+        if small >= trigger_steps:
+            return steps

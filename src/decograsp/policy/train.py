@@ -16,11 +16,14 @@ Presets (deviations from the paper are deliberate and listed):
 - ``paper``: Adam at lr 1e-5 and the paper's loss as written, L = L_V - L_a: value
   coefficient 1, no entropy bonus, TD(0) advantages (``gae_lambda = 0``), clip 0.2.
 - ``fast`` (default): the same network and loss terms, tuned for wall time on a CPU:
-  lr 1e-3 decaying linearly (1e-5 learns, but far too slowly for minutes of CPU), GAE
-  lambda 0.9 (lower-variance advantages), value coefficient 0.5, short rollouts so that
-  updates come often.
+  lr 5e-4 decaying linearly to 5% (1e-5 learns, but far too slowly for minutes of CPU;
+  1e-3 made updates overshoot, KL up to 7, and runs collapse), 512-step rollouts in
+  minibatches of 128, gamma 0.95 (episodes last 10-20 steps), GAE lambda 0.95 and value
+  coefficient 0.5. docs/policy.md lists the settings tried and what they did.
 
-Both run ``n_envs`` (default 2) environments in worker processes; ``n_steps`` is per
+``n_envs`` environments (default 1) step in this process; with more than one they run
+in spawned worker processes. On 2 cores one in-process environment is the faster choice:
+the inter-process traffic costs more than the second core gives. ``n_steps`` is per
 environment.
 """
 
@@ -62,12 +65,12 @@ PRESETS: dict[str, dict[str, Any]] = {
         "max_grad_norm": 0.5,
     },
     "fast": {
-        "learning_rate": 1e-3,
-        "n_steps": 128,  # per environment
-        "batch_size": 64,
+        "learning_rate": 5e-4,
+        "n_steps": 512,  # per environment
+        "batch_size": 128,
         "n_epochs": 10,
-        "gamma": 0.99,
-        "gae_lambda": 0.9,
+        "gamma": 0.95,
+        "gae_lambda": 0.95,
         "clip_range": 0.2,
         "ent_coef": 0.0,
         "vf_coef": 0.5,
@@ -92,7 +95,7 @@ class PolicyTrainConfig:
     eval_episodes: int = 30
     eval_seed: int = 777
     stop_at: float | None = None  # stop once an evaluation reaches this success rate
-    n_envs: int = 2  # parallel environments (worker processes when > 1)
+    n_envs: int = 1  # environments (worker processes when > 1)
 
 
 def _lr(preset: dict[str, Any]) -> Any:
@@ -170,7 +173,8 @@ class _Progress(BaseCallback):
             "success_rate": report["success_rate"],
             "mean_steps": report["mean_steps"],
         }
-        if report["success_rate"] > max((e["success_rate"] for e in self.evals), default=-1.0):
+        # Ties go to the later (longer-trained) weights.
+        if report["success_rate"] >= max((e["success_rate"] for e in self.evals), default=-1.0):
             save_policy(self.model.policy, self.run / BEST, extra={"evaluation": entry})
         self.evals.append(entry)
         self.logger.record("eval/success_rate", report["success_rate"])

@@ -1,0 +1,139 @@
+"""``decograsp demo``: the whole system clears a simulated table with the shipped models.
+
+Camera -> Mask R-CNN -> PCA -> calibration -> PPO policy -> UR5 + RG2, exactly the loop of
+:mod:`decograsp.system`, with a live table of attempts, a GIF and a JSON summary.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from PIL import Image
+from rich.console import Console
+from rich.live import Live
+from rich.table import Table
+
+from decograsp.cameras.sim import SimCamera
+from decograsp.experiments.runner import (
+    ControllerKind,
+    PerceptionKind,
+    load_controller,
+    make_detector,
+)
+from decograsp.robots.sim_ur5 import SimUR5
+from decograsp.sim import layouts
+from decograsp.sim.scene import SceneConfig
+from decograsp.sim.world import SimWorld
+from decograsp.storage import atomic_write_gif, atomic_write_json
+from decograsp.system import Attempt, GraspingSystem
+
+
+@dataclass(frozen=True)
+class DemoSettings:
+    """What the demo runs."""
+
+    objects: int = 10
+    seed: int = 0
+    background: str = "white"
+    perception: PerceptionKind = "maskrcnn"
+    controller: ControllerKind = "policy"
+    perception_model: str = "models/perception"
+    policy_model: str = "models/policy"
+    gif_size: int = 240
+    viewer: bool = False
+
+
+def _table(attempts: list[Attempt], left: int) -> Table:
+    table = Table("attempt", "target", "result", "steps", "loop ms", title=f"{left} objects left")
+    for k, a in enumerate(attempts, 1):
+        colour = "green" if a.success else "red"
+        table.add_row(
+            str(k), a.target_class, f"[{colour}]{a.outcome}", str(a.steps), f"{a.compute_ms}"
+        )
+    return table
+
+
+def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) -> dict[str, Any]:
+    """Clear a table of ``settings.objects`` objects; write ``demo.gif`` and ``summary.json``."""
+    console = console or Console()
+    world = SimWorld(SceneConfig(background=settings.background))
+    layout = layouts.scattered(
+        world, np.random.default_rng(settings.seed), n_objects=settings.objects
+    )
+    layouts.apply(world, layout)
+    robot = SimUR5(world)
+    camera = SimCamera(world, segmentation=settings.perception == "oracle")
+    gif_camera = SimCamera(
+        world, width=settings.gif_size, height=settings.gif_size, segmentation=False
+    )
+    frames: list[Image.Image] = []
+    viewer = _open_viewer(world) if settings.viewer else None
+
+    def observe() -> None:
+        frames.append(Image.fromarray(gif_camera.read().rgb))
+        if viewer is not None:
+            viewer.sync()
+
+    world.observe(observe, period=0.2)
+    system = GraspingSystem(
+        camera,
+        make_detector(settings.perception, settings.perception_model, world, camera),
+        load_controller(settings.controller, settings.policy_model),
+        robot,
+    )
+    attempts: list[Attempt] = []
+    t0 = time.perf_counter()
+    failures = 0
+    with Live(
+        _table(attempts, len(world.objects_on_table())), console=console, transient=False
+    ) as live:
+        while len(attempts) < 2 * settings.objects and failures < 3:
+            attempt = system.grasp()
+            if attempt.outcome == "nothing to grasp":
+                break
+            attempts.append(attempt)
+            failures = 0 if attempt.success else failures + 1
+            live.update(_table(attempts, len(world.objects_on_table())))
+    wall = time.perf_counter() - t0
+    world.observe(None)
+    for c in (camera, gif_camera):
+        c.close()
+    if viewer is not None:
+        viewer.close()
+    left = len(world.objects_on_table())
+    ok = sum(a.success for a in attempts)
+    ms = 1000 * np.asarray(system.step_seconds) if system.step_seconds else np.zeros(1)
+    summary = {
+        "settings": settings.__dict__,
+        "grasp_attempts": len(attempts),
+        "grasp_success": round(ok / max(len(attempts), 1), 4),
+        "objects_left": left,
+        "remove_completion": left == 0,
+        "loop_ms_median": round(float(np.median(ms)), 1),
+        "sim_seconds": round(world.time, 2),
+        "wall_seconds": round(wall, 2),
+        "attempts": [a.as_dict() for a in attempts],
+    }
+    atomic_write_gif(out / "demo.gif", frames, frame_seconds=0.1)
+    atomic_write_json(out / "summary.json", summary)
+    console.print(
+        f"{ok}/{len(attempts)} grasps succeeded, {left} objects left; loop median "
+        f"{summary['loop_ms_median']} ms; {world.time:.0f} s simulated in {wall:.0f} s; "
+        f"wrote {out}/demo.gif and summary.json"
+    )
+    return summary
+
+
+def _open_viewer(world: SimWorld) -> Any:
+    """MuJoCo's passive viewer, when a display exists (else a clear message, no viewer)."""
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        Console(stderr=True).print("[yellow]--viewer needs a display; running headless")
+        return None
+    import mujoco.viewer
+
+    return mujoco.viewer.launch_passive(world.model, world.data)

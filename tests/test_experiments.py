@@ -1,0 +1,60 @@
+"""Each experiment protocol, one trial, through the CLI (oracle perception, scripted control).
+
+The shipped models run the same protocols in tests/test_shipped_system.py; here the point is
+the protocol machinery: scenes, disturbance, ordering, records, summaries and resume.
+"""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from decograsp.cli import app
+from decograsp.experiments.protocols import PROTOCOLS
+
+runner = CliRunner()
+
+
+def run(name: str, out, *extra: str):
+    args = ["experiment", name, "--trials", "1", "--seed", "3", "--json", str(out)]
+    result = runner.invoke(
+        app, [*args, "--perception", "oracle", "--controller", "scripted", *extra]
+    )
+    assert result.exit_code == 0, result.output
+    return json.loads(out.read_text())
+
+
+@pytest.mark.parametrize("name", sorted(PROTOCOLS))
+def test_each_protocol_runs_one_trial_and_records_it(name, tmp_path) -> None:
+    report = run(name, tmp_path / f"{name}.json")
+    protocol = PROTOCOLS[name]
+    expected = len(protocol.backgrounds) * max(1, len(protocol.speeds))
+    assert report["n_trials"] == len(report["trials"]) == expected
+    for key in ("success_rate", "grasp_success", "settings", "paper", "loop_ms"):
+        assert key in report
+    assert report["settings"]["seed"] == 3
+    trial = report["trials"][0]
+    assert trial["layout_seed"] == 3000 and trial["attempts"]
+    if protocol.task == "clear":
+        assert "remove_completion" in report
+    if protocol.disturb_at_step is not None:
+        assert report["n_disturbed"] == 1 and trial["disturbed"]
+    if protocol.speeds:
+        assert set(report["per_speed"]) == {f"{v:.2f}" for v in protocol.speeds}
+
+
+def test_a_finished_run_resumes_without_rerunning_and_refuses_other_settings(tmp_path) -> None:
+    out = tmp_path / "t.json"
+    first = run("transfer", out)
+    again = run("transfer", out)
+    assert again["trials"] == first["trials"]
+    clash = runner.invoke(
+        app,
+        ["experiment", "transfer", "--trials", "2", "--json", str(out), "--perception", "oracle"],
+    )
+    assert clash.exit_code == 2 and "different run" in clash.output
+
+
+def test_unknown_experiment_is_a_clear_error() -> None:
+    result = runner.invoke(app, ["experiment", "juggling"])
+    assert result.exit_code == 2 and "unknown experiment" in result.output
