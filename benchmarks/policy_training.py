@@ -22,9 +22,7 @@ from pathlib import Path
 import torch
 
 from decograsp.policy.train import PolicyTrainConfig, first_reaching, train_policy
-from report import write_section
-
-ROOT = Path(__file__).resolve().parents[1]
+from report import finish_success_figure, write_section
 
 
 def _fmt(values: list[float | None], unit: str = "") -> str:
@@ -105,15 +103,9 @@ def _plot(results: dict[str, list]) -> None:
                 [e["success_rate"] for e in r.evals],
                 **kw,
             )
-    axes[0].set_xlabel("training episodes")
-    axes[1].set_xlabel("wall time (min, 1 CPU thread)")
-    for ax in axes:
-        ax.set_ylabel("evaluation success")
-        ax.set_ylim(0, 1.02)
-        ax.legend()
-    fig.tight_layout()
-    fig.savefig(ROOT / "docs" / "images" / "policy_training.png", dpi=100)
-    plt.close(fig)
+    finish_success_figure(
+        fig, axes, ["training episodes", "wall time (min, 1 CPU thread)"], "policy_training.png"
+    )
 
 
 if __name__ == "__main__":

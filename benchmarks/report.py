@@ -8,6 +8,7 @@ import re
 import subprocess
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "BENCHMARKS.md"
 HEADER = """# Benchmarks
@@ -60,3 +61,19 @@ def write_section(name: str, body: str) -> None:
     tmp = BENCHMARKS.with_suffix(".tmp")
     tmp.write_text(text.rstrip() + "\n")
     os.replace(tmp, BENCHMARKS)
+
+
+def finish_success_figure(fig: Any, axes: Any, xlabels: list[str], name: str) -> Path:
+    """Label success-rate axes alike, then save ``docs/images/NAME`` and close the figure."""
+    import matplotlib.pyplot as plt
+
+    for ax, xlabel in zip(axes, xlabels, strict=True):
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("evaluation success")
+        ax.set_ylim(0, 1.02)
+        ax.legend()
+    fig.tight_layout()
+    path = BENCHMARKS.parent / "docs" / "images" / name
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -58,3 +58,18 @@ def test_a_finished_run_resumes_without_rerunning_and_refuses_other_settings(tmp
 def test_unknown_experiment_is_a_clear_error() -> None:
     result = runner.invoke(app, ["experiment", "juggling"])
     assert result.exit_code == 2 and "unknown experiment" in result.output
+
+
+def test_the_report_builds_from_saved_runs(tmp_path) -> None:
+    run("transfer", tmp_path / "transfer.json")
+    run("moving", tmp_path / "moving.json", "--latency-ms", "100")
+    (tmp_path / "notes.json").write_text("[1, 2]")  # not a run: ignored
+    result = runner.invoke(app, ["experiments", "report", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    text = (tmp_path / "REPORT.md").read_text()
+    assert "| transfer (`transfer`) | oracle + scripted | 1 |" in text
+    assert "speed m/s" in text and "0.10" in text
+    assert (tmp_path / "moving_success.png").stat().st_size > 1000
+    assert "p50 ms" in text
+    missing = runner.invoke(app, ["experiments", "run", "--out", str(tmp_path)])
+    assert missing.exit_code == 2 and "--all" in missing.output

@@ -531,9 +531,15 @@ def policy_ship(
 
 
 def _register_experiments() -> None:
-    from decograsp.experiments.commands import experiment
+    from decograsp.experiments.commands import experiment, report, run_all
 
     app.command("experiment")(_friendly(experiment))
+    experiments_app = typer.Typer(
+        help="All experiments at once, and the report beside the paper.", no_args_is_help=True
+    )
+    experiments_app.command("run")(_friendly(run_all))
+    experiments_app.command("report")(_friendly(report))
+    app.add_typer(experiments_app, name="experiments")
 
 
 _register_experiments()

@@ -23,6 +23,7 @@ from decograsp.experiments.runner import (
     ControllerKind,
     PerceptionKind,
     load_controller,
+    load_perception,
     make_detector,
 )
 from decograsp.robots.sim_ur5 import SimUR5
@@ -82,7 +83,9 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
     world.observe(observe, period=0.2)
     system = GraspingSystem(
         camera,
-        make_detector(settings.perception, settings.perception_model, world, camera),
+        make_detector(
+            load_perception(settings.perception, settings.perception_model), world, camera
+        ),
         load_controller(settings.controller, settings.policy_model),
         robot,
     )

@@ -39,6 +39,7 @@ from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEP_YAW, TRIGGER_STE
 from decograsp.policy.evaluate import Controller
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, Robot
+from decograsp.types import Detection, Frame
 
 DESCENT_STEP = 0.02  # m per control step (descend variant)
 DESCENT_FLOOR = GRASP_Z + 0.05  # m: the rest of the way is the grasp's own descent
@@ -124,14 +125,7 @@ class GraspingSystem:
     def grasp(self, choose: Chooser = largest_mask_ratio) -> Attempt:
         """One closed-loop attempt: choose a target, track it, move, grasp, place."""
         s = self.settings
-        frame = self.camera.read()
-        first = choose(self.detector.detect(frame))
-        if first is None or first.mask_ratio < MIN_VISIBLE:
-            # Nothing seen, or the best target partly hidden - often by the arm itself:
-            # look again from home, where the arm is out of the way, before committing.
-            self.robot.home()
-            frame = self.camera.read()
-            first = choose(self.detector.detect(frame))
+        first, frame = self._choose(choose)
         if first is None:
             return Attempt("", "nothing to grasp", False, 0, 0.0)
         tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
@@ -168,6 +162,18 @@ class GraspingSystem:
                 self.on_step()
         self.robot.home()
         return Attempt(first.class_name, "step limit", False, s.max_steps, _median_ms(compute))
+
+    def _choose(self, choose: Chooser) -> tuple[Detection | None, Frame]:
+        """The target and the frame it was chosen in."""
+        frame = self.camera.read()
+        first = choose(self.detector.detect(frame))
+        if first is None or first.mask_ratio < MIN_VISIBLE:
+            # Nothing seen, or the best target partly hidden - often by the arm itself:
+            # look again from home, where the arm is out of the way, before committing.
+            self.robot.home()
+            frame = self.camera.read()
+            first = choose(self.detector.detect(frame))
+        return first, frame
 
     def _let_time_pass(self, measured: float) -> None:
         if self.wait is None:

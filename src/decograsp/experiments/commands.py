@@ -94,3 +94,60 @@ def experiment(
     typer.echo(
         json.dumps({k: v for k, v in report.items() if k not in ("trials", "settings")}, indent=2)
     )
+
+
+# The runs of `experiments run --all`: every protocol, plus the variants that measure what a
+# choice buys (clutter without the mask-ratio ordering, moving with the z descent).
+ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
+    ("transfer", "transfer", {}),
+    ("disturbance", "disturbance", {}),
+    ("multi-object", "multi-object", {}),
+    ("clutter", "clutter", {}),
+    ("clutter_no_order", "clutter", {"ordering": "none"}),
+    ("semantic", "semantic", {}),
+    ("moving", "moving", {}),
+    ("moving_descend", "moving", {"descend": True}),
+)
+
+
+def run_all(
+    out: Annotated[Path, typer.Option(help="Folder for the run JSONs, videos and REPORT.md.")],
+    all_runs: Annotated[
+        bool, typer.Option("--all", help="Run every experiment (required).")
+    ] = False,
+    trials: Annotated[
+        int | None,
+        typer.Option(help="Trials per condition for every run (default: each protocol's)."),
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the scenes.")] = 0,
+) -> None:
+    """Run every experiment with the shipped models and write OUT/REPORT.md.
+
+    Long: hours on a laptop CPU at the protocols' trial counts. Each run is resumable
+    (its JSON is kept trial by trial), so interrupt and rerun at will.
+    """
+    import torch
+
+    from decograsp.experiments import protocols
+    from decograsp.experiments.report import build_report, write_figures
+    from decograsp.experiments.runner import DEFAULT_PERCEPTION, DEFAULT_POLICY, Runner, RunSettings
+
+    if not all_runs:
+        raise typer.BadParameter("pass --all (single experiments: `decograsp experiment NAME`)")
+    torch.set_num_threads(2)
+    for stem, name, extra in ALL_RUNS:
+        protocol = protocols.get(name)
+        settings = RunSettings(trials=trials or protocol.trials, seed=seed, **extra)  # type: ignore[arg-type]
+        typer.echo(f"== {stem}")
+        Runner(protocol, settings, out / "videos").run(out / f"{stem}.json")
+    write_figures(out, str(DEFAULT_PERCEPTION), str(DEFAULT_POLICY), seed)
+    typer.echo(f"wrote {build_report(out)}")
+
+
+def report(folder: Annotated[Path, typer.Argument(help="Folder holding the run JSONs.")]) -> None:
+    """Rebuild FOLDER/REPORT.md from the run JSONs in it."""
+    from decograsp.experiments.report import build_report
+
+    if not folder.is_dir():
+        raise typer.BadParameter(f"{folder} is not a folder")
+    typer.echo(f"wrote {build_report(folder)}")

@@ -23,6 +23,7 @@ from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError, UnreachableError
 from decograsp.experiments.protocols import MAX_FAILURES, Protocol
 from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
+from decograsp.perception.segmenter import Segmenter
 from decograsp.perception.tracking import largest_mask_ratio, named
 from decograsp.policy.evaluate import Controller
 from decograsp.robots.safety import CartesianTarget
@@ -65,16 +66,21 @@ def load_controller(kind: ControllerKind, folder: str) -> Controller:
     return load_policy(folder)
 
 
-def make_detector(
-    kind: PerceptionKind, folder: str, world: SimWorld, camera: SimCamera
-) -> Detector:
-    """Mask R-CNN (shipped or given folder) or ground-truth masks, both through PCA."""
+def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
+    """The segmenter a ``maskrcnn`` run needs (None for ``oracle``), loaded once per run."""
     if kind == "oracle":
-        return OracleDetector(world.class_of, camera.model)
+        return None
     from decograsp.perception.checkpoint import load_segmenter
     from decograsp.perception.synthetic import world_classes
 
-    return SegmenterDetector(load_segmenter(folder, classes=world_classes()), camera.model)
+    return load_segmenter(folder, classes=world_classes())
+
+
+def make_detector(segmenter: Segmenter | None, world: SimWorld, camera: SimCamera) -> Detector:
+    """Mask R-CNN detections with ``segmenter``, or ground-truth masks when it is None."""
+    if segmenter is None:
+        return OracleDetector(world.class_of, camera.model)
+    return SegmenterDetector(segmenter, camera.model)
 
 
 def _random_arm(robot: SimUR5, rng: np.random.Generator, perturb: float = 0.0) -> np.ndarray:
@@ -109,6 +115,7 @@ class Runner:
     def __init__(self, protocol: Protocol, settings: RunSettings, video_dir: Path | None = None):
         self.protocol, self.settings, self.video_dir = protocol, settings, video_dir
         self.controller = load_controller(settings.controller, settings.policy_model)
+        self.segmenter = load_perception(settings.perception, settings.perception_model)
         self.timings: list[float] = []
 
     # -------------------------------------------------------------------- one world
@@ -120,7 +127,7 @@ class Runner:
         moving = self.protocol.task == "moving"
         return GraspingSystem(
             camera,
-            make_detector(s.perception, s.perception_model, world, camera),
+            make_detector(self.segmenter, world, camera),
             self.controller,
             robot,
             wait=world.settle if moving else None,

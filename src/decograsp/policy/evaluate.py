@@ -15,6 +15,7 @@ import statistics
 import time
 from typing import Any, Protocol
 
+import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
@@ -39,7 +40,7 @@ def evaluate(
     episodes: int,
     seed: int,
     objects: ObjectSet = "train",
-    env: GraspEnv | None = None,
+    env: GraspEnv | gym.Env[Any, Any] | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run ``episodes`` seeded episodes and report success, steps and path efficiency."""
@@ -48,7 +49,8 @@ def evaluate(
     t0 = time.perf_counter()
     for i in tqdm(range(episodes), desc=f"eval {objects}", disable=not progress):
         obs, info = env.reset(seed=seed * 100_000 + i)
-        n_opt = optimal_steps(obs, TRIGGER_STEPS)
+        # Pixel-observing envs carry the pose state in info (the optimum is computed on it).
+        n_opt = optimal_steps(info.get("state", obs), TRIGGER_STEPS)
         done, steps, ret = False, 0, 0.0
         while not done:
             action, _ = controller.predict(obs, deterministic=True)

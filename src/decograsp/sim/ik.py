@@ -15,6 +15,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from decograsp.robots.units import down_rotation
+
 
 @dataclass(frozen=True)
 class IKResult:
@@ -158,10 +160,8 @@ def down_quat(yaw: float) -> NDArray[np.float64]:
     Tool frame: z along the approach (world -z), y along the jaw faces at angle ``yaw`` in
     the table plane, x = y cross z the closing direction.
     """
-    c, s = math.cos(yaw), math.sin(yaw)
-    rot = np.column_stack([(-s, c, 0.0), (c, s, 0.0), (0.0, 0.0, -1.0)])
     quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, rot.reshape(-1))
+    mujoco.mju_mat2Quat(quat, down_rotation(yaw).reshape(-1))
     return quat
 
 

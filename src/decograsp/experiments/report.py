@@ -1,0 +1,190 @@
+"""The experiment report: our results beside the paper's, built only from saved run JSONs.
+
+``build_report(folder)`` reads every ``NAME.json`` the runner wrote into ``folder`` and
+writes ``folder/REPORT.md`` plus its figures; rerunning it after more trials refreshes
+everything. Nothing in the report is typed in by hand except the paper's own figures,
+which live in the protocols (:mod:`decograsp.experiments.protocols`).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+from decograsp.experiments.protocols import PROTOCOLS
+from decograsp.storage import atomic_write_bytes
+
+REPORT = "REPORT.md"
+
+
+def _pct(value: float | None) -> str:
+    return "-" if value is None else f"{100 * value:.1f} %"
+
+
+def _paper(p: dict[str, Any], key: str) -> str:
+    value = p.get(key)
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {_pct(v)}" for k, v in value.items())
+    if isinstance(value, float):
+        return _pct(value)
+    return str(p.get("note", "-")) if value is None else str(value)
+
+
+def load_runs(folder: Path) -> dict[str, dict[str, Any]]:
+    """Every run JSON in ``folder`` keyed by file stem (e.g. ``clutter``, ``clutter_none``)."""
+    runs = {}
+    for path in sorted(folder.glob("*.json")):
+        data = json.loads(path.read_text())
+        if isinstance(data, dict) and data.get("experiment") in PROTOCOLS:
+            runs[path.stem] = data
+    return runs
+
+
+def _headline(runs: dict[str, dict[str, Any]]) -> list[str]:
+    lines = [
+        "| experiment | variant | trials | success rate | grasp success | remove completion "
+        "| paper |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for stem, r in runs.items():
+        s = r["settings"]
+        variant = f"{s['perception']} + {s['controller']}"
+        if r["experiment"] == "clutter":
+            variant += f", order {s['ordering']}"
+        if r["experiment"] == "moving":
+            variant += ", descend" if s["descend"] else ""
+        paper = r.get("paper", {})
+        ref = paper.get("grasp_success", paper.get("success_rate", paper.get("note", "-")))
+        ref_text = _paper({"x": ref}, "x") if not isinstance(ref, str) else ref
+        lines.append(
+            f"| {r['experiment']} (`{stem}`) | {variant} | {r['n_trials']} | "
+            f"{_pct(r['success_rate'])} | {_pct(r['grasp_success'])} | "
+            f"{_pct(r.get('remove_completion'))} | {ref_text} |"
+        )
+    return lines
+
+
+def _per_condition(runs: dict[str, dict[str, Any]], key: str, label: str) -> list[str]:
+    lines: list[str] = []
+    for stem, r in runs.items():
+        table = r.get(key)
+        if not table:
+            continue
+        lines += [
+            "",
+            f"**{stem}** by {label}:",
+            "",
+            f"| {label} | trials | success rate | grasp success | remove completion |",
+            "|---|---|---|---|---|",
+        ]
+        for cond, v in table.items():
+            lines.append(
+                f"| {cond} | {v['n_trials']} | {_pct(v['success_rate'])} | "
+                f"{_pct(v['grasp_success'])} | {_pct(v.get('remove_completion'))} |"
+            )
+    return lines
+
+
+def _speed_plot(runs: dict[str, dict[str, Any]], out: Path) -> str | None:
+    moving = {k: r for k, r in runs.items() if r.get("per_speed")}
+    if not moving:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    for stem, r in moving.items():
+        speeds = sorted(r["per_speed"], key=float)
+        ax.plot(
+            [100 * float(v) for v in speeds],
+            [r["per_speed"][v]["success_rate"] for v in speeds],
+            "o-",
+            label=stem,
+        )
+    ax.set_xlabel("object speed (cm/s)")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(0, 1.05)
+    ax.legend()
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    atomic_write_bytes(out / "moving_success.png", buf.getvalue())
+    return "moving_success.png"
+
+
+def build_report(folder: str | Path) -> Path:
+    """Write ``folder/REPORT.md`` from the run JSONs in ``folder``."""
+    folder = Path(folder)
+    runs = load_runs(folder)
+    lines = [
+        "# decograsp experiment report",
+        "",
+        "The paper's experiments (section IV-B) in the simulated cell, with the shipped models "
+        "and no retraining. Definitions: `docs/experiments.md`. Built by "
+        "`decograsp experiments report` from the run JSONs beside this file.",
+        "",
+        "## Results beside the paper",
+        "",
+        *_headline(runs),
+        *_per_condition(runs, "per_background", "table"),
+        *_per_condition(runs, "per_speed", "speed m/s"),
+    ]
+    disturbed = [(k, r) for k, r in runs.items() if r.get("recovery_rate") is not None]
+    if disturbed:
+        lines += ["", "## Disturbance", ""]
+        for stem, r in disturbed:
+            lines.append(
+                f"- `{stem}`: {r['n_disturbed']} trials disturbed, recovered and grasped in "
+                f"{_pct(r['recovery_rate'])}"
+            )
+    lines += ["", "## Loop latency (perception + policy, per control step)", ""]
+    lines += ["| run | p50 ms | p90 ms | p99 ms |", "|---|---|---|---|"]
+    for stem, r in runs.items():
+        ms = r.get("loop_ms", {})
+        lines.append(
+            f"| {stem} | {ms.get('p50', '-')} | {ms.get('p90', '-')} | {ms.get('p99', '-')} |"
+        )
+    for picture, caption in (
+        ("pca.png", "Perception on one multi-object scene: masks, PCA centres and main axes"),
+        ("reward_curve.png", "The shipped policy's training curve"),
+    ):
+        if (folder / picture).is_file():
+            lines += ["", f"![{caption}]({picture})"]
+    plot = _speed_plot(runs, folder)
+    if plot:
+        lines += ["", "## Moving objects", "", f"![success against speed]({plot})"]
+    gifs = sorted((folder / "videos").glob("*.gif")) if (folder / "videos").is_dir() else []
+    if gifs:
+        lines += ["", "## One episode per experiment", ""]
+        lines += [f"![{g.stem}](videos/{g.name})" for g in gifs]
+    lines.append("")
+    return atomic_write_bytes(folder / REPORT, "\n".join(lines).encode())
+
+
+def write_figures(folder: Path, perception_model: str, policy_model: str, seed: int = 0) -> None:
+    """The PCA figure of one scene (shipped segmenter) and a copy of the reward curve."""
+    import numpy as np
+
+    from decograsp.cameras.sim import SimCamera
+    from decograsp.perception.checkpoint import load_segmenter
+    from decograsp.perception.overlay import draw_pca
+    from decograsp.sim import layouts
+    from decograsp.sim.scene import SceneConfig
+    from decograsp.sim.world import SimWorld
+    from decograsp.storage import atomic_write_image
+
+    world = SimWorld(SceneConfig(background="brown"))
+    layouts.apply(world, layouts.scattered(world, np.random.default_rng(seed)))
+    with SimCamera(world, segmentation=False) as camera:
+        rgb = camera.read().rgb
+    found = load_segmenter(perception_model).predict(rgb)
+    labels = [f"{p.class_name} {p.score:.2f}" for p in found]
+    atomic_write_image(folder / "pca.png", draw_pca(rgb, [p.mask for p in found], labels))
+    curve = Path(policy_model) / "reward_curve.png"
+    if curve.is_file():
+        atomic_write_bytes(folder / "reward_curve.png", curve.read_bytes())
