@@ -33,12 +33,24 @@ class SafetyViolation(RobotError):
     """A command was rejected by the safety layer before it reached any driver."""
 
 
+class GripperError(RobotError):
+    """The gripper reported an error, did not answer, or stayed busy past its deadline."""
+
+
+class MissingDependency(DecograspError, ImportError):
+    """An optional vendor SDK (the ``real`` extra) is not installed."""
+
+
 class CameraError(DecograspError):
     """A camera could not deliver a valid frame."""
 
 
 class CameraTimeout(CameraError):
     """No frame arrived within the deadline."""
+
+
+class StaleFrame(CameraError):
+    """The camera delivered the same frame again (its frame counter did not advance)."""
 
 
 class CheckpointError(DecograspError):

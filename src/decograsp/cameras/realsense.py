@@ -1,0 +1,125 @@
+"""Intel RealSense colour camera on pyrealsense2 (the ``real`` extra).
+
+Colour stream only (RGB8). Every read has a deadline (``try_wait_for_frames``): no frame
+in time raises :class:`~decograsp.errors.CameraTimeout`; the same frame number twice
+raises :class:`~decograsp.errors.StaleFrame`; an all-zero image (a sensor that has not
+started or a covered lens) raises :class:`~decograsp.errors.CameraError`. The loop moves
+nothing on any of them. Pixels are copied out of the SDK's buffer before it is reused.
+
+The camera's pose on the table comes from ``decograsp calibrate`` (``T_table_camera``);
+the intrinsics from the device. Frames are not undistorted here: the RealSense colour
+stream's distortion is small (Brown-Conrady, near zero on D4xx), which the calibration's
+reprojection error reports.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from decograsp.cameras.base import Camera
+from decograsp.cameras.model import PinholeCamera
+from decograsp.errors import CameraError, CameraTimeout, MissingDependency, StaleFrame
+from decograsp.types import CameraIntrinsics, Frame
+
+
+def _import_rs() -> Any:
+    try:
+        import pyrealsense2 as rs
+    except ImportError:
+        raise MissingDependency(
+            "the RealSense adapter needs pyrealsense2 (and the system's libusb-1.0-0): "
+            "pip install 'decograsp[real]'"
+        ) from None
+    return rs
+
+
+class RealSenseCamera(Camera):
+    """A RealSense colour stream. Nothing is opened until :meth:`connect`.
+
+    Args:
+        T_table_camera: 4x4 camera pose in the table frame, from the calibration file.
+        width: Stream width, pixels.
+        height: Stream height, pixels.
+        fps: Frame rate.
+        timeout_ms: Deadline of one read.
+        serial: Device serial number (None: the first camera found).
+        rs_module: The pyrealsense2 module (tests pass a fake).
+    """
+
+    def __init__(
+        self,
+        T_table_camera: NDArray[np.float64],
+        width: int = 640,
+        height: int = 480,
+        fps: int = 30,
+        timeout_ms: int = 1000,
+        serial: str | None = None,
+        rs_module: Any = None,
+    ) -> None:
+        self.T_table_camera = np.asarray(T_table_camera, dtype=np.float64)
+        if self.T_table_camera.shape != (4, 4) or not np.all(np.isfinite(self.T_table_camera)):
+            raise CameraError("T_table_camera must be a finite 4x4 transform")
+        self.width, self.height, self.fps, self.timeout_ms = width, height, fps, timeout_ms
+        self.serial = serial
+        self._rs = rs_module
+        self._pipeline: Any = None
+        self._model: PinholeCamera | None = None
+        self._last_number: int | None = None
+        self._index = 0
+
+    def connect(self) -> RealSenseCamera:
+        """Start the colour stream and read the intrinsics."""
+        rs = self._rs or _import_rs()
+        self._rs = rs
+        config = rs.config()
+        if self.serial:
+            config.enable_device(self.serial)
+        config.enable_stream(rs.stream.color, self.width, self.height, rs.format.rgb8, self.fps)
+        pipeline = rs.pipeline()
+        try:
+            profile = pipeline.start(config)
+        except RuntimeError as e:
+            raise CameraError(f"cannot start the RealSense colour stream: {e}") from None
+        intr = profile.get_stream(rs.stream.color).as_video_stream_profile().get_intrinsics()
+        self._model = PinholeCamera(
+            CameraIntrinsics(intr.width, intr.height, intr.fx, intr.fy, intr.ppx, intr.ppy),
+            self.T_table_camera,
+        )
+        self._pipeline = pipeline
+        return self
+
+    @property
+    def model(self) -> PinholeCamera:
+        """Device intrinsics and the calibrated pose."""
+        if self._model is None:
+            raise CameraError("camera not connected: call connect() first")
+        return self._model
+
+    def read(self) -> Frame:
+        """One colour frame within ``timeout_ms`` (see the module docstring for faults)."""
+        if self._pipeline is None:
+            raise CameraError("camera not connected: call connect() first")
+        ok, frames = self._pipeline.try_wait_for_frames(self.timeout_ms)
+        color = frames.get_color_frame() if ok else None
+        if not color:
+            raise CameraTimeout(f"no colour frame within {self.timeout_ms} ms")
+        number = int(color.get_frame_number())
+        if number == self._last_number:
+            raise StaleFrame(f"frame {number} delivered twice: the stream has stalled")
+        self._last_number = number
+        rgb = np.array(np.asanyarray(color.get_data()), dtype=np.uint8, copy=True)
+        if rgb.shape != (self.height, self.width, 3):
+            raise CameraError(f"unexpected frame shape {rgb.shape}")
+        if not rgb.any():
+            raise CameraError(f"frame {number} is all zeros (sensor not ready or covered)")
+        self._index += 1
+        return Frame(rgb=rgb, timestamp=float(color.get_timestamp()) / 1000.0, index=self._index)
+
+    def close(self) -> None:
+        """Stop the stream."""
+        if self._pipeline is not None:
+            self._pipeline.stop()
+            self._pipeline = None
