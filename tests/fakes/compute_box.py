@@ -24,7 +24,7 @@ class Response:
     registers: list[int] = field(default_factory=list)
     error: bool = False
 
-    def isError(self) -> bool:  # noqa: N802 - pymodbus's name
+    def isError(self) -> bool:
         return self.error
 
 

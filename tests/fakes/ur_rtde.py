@@ -1,0 +1,154 @@
+"""Fake ``rtde_control`` / ``rtde_receive`` modules with ur_rtde 1.6's documented behaviour.
+
+- Poses are ``[x, y, z, rx, ry, rz]`` in the base frame (metres, axis-angle).
+- ``moveL`` / ``moveJ`` block until the motion ends and return True; on a protective or
+  emergency stop, or after the watchdog expired, they return **False** (no exception).
+- A lost connection makes every call raise ``RuntimeError``.
+- The constructor of ``RTDEControlInterface`` can hang (``hang_seconds``), as when the
+  controller is not in Remote Control.
+- ``setWatchdog(hz)`` arms a watchdog that stops the robot if ``kickWatchdog`` is not
+  called within ``1 / hz`` seconds.
+- ``getForwardKinematics(q)`` returns a pose; the fake's kinematics is a stand-in (the
+  first joint turns a fixed arm about the base).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+
+import numpy as np
+
+from decograsp.robots.units import BaseFromTable
+
+
+@dataclass
+class FakeUR:
+    frame: BaseFromTable
+    start: tuple[float, float, float, float] = (0.0, -0.22, 0.30, 0.0)  # table-frame TCP
+    hang_seconds: float = 0.0
+    stop_after_moves: int | None = None  # protective stop during this move number
+    disconnected: bool = False
+    calls: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.pose = self.frame.tcp_pose(*self.start)
+        self.q = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]
+        self.protective = self.emergency = False
+        self.moves = 0
+        self.watchdog_period: float | None = None
+        self.last_kick = time.monotonic()
+
+    # -- the two modules -----------------------------------------------------------
+    def modules(self) -> tuple[SimpleNamespace, SimpleNamespace]:
+        fake = self
+
+        class RTDEControlInterface:
+            def __init__(self, host: str) -> None:
+                if fake.hang_seconds:
+                    time.sleep(fake.hang_seconds)
+                fake._io("RTDEControlInterface")
+
+            def __getattr__(self, name: str):  # every control call goes to the fake
+                return getattr(fake, "c_" + name)
+
+        class RTDEReceiveInterface:
+            def __init__(self, host: str) -> None:
+                fake._io("RTDEReceiveInterface")
+
+            def __getattr__(self, name: str):
+                return getattr(fake, "r_" + name)
+
+        return (
+            SimpleNamespace(RTDEControlInterface=RTDEControlInterface),
+            SimpleNamespace(RTDEReceiveInterface=RTDEReceiveInterface),
+        )
+
+    def _io(self, name: str) -> None:
+        self.calls.append(name)
+        if self.disconnected:
+            raise RuntimeError("RTDE connection lost")
+
+    def _stopped(self) -> bool:
+        if (
+            self.watchdog_period is not None
+            and time.monotonic() - self.last_kick > self.watchdog_period
+        ):
+            self.protective = True  # the controller's script stops the arm
+        return self.protective or self.emergency
+
+    # -- control ---------------------------------------------------------------------
+    def c_moveL(self, pose: list[float], speed: float, acceleration: float) -> bool:
+        self._io("moveL")
+        if not (0 < speed <= 3.0 and 0 < acceleration <= 150):  # ur_rtde's own range check
+            raise ValueError("speed or acceleration out of range")
+        if self._stopped():
+            return False
+        self.moves += 1
+        if self.stop_after_moves is not None and self.moves >= self.stop_after_moves:
+            self.protective, self.stop_after_moves = True, None  # one stop, mid-motion
+            return False
+        self.pose = list(pose)
+        return True
+
+    def c_moveJ(self, q: list[float], speed: float, acceleration: float) -> bool:
+        self._io("moveJ")
+        if self._stopped():
+            return False
+        self.q = list(q)
+        self.pose = self.c_getForwardKinematics(q)
+        return True
+
+    def c_getForwardKinematics(self, q: list[float]) -> list[float]:
+        self._io("getForwardKinematics")
+        r = 0.45
+        x, y = r * math.cos(q[0]), r * math.sin(q[0])
+        return list(self.frame.tcp_pose(x - 0.42, y, 0.30, 0.0))
+
+    def c_setWatchdog(self, hz: float) -> bool:
+        self._io("setWatchdog")
+        self.watchdog_period, self.last_kick = 1.0 / hz, time.monotonic()
+        return True
+
+    def c_kickWatchdog(self) -> bool:
+        self.last_kick = time.monotonic()
+        return True
+
+    def c_reuploadScript(self) -> bool:
+        self._io("reuploadScript")
+        return True
+
+    def c_stopL(self, acceleration: float) -> None:
+        self._io("stopL")
+
+    def c_stopScript(self) -> None:
+        self.calls.append("stopScript")
+
+    def c_disconnect(self) -> None:
+        self.calls.append("disconnect")
+
+    # -- receive ---------------------------------------------------------------------
+    def r_getActualTCPPose(self) -> list[float]:
+        self._io("getActualTCPPose")
+        return list(self.pose)
+
+    def r_getActualQ(self) -> list[float]:
+        self._io("getActualQ")
+        return list(self.q)
+
+    def r_isProtectiveStopped(self) -> bool:
+        self._stopped()
+        return self.protective
+
+    def r_isEmergencyStopped(self) -> bool:
+        return self.emergency
+
+    def r_disconnect(self) -> None:
+        self.calls.append("r_disconnect")
+
+
+def table_xy(fake: FakeUR) -> np.ndarray:
+    """The fake TCP's table-frame (x, y)."""
+    return np.array(fake.frame.table_pose(fake.pose)[:2])

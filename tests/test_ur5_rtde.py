@@ -1,0 +1,124 @@
+"""The UR5 adapter against faithful fakes of ur_rtde and the Compute Box (no network)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from decograsp.errors import GripperError, RobotError, SafetyViolation
+from decograsp.robots.rg2 import RG2Gripper
+from decograsp.robots.safety import CartesianTarget
+from decograsp.robots.units import BaseFromTable
+from decograsp.robots.ur5_rtde import UR5Robot
+from fakes.compute_box import FakeComputeBox
+from fakes.ur_rtde import FakeUR, table_xy
+
+FRAME = BaseFromTable.planar(0.42, 0.0, 0.0, math.pi / 2)
+HOME = np.array([0.0, -1.57, 1.57, -1.57, -1.57, 0.0])
+
+
+def make(execute: bool = True, box: FakeComputeBox | None = None, deadline: float = 2.0, **ur):
+    fake = FakeUR(FRAME, **ur)
+    gripper = RG2Gripper("box", client_factory=box or FakeComputeBox(object_width=0.05))
+    robot = UR5Robot(
+        "ur", gripper, FRAME, HOME, execute=execute, deadline=deadline, rtde=fake.modules()
+    )
+    return robot, fake
+
+
+def test_moves_go_to_the_base_frame_and_the_state_comes_back_in_the_table_frame() -> None:
+    robot, fake = make()
+    with robot.connect():
+        robot.move_to(CartesianTarget(0.1, 0.05, 0.18, 0.4))
+        np.testing.assert_allclose(table_xy(fake), [0.1, 0.05], atol=1e-9)
+        state = robot.state()
+        assert (state.tcp.x, state.tcp.y, state.z) == pytest.approx((0.1, 0.05, 0.18))
+        assert state.tcp.theta == pytest.approx(0.4)
+        robot.move_by(0.02, 0.0, 0.0)
+        assert robot.state().tcp.x == pytest.approx(0.12)
+        result = robot.grasp()
+        assert result.success and result.finger_width == pytest.approx(0.05, abs=1e-3)
+    assert "stopL" in fake.calls and "disconnect" in fake.calls
+
+
+def test_protective_stop_mid_motion_faults_and_nothing_more_is_sent() -> None:
+    robot, fake = make(stop_after_moves=2)
+    robot.connect()
+    robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0))
+    with pytest.raises(RobotError, match="protective"):
+        robot.move_to(CartesianTarget(0.05, 0.0, 0.18, 0.0))
+    sent = fake.calls.count("moveL")
+    for command in (lambda: robot.move_by(0.01, 0, 0), robot.home, robot.state):
+        with pytest.raises(RobotError, match=r"stop|faulted"):
+            command()
+    assert fake.calls.count("moveL") == sent  # no retry, no further motion
+    with pytest.raises(RobotError, match="still stopped"):
+        robot.recover()
+    fake.protective = False  # the operator cleared it on the pendant
+    robot.recover()
+    robot.move_to(CartesianTarget(0.05, 0.0, 0.18, 0.0))
+    assert "reuploadScript" in fake.calls
+
+
+def test_disconnect_and_a_hanging_constructor_end_in_typed_errors() -> None:
+    robot, fake = make()
+    robot.connect()
+    fake.disconnected = True
+    with pytest.raises(RobotError, match="connection lost"):
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0))
+    with pytest.raises(RobotError, match="faulted"):
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0))
+    hanging, _ = make(deadline=0.2, hang_seconds=1.0)
+    with pytest.raises(RobotError, match=r"did not return within 0\.2 s"):
+        hanging.connect()
+
+
+def test_watchdog_expiry_stops_the_arm_and_the_adapter_reports_it() -> None:
+    robot, fake = make()
+    robot.connect()
+    fake.watchdog_period = 0.05  # as if this process had hung for longer than the period
+    fake.last_kick -= 1.0
+    with pytest.raises(RobotError, match="stop"):
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0))
+
+
+def test_unsafe_commands_are_rejected_before_the_driver() -> None:
+    robot, fake = make()
+    robot.connect()
+    for target in (
+        CartesianTarget(math.nan, 0.0, 0.18, 0.0),
+        CartesianTarget(0.9, 0.0, 0.18, 0.0),
+        CartesianTarget(0.0, 0.0, -0.05, 0.0),
+    ):
+        with pytest.raises(SafetyViolation):
+            robot.move_to(target)
+    with pytest.raises(SafetyViolation, match="speed"):
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0), speed=2.0)
+    with pytest.raises(SafetyViolation, match="non-finite"):
+        robot.move_by(math.inf, 0.0, 0.0)
+    assert fake.calls.count("moveL") == 0
+    with pytest.raises(SafetyViolation, match="speed"):
+        UR5Robot("ur", RG2Gripper("box"), FRAME, HOME, speed=5.0)
+
+
+def test_a_stuck_gripper_fails_the_grasp_and_then_refuses() -> None:
+    robot, _ = make(box=FakeComputeBox(object_width=0.05, stuck_busy=True))
+    robot.gripper.busy_timeout = 0.1
+    robot.connect()
+    result = robot.grasp()
+    assert not result.success
+    with pytest.raises(GripperError, match="busy"):
+        robot.open_gripper()
+
+
+def test_dry_run_plans_every_motion_and_sends_none() -> None:
+    robot, fake = make(execute=False)
+    robot.connect()
+    robot.move_to(CartesianTarget(0.1, 0.1, 0.18, 0.0))
+    robot.move_by(0.02, 0.0, 0.1)
+    assert robot.state().tcp.x == pytest.approx(0.12)  # the plan moved, the arm did not
+    robot.grasp()
+    robot.place_outside()
+    assert fake.calls.count("moveL") == fake.calls.count("moveJ") == 0
+    assert "RTDEControlInterface" not in fake.calls  # never took control of the arm
+    assert sum(m.startswith("moveL") for m in robot.planned_motions) >= 6
