@@ -30,9 +30,10 @@ def _card(
     origin = (
         "Trained from scratch on decograsp's own synthetic renders (no pretrained weights)."
         if not lineage
-        else f"Fine-tuned from `{t.get('init_weights')}`, which came from the stage(s) listed "
-        "under *Earlier stages*; every stage was trained on decograsp's own synthetic renders, "
-        "starting from scratch (no pretrained weights)."
+        else f"Fine-tuned from `{t.get('init_weights')}` as it was shipped before this stage "
+        "(git history holds it), which came from the stage(s) listed under *Earlier stages*; "
+        "every stage was trained on decograsp's own synthetic renders, starting from scratch "
+        "(no pretrained weights)."
     )
     lines = [
         f"# Segmenter `{seg['name']}` (Mask R-CNN, {seg['backbone']})",
