@@ -42,7 +42,7 @@ def test_semantic_choice_grasps_the_named_class(clean_world) -> None:
     wanted = clean_world.class_of(layout.placements[1].name)
     system, camera = make_system(clean_world)
     with camera:
-        attempt = system.grasp(named(wanted))
+        attempt = system.grasp(named(wanted), wanted)
         missing = system.grasp(named("no_such_class"))
     assert attempt.target_class == wanted and attempt.success
     assert [s.class_name for s in clean_world.objects_on_table()].count(wanted) == 0

@@ -122,8 +122,13 @@ class GraspingSystem:
         self.on_step = on_step
         self.step_seconds: list[float] = []  # compute time (perception + policy) per step
 
-    def grasp(self, choose: Chooser = largest_mask_ratio) -> Attempt:
-        """One closed-loop attempt: choose a target, track it, move, grasp, place."""
+    def grasp(self, choose: Chooser = largest_mask_ratio, wanted: str | None = None) -> Attempt:
+        """One closed-loop attempt: choose a target, track it, move, grasp, place.
+
+        ``wanted``: the class a semantic grasp asks for; success then also needs the
+        lifted object to be of that class (where the robot can tell, i.e. in simulation).
+        Otherwise lifting the chosen object is success, whatever label perception gave it.
+        """
         s = self.settings
         first, frame = self._choose(choose)
         if first is None:
@@ -150,7 +155,7 @@ class GraspingSystem:
             self._let_time_pass(compute[-1])
             small = small + 1 if float(np.linalg.norm(action)) < EPSILON else 0
             if small >= TRIGGER_STEPS:
-                return self._grasp_now(first.class_name, step, _median_ms(compute))
+                return self._grasp_now(first.class_name, wanted, step, _median_ms(compute))
             dz = 0.0
             if s.descend:
                 dz = -min(DESCENT_STEP, max(0.0, self.robot.state().z - DESCENT_FLOOR))
@@ -182,10 +187,12 @@ class GraspingSystem:
         if latency > 0:
             self.wait(latency)
 
-    def _grasp_now(self, target_class: str, steps: int, compute_ms: float) -> Attempt:
+    def _grasp_now(
+        self, target_class: str, wanted: str | None, steps: int, compute_ms: float
+    ) -> Attempt:
         result = self.robot.grasp()
         # On hardware only "something was gripped" is known; in simulation, also what.
-        ok = result.success and result.object_class in (None, target_class)
+        ok = result.success and (wanted is None or result.object_class in (None, wanted))
         if result.success:
             self.robot.place_outside()
         else:

@@ -4,8 +4,8 @@
 
 Definitions (also in ``docs/experiments.md``):
 
-- a **grasp succeeds** when the gripper lifts the target (the chosen object, or the named
-  class) clear of the table without closing fully; it is then carried out of the
+- a **grasp succeeds** when the gripper lifts an object clear of the table without closing
+  fully (semantic grasps: an object of the named class); it is then carried out of the
   workspace and released (removed);
 - **remove completion** (clearing tasks): the table is empty at the end of the trial;
 - a clearing trial **stops** after ``MAX_FAILURES`` failed attempts in a row, or after

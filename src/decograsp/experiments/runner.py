@@ -222,7 +222,7 @@ class Runner:
                 if not present:
                     break
                 wanted = present[int(rng.integers(len(present)))]
-                attempts.append(system.grasp(named(wanted, system.robot.state().tcp)))
+                attempts.append(system.grasp(named(wanted, system.robot.state().tcp), wanted))
             return attempts
         return [system.grasp(largest_mask_ratio)]
 
