@@ -1,10 +1,20 @@
 """Latency of one control step of the vision loop, stage by stage.
 
 On fresh scattered scenes of 10-13 objects (the arm at home), one control step is timed
-in its parts, interleaved frame by frame: rendering the frame (simulation only - a real
-camera delivers it), Mask R-CNN inference, pose extraction (mask upsampling, PCA,
-calibration, mask ratio for every instance), tracking, and the policy's forward pass.
-"Loop" is what the issue's target counts: perception + policy, without the render.
+in its parts: rendering the frame (simulation only - a real camera delivers it), Mask
+R-CNN inference, pose extraction (PCA, calibration, mask ratio for every instance),
+tracking, and the policy's forward pass. "Loop" is what the issue's target counts:
+perception + policy, without the render.
+
+Two pose routes run side by side on every frame, interleaved:
+
+- ``working-res`` (what :class:`~decograsp.perception.detect.SegmenterDetector` does): PCA
+  on the masks at the network's working resolution, mapped to image pixels;
+- ``full-res``: masks resized to the 600x600 frame first, then PCA (the route used for
+  the COCO metrics).
+
+Their table-frame centres and angles are compared instance by instance, so the speed-up's
+cost in accuracy is measured too.
 """
 
 from __future__ import annotations
@@ -32,9 +42,20 @@ from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld
+from decograsp.types import wrap_half_turn
 from report import write_section
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _pose_gap(a: list, b: list) -> tuple[list[float], list[float]]:
+    """Centre (mm) and angle (deg) differences of the same instances in two detection lists."""
+    centre, angle = [], []
+    for da, db in zip(a, b, strict=True):
+        centre.append(1000 * float(np.hypot(da.pose.x - db.pose.x, da.pose.y - db.pose.y)))
+        if not da.ambiguous:
+            angle.append(float(np.degrees(abs(wrap_half_turn(da.pose.theta - db.pose.theta)))))
+    return centre, angle
 
 
 def main() -> None:
@@ -51,15 +72,19 @@ def main() -> None:
     stages: dict[str, list[float]] = {
         k: [] for k in ("render", "segment", "poses", "track", "policy", "loop")
     }
+    full_route: dict[str, list[float]] = {"segment": [], "poses": [], "loop": []}
+    centre_gap: list[float] = []
+    angle_gap: list[float] = []
     for i in range(args.frames + 1):
         layouts.apply(world, layouts.scattered(world, np.random.default_rng([91, i])))
         t0 = time.perf_counter()
         frame = camera.read()
         t1 = time.perf_counter()
-        instances = seg.predict(frame.rgb)
+        instances = seg.predict(frame.rgb, full_masks=False)
         t2 = time.perf_counter()
+        scale = instances[0].scale if instances else (1.0, 1.0)
         dets = detections_from_masks(
-            ((d.class_name, d.score, d.mask) for d in instances), camera.model
+            ((d.class_name, d.score, d.mask) for d in instances), camera.model, scale
         )
         t3 = time.perf_counter()
         target = largest_mask_ratio(dets)
@@ -68,16 +93,35 @@ def main() -> None:
         if pose is not None:
             policy.predict(build_observation(pose, robot.state().tcp))
         t5 = time.perf_counter()
+        full = seg.predict(frame.rgb, full_masks=True)
+        t6 = time.perf_counter()
+        full_dets = detections_from_masks(
+            ((d.class_name, d.score, d.mask) for d in full), camera.model
+        )
+        t7 = time.perf_counter()
         if i == 0:
             continue  # warm-up
         for k, v in zip(
             stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t5 - t1), strict=True
         ):
             stages[k].append(1000 * v)
+        rest = (t5 - t3) * 1000  # tracking and policy are the same in both routes
+        full_route["segment"].append(1000 * (t6 - t5))
+        full_route["poses"].append(1000 * (t7 - t6))
+        full_route["loop"].append(1000 * (t7 - t5) + rest)
+        if len(dets) == len(full_dets):  # same network output; only the pose route differs
+            c, a = _pose_gap(dets, full_dets)
+            centre_gap += c
+            angle_gap += a
+
+    def cells(v: list[float]) -> str:
+        return f"{statistics.median(v):.1f} | {np.percentile(v, 90):.1f}"
+
     rows = [
-        f"| {k} | {statistics.median(v):.1f} | {np.percentile(v, 90):.1f} |"
+        f"| {k} | {cells(v)} | {cells(full_route[k]) if k in full_route else '- | -'} |"
         for k, v in stages.items()
     ]
+    ratio = statistics.median(full_route["loop"]) / statistics.median(stages["loop"])
     write_section(
         "loop_latency",
         "\n".join(
@@ -86,12 +130,19 @@ def main() -> None:
                 "",
                 f"{args.frames} scattered scenes (10-13 objects, white table, 600x600 frames), "
                 f"shipped models, torch with {args.threads} threads. `loop` = segment + poses + "
-                "track + "
-                "policy (the render stands in for the camera and is not counted).",
+                "track + policy (the render stands in for the camera and is not counted). "
+                "The two pose routes run on the same frames, interleaved.",
                 "",
-                "| stage | median ms | p90 ms |",
-                "|---|---|---|",
+                "| stage | working-res masks: median ms | p90 ms | full-res masks: median ms "
+                "| p90 ms |",
+                "|---|---|---|---|---|",
                 *rows,
+                "",
+                f"Loop, full-res over working-res: **{ratio:.2f}x**. Pose difference between "
+                f"the routes over {len(centre_gap)} instances: centre median "
+                f"{statistics.median(centre_gap):.2f} mm (p90 {np.percentile(centre_gap, 90):.2f}),"
+                f" angle median {statistics.median(angle_gap):.2f} deg "
+                f"(p90 {np.percentile(angle_gap, 90):.2f}, unambiguous instances).",
             ]
         ),
     )

@@ -118,3 +118,29 @@ def test_mask_ratio_is_one_alone_and_drops_under_occlusion(clean_world: SimWorld
     cam.close()
     assert alone == pytest.approx(1.0, abs=0.01)
     assert covered < 0.8
+
+
+@pytest.mark.parametrize("scale", [(1.875, 1.875), (2.0, 1.5)])
+def test_pca_on_a_low_resolution_mask_gives_the_pose_in_image_pixels(
+    scale: tuple[float, float],
+) -> None:
+    # The loop keeps masks at the segmenter's working resolution (600 px frames, 320 px
+    # masks): sample the shape at the low-resolution pixel centres, as the resize does.
+    sx, sy = scale
+    rows, cols = np.mgrid[0:160, 0:160].astype(float)
+    uu, vv = (cols + 0.5) * sx - 0.5, (rows + 0.5) * sy - 0.5
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        u0, v0 = rng.uniform(100, 140, 2)  # the shape stays inside the 240 px high image
+        theta = rng.uniform(-math.pi, math.pi)
+        b = rng.uniform(8, 15)
+        a = b * rng.uniform(1.6, 4.0)
+        du, dv = uu - u0, -(vv - v0)
+        x = du * math.cos(theta) + dv * math.sin(theta)
+        y = -du * math.sin(theta) + dv * math.cos(theta)
+        mask = (x / a) ** 2 + (y / b) ** 2 <= 1.0
+        pose = pca_pose(mask, scale)
+        assert pose is not None and not pose.ambiguous
+        assert math.hypot(pose.u - u0, pose.v - v0) < 1.0
+        assert math.degrees(abs(wrap_half_turn(pose.theta - theta))) < 1.0
+        assert pose.n_pixels == pytest.approx(math.pi * a * b, rel=0.05)

@@ -228,6 +228,123 @@ def demo(
     run_demo(settings, out)
 
 
+@app.command()
+@_friendly
+def calibrate(
+    out: Annotated[Path, typer.Option(help="Calibration file to write (JSON).")] = Path(
+        "calibration.json"
+    ),
+    image: Annotated[
+        Path | None, typer.Option(help="Calibrate from this photo of the board (undistorted).")
+    ] = None,
+    intrinsics: Annotated[
+        Path | None,
+        typer.Option(help="JSON {width, height, fx, fy, cx, cy} of the camera behind --image."),
+    ] = None,
+    realsense: Annotated[
+        bool, typer.Option("--realsense", help="Capture the board with a RealSense.")
+    ] = False,
+    serial: Annotated[str | None, typer.Option(help="RealSense serial (default: any).")] = None,
+    sim: Annotated[
+        bool,
+        typer.Option("--sim", help="Calibrate the simulated camera from a rendered board."),
+    ] = False,
+    board: Annotated[
+        Path | None,
+        typer.Option(
+            help="Board JSON (MarkerBoard fields). Default: 4x3 DICT_4X4_50 markers of 60 mm "
+            "at 160 mm pitch, centred on the table-frame origin."
+        ),
+    ] = None,
+    print_board: Annotated[
+        Path | None, typer.Option(help="Write the printable board (PNG, 2 px/mm) and stop.")
+    ] = None,
+    max_reprojection_px: Annotated[
+        float, typer.Option(help="Largest RMS reprojection error accepted, px.")
+    ] = 1.0,
+) -> None:
+    """Fit the camera to the table from an ArUco marker board; write the calibration file.
+
+    Print the board (--print-board), lay it flat on the table at the place its JSON
+    states, then calibrate from exactly one source: --realsense, --image with
+    --intrinsics, or --sim. The fit checks the corners' spread, the homography's
+    conditioning and the reprojection error, and refuses a calibration it cannot trust.
+    See docs/real-robot.md.
+    """
+    import json
+
+    from PIL import Image
+
+    from decograsp.perception.board import MarkerBoard
+    from decograsp.perception.calibration import (
+        calibrate_image,
+        mapping_difference_mm,
+        save_calibration,
+    )
+    from decograsp.storage import atomic_write_image
+    from decograsp.types import CameraIntrinsics
+
+    layout = MarkerBoard()
+    if board is not None:
+        try:
+            layout = MarkerBoard.from_json(json.loads(board.read_text()))
+        except (OSError, ValueError, TypeError) as e:
+            raise typer.BadParameter(f"--board {board}: {e}") from None
+    if print_board is not None:
+        atomic_write_image(print_board, Image.fromarray(layout.image()))
+        w, h = layout.sheet_size()
+        typer.echo(f"wrote {print_board}: {w * 1000:.0f} x {h * 1000:.0f} mm at 100 % scale")
+        return
+    if sum((image is not None, realsense, sim)) != 1:
+        raise typer.BadParameter("give exactly one of --image, --realsense, --sim")
+    truth = None
+    if sim:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        from decograsp.cameras.sim import SimCamera
+        from decograsp.sim.scene import SceneConfig
+        from decograsp.sim.world import SimWorld
+
+        world = SimWorld(SceneConfig(board=layout, roster=("corn",)))
+        with SimCamera(world, segmentation=False) as camera:
+            rgb, truth = camera.read().rgb, camera.model
+        k = truth.intrinsics
+    elif realsense:
+        import numpy as np
+
+        from decograsp.cameras.realsense import RealSenseCamera
+
+        with RealSenseCamera(np.eye(4), serial=serial).connect() as camera:
+            rgb, k = camera.read().rgb, camera.model.intrinsics
+    else:
+        from decograsp.storage import read_rgb
+
+        if intrinsics is None:
+            raise typer.BadParameter("--image needs --intrinsics (the camera's JSON)")
+        try:
+            k = CameraIntrinsics(**json.loads(intrinsics.read_text()))
+        except (OSError, ValueError, TypeError) as e:
+            raise typer.BadParameter(f"--intrinsics {intrinsics}: {e}") from None
+        rgb = read_rgb(image)  # type: ignore[arg-type]
+    camera_fit, report, seen = calibrate_image(rgb, layout, k, max_reprojection_px)
+    save_calibration(out, camera_fit, report, layout.as_json())
+    typer.echo(
+        f"{len(seen.ids)} of {len(layout.ids)} markers ({report.n_points} corners); "
+        f"reprojection {report.rms_px:.3f} px RMS (max {report.max_px:.3f}); "
+        f"homography {report.homography_rms_px:.3f} px RMS, condition "
+        f"{report.homography_condition:.3g}; back-projection {report.table_rms_mm:.3f} mm RMS; "
+        f"camera {report.camera_height_m:.3f} m above the table"
+    )
+    if seen.foreign_ids:
+        typer.echo(f"ignored markers not on this board: {list(seen.foreign_ids)}")
+    if truth is not None:
+        errs = [mapping_difference_mm(camera_fit, truth, k.width, k.height, z) for z in (0, 0.05)]
+        typer.echo(
+            f"against the simulator's exact camera: {errs[0]:.3f} mm at the table, "
+            f"{errs[1]:.3f} mm at 5 cm height (largest over the image)"
+        )
+    typer.echo(f"wrote {out}")
+
+
 data_app = typer.Typer(
     help="Perception datasets: synthetic renders and LabelMe imports.", no_args_is_help=True
 )
@@ -373,20 +490,11 @@ def perception_show(
     score: Annotated[float, typer.Option(help="Minimum detection score.")] = 0.5,
 ) -> None:
     """Segment an image and draw masks, labels, PCA centres (green) and main axes (red)."""
-    import numpy as np
-    from PIL import Image, UnidentifiedImageError
-
-    from decograsp.errors import ConfigError
     from decograsp.perception.checkpoint import load_segmenter
     from decograsp.perception.overlay import draw_pca
-    from decograsp.storage import atomic_write_image
+    from decograsp.storage import atomic_write_image, read_rgb
 
-    try:
-        with Image.open(image) as im:
-            im.load()
-            rgb = np.array(im.convert("RGB"))
-    except (OSError, UnidentifiedImageError) as e:
-        raise ConfigError(f"cannot read image {image}: {e}") from None
+    rgb = read_rgb(image)
     segmenter = load_segmenter(model)
     segmenter.score_threshold = score
     found = segmenter.predict(rgb)

@@ -59,3 +59,11 @@ class CheckpointError(DecograspError):
 
 class PerceptionError(DecograspError):
     """Perception could not produce a result for a frame."""
+
+
+class CalibrationError(PerceptionError):
+    """A table calibration that cannot be trusted, or a calibration file that is unusable.
+
+    Untrusted: too few or collinear points, a singular or ill-conditioned fit, a large
+    reprojection error. Unusable: missing, malformed, or made for another camera.
+    """

@@ -173,14 +173,17 @@ class Instance:
     Attributes:
         class_name: Predicted class.
         score: Detection confidence in [0, 1] (1 for ground truth).
-        mask: Boolean (H, W) mask at the resolution of the input image.
-        box: ``(x0, y0, x1, y1)`` in pixels.
+        mask: Boolean mask, at the input image's resolution unless ``scale`` says otherwise.
+        box: ``(x0, y0, x1, y1)`` in input-image pixels.
+        scale: Input-image pixels per mask pixel along (u, v); ``(1, 1)`` for a mask at
+            the input resolution (see :func:`~decograsp.perception.pose.pca_pose`).
     """
 
     class_name: str
     score: float
     mask: NDArray[np.bool_]
     box: tuple[float, float, float, float]
+    scale: tuple[float, float] = (1.0, 1.0)
 
 
 @dataclass(frozen=True)

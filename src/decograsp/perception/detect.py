@@ -31,15 +31,19 @@ class Detector(Protocol):
 
 
 def detections_from_masks(
-    masks: Iterable[tuple[str, float, NDArray[np.bool_]]], mapping: PixelToTable
+    masks: Iterable[tuple[str, float, NDArray[np.bool_]]],
+    mapping: PixelToTable,
+    scale: tuple[float, float] = (1.0, 1.0),
 ) -> list[Detection]:
     """PCA pose, calibration and mask ratio of ``(class, score, mask)`` triples.
 
-    Masks too small for a pose are dropped (never a NaN pose).
+    ``scale`` is the image pixels per mask pixel of every mask (see
+    :func:`~decograsp.perception.pose.pca_pose`). Masks too small for a pose are dropped
+    (never a NaN pose).
     """
     out = []
     for class_name, score, mask in masks:
-        pixel = pca_pose(mask)
+        pixel = pca_pose(mask, scale)
         if pixel is None:
             continue
         out.append(
@@ -69,10 +73,18 @@ class SegmenterDetector:
         self.mapping = mapping
 
     def detect(self, frame: Frame) -> list[Detection]:
-        """Segment the frame and turn each instance into a table-frame detection."""
-        instances = self.segmenter.predict(frame.rgb)
+        """Segment the frame and turn each instance into a table-frame detection.
+
+        Poses come from masks at the network's working resolution (no resize to the
+        frame): ``benchmarks/loop_latency.py`` measures what that costs in accuracy.
+        """
+        instances = self.segmenter.predict(frame.rgb, full_masks=False)
+        if not instances:
+            return []
         return detections_from_masks(
-            ((i.class_name, i.score, i.mask) for i in instances), self.mapping
+            ((i.class_name, i.score, i.mask) for i in instances),
+            self.mapping,
+            scale=instances[0].scale,
         )
 
 

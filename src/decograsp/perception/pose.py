@@ -48,7 +48,7 @@ class PixelPose:
         v: Centre row, pixels.
         theta: Main-axis angle (see the module docstring), radians in [-pi/2, pi/2).
         eigenvalues: ``(lambda1, lambda2)`` of the pixel covariance, lambda1 >= lambda2, px^2.
-        n_pixels: Mask area m, pixels.
+        n_pixels: Mask area m, image pixels.
         ambiguous: Orientation ambiguous (round or square); theta is the fallback.
         thin: Mask about one pixel wide.
         on_border: Mask touches the image border.
@@ -107,15 +107,28 @@ def _convex_hull(pts: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.array(lower[:-1] + upper[:-1])
 
 
-def pca_pose(mask: NDArray[np.bool_]) -> PixelPose | None:
-    """PCA pose of a boolean (H, W) mask, or ``None`` if it has too few pixels."""
+def pca_pose(mask: NDArray[np.bool_], scale: tuple[float, float] = (1.0, 1.0)) -> PixelPose | None:
+    """PCA pose of a boolean (H, W) mask, or ``None`` if it has too few pixels.
+
+    Args:
+        mask: The instance mask.
+        scale: Image pixels per mask pixel along (u, v), for a mask kept at a lower
+            resolution than the image (the segmenter's working resolution). Pixel centres
+            are mapped as the bilinear resize does (``(i + 0.5) * s - 0.5``) before the
+            statistics, so the pose, eigenvalues and area are in image pixels and exact
+            for anisotropic scales too.
+    """
     mask = np.asarray(mask, dtype=bool)
-    vs, us = np.nonzero(mask)
-    n = len(us)
-    if n < MIN_PIXELS:
+    rows, cols = np.nonzero(mask)
+    sx, sy = scale
+    area = len(cols) * sx * sy
+    if area < MIN_PIXELS:
         return None
+    n = len(cols)
+    us = (cols + 0.5) * sx - 0.5 if sx != 1.0 else cols.astype(np.float64)
+    vs = (rows + 0.5) * sy - 0.5 if sy != 1.0 else rows.astype(np.float64)
     # y-up coordinates, so that angles read counter-clockwise on screen.
-    pts = np.stack([us, -vs], axis=1).astype(np.float64)
+    pts = np.stack([us, -vs], axis=1)
     c = pts.mean(axis=0)
     res = pts - c
     cov = res.T @ res / n
@@ -125,15 +138,17 @@ def pca_pose(mask: NDArray[np.bool_]) -> PixelPose | None:
     theta = wrap_half_turn(math.atan2(a1[1], a1[0]))
     ambiguous = l1 <= 0 or l2 / l1 > AMBIGUOUS_RATIO
     if ambiguous and l1 > 0:
-        theta = _min_area_rect_angle(us.astype(np.float64), vs.astype(np.float64))
+        theta = _min_area_rect_angle(us, vs)
     h, w = mask.shape
-    on_border = bool(us.min() == 0 or vs.min() == 0 or us.max() == w - 1 or vs.max() == h - 1)
+    on_border = bool(
+        cols.min() == 0 or rows.min() == 0 or cols.max() == w - 1 or rows.max() == h - 1
+    )
     return PixelPose(
         u=float(c[0]),
         v=float(-c[1]),
         theta=theta,
         eigenvalues=(l1, l2),
-        n_pixels=n,
+        n_pixels=round(area),
         ambiguous=bool(ambiguous),
         thin=l2 < THIN_EIGENVALUE,
         on_border=on_border,
@@ -144,7 +159,8 @@ def mask_ratio(mask: NDArray[np.bool_], class_name: str) -> float:
     """The paper's clutter-ordering ratio r = m / M: visible over full top-view mask area.
 
     Near 1 for an unoccluded object, small for a buried one; can exceed 1 slightly for
-    objects near the image edge (perspective) or mis-sized masks.
+    objects near the image edge (perspective) or mis-sized masks. M is scaled to the
+    mask's own size, so a mask at the segmenter's working resolution gives the same r.
     """
     from decograsp.sim.mask_area import full_mask_area
 

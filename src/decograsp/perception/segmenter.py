@@ -245,8 +245,17 @@ class Segmenter:
         self.model.eval()
 
     @torch.inference_mode()
-    def predict(self, rgb: NDArray[np.uint8]) -> list[Instance]:
-        """Instances in an RGB image (H, W, 3) uint8, masks at the input resolution."""
+    def predict(self, rgb: NDArray[np.uint8], full_masks: bool = True) -> list[Instance]:
+        """Instances in an RGB image (H, W, 3) uint8.
+
+        Args:
+            rgb: The image.
+            full_masks: Resize the masks to the input resolution (for metrics and
+                figures). ``False`` keeps them at the working resolution with their
+                :attr:`~decograsp.types.Instance.scale`: the control loop's poses need no
+                more, and the resize plus PCA on full-size masks cost more than half as
+                much again as the network (``benchmarks/loop_latency.py``).
+        """
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ConfigError(f"expected an (H, W, 3) uint8 image, got {rgb.shape} {rgb.dtype}")
         h, w = rgb.shape[:2]
@@ -262,11 +271,12 @@ class Segmenter:
         out = self.model([small])[0]
         keep = out["scores"] >= self.score_threshold
         masks = out["masks"][keep]
-        if len(masks):
+        sx, sy = w / size, h / size
+        scale = (1.0, 1.0) if full_masks else (sx, sy)
+        if len(masks) and full_masks:
             masks = nn.functional.interpolate(
                 masks, size=(h, w), mode="bilinear", align_corners=False
             )
-        sx, sy = w / size, h / size
         instances = []
         for box, label, score, mask in zip(
             out["boxes"][keep], out["labels"][keep], out["scores"][keep], masks, strict=True
@@ -278,6 +288,7 @@ class Segmenter:
                     score=float(score),
                     mask=(mask[0] > self.mask_threshold).numpy(),
                     box=(x0 * sx, y0 * sy, x1 * sx, y1 * sy),
+                    scale=scale,
                 )
             )
         self.last_infer_ms = 1000 * (time.perf_counter() - t0)

@@ -33,7 +33,7 @@ from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, SimWorld
 from decograsp.storage import atomic_write_image, atomic_write_json
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2  # 2: light tables in the randomisation (sim/randomize.py)
 SETTINGS = "generator.json"
 PARTS = "parts"
 MIN_VISIBLE_RATIO = 0.05  # instances hidden more than this are not labelled

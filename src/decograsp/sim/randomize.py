@@ -29,6 +29,13 @@ class RandomizationConfig:
     Attributes:
         min_colour_distance: Table colours are redrawn while their RGB distance to any
             of the paper's test tables is below this.
+        light_table_probability: Chance that the table is drawn from light, weakly tinted
+            greys (``light_grey`` plus ``light_tint``) instead of uniformly over RGB. A
+            uniform draw almost never gives a light table, so white objects were seldom
+            seen on a background of similar brightness (generator v1: milk-carton AP50
+            0.08 on the white test table). The test white itself stays excluded.
+        light_grey: Range of the grey level of a light table.
+        light_tint: Per-channel tint added to a light table's grey.
         texture_probability: Chance that the table gets a tinted texture.
         light_diffuse: Range of each light's diffuse intensity.
         ambient: Range of the headlight's ambient intensity.
@@ -44,6 +51,9 @@ class RandomizationConfig:
     """
 
     min_colour_distance: float = 0.22
+    light_table_probability: float = 0.3
+    light_grey: tuple[float, float] = (0.6, 1.0)
+    light_tint: float = 0.08
     texture_probability: float = 0.5
     light_diffuse: tuple[float, float] = (0.25, 0.85)
     ambient: tuple[float, float] = (0.1, 0.4)
@@ -102,6 +112,13 @@ class DomainRandomizer:
             getattr(m, f)[:] = v
         m.vis.headlight.ambient[:] = self._ambient
 
+    def _table_colour(self, rng: np.random.Generator) -> NDArray[np.float64]:
+        c = self.config
+        if rng.random() < c.light_table_probability:
+            grey = rng.uniform(*c.light_grey)
+            return np.clip(grey + rng.uniform(-c.light_tint, c.light_tint, 3), 0.0, 1.0)
+        return rng.uniform(0.05, 0.95, 3)
+
     def apply(self, rng: np.random.Generator) -> dict[str, object]:
         """Randomise table, lights, camera and all object instances; return what was drawn.
 
@@ -113,9 +130,9 @@ class DomainRandomizer:
         m = self.world.model
         record: dict[str, object] = {}
 
-        rgb = rng.uniform(0.05, 0.95, 3)
+        rgb = self._table_colour(rng)
         while is_test_colour(rgb, c.min_colour_distance):
-            rgb = rng.uniform(0.05, 0.95, 3)
+            rgb = self._table_colour(rng)
         m.geom_rgba[self.table, :3] = rgb
         texture = None
         if rng.random() < c.texture_probability:

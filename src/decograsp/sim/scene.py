@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -23,6 +24,9 @@ from decograsp.errors import ConfigError
 from decograsp.sim.catalog import CATALOG, ObjectClass, Part, get_class
 from decograsp.sim.gripper import add_rg2
 from decograsp.sim.ur5 import add_ur5
+
+if TYPE_CHECKING:
+    from decograsp.perception.board import MarkerBoard
 
 TABLE_COLOURS: dict[str, tuple[float, float, float]] = {
     "white": (0.92, 0.92, 0.90),
@@ -88,6 +92,8 @@ class SceneConfig:
             once). Instances are named after their class, with ``_1``, ``_2``... for repeats.
         timestep: Physics time step, seconds.
         shadows: Render shadows (slower on a software renderer).
+        board: A printed calibration marker board lying on the table (visual only), as
+            ``decograsp calibrate --sim`` sees it; ``None`` for every other use.
 
     """
 
@@ -97,6 +103,7 @@ class SceneConfig:
     roster: tuple[str, ...] = field(default_factory=lambda: tuple(CATALOG))
     timestep: float = 0.002
     shadows: bool = False
+    board: MarkerBoard | None = None
 
     def __post_init__(self) -> None:
         parse_colour(self.background)
@@ -197,6 +204,28 @@ def add_table_materials(spec: mujoco.MjSpec) -> None:
         mat.texuniform = True
 
 
+BOARD_TEXTURE_PX_PER_M = 2000.0  # 2 px per mm: well above the camera's ~1 mm per pixel
+
+
+def add_board_sheet(spec: mujoco.MjSpec, board: MarkerBoard) -> None:
+    """The printed marker board lying on the table: a textured, contact-free plane."""
+    sheet = board.image(BOARD_TEXTURE_PX_PER_M)
+    rgb = np.repeat(sheet[:, :, None], 3, axis=2)
+    tex = spec.add_texture(name="tex_marker_board", type=mujoco.mjtTexture.mjTEXTURE_2D)
+    tex.width, tex.height, tex.nchannel = rgb.shape[1], rgb.shape[0], 3
+    tex.data = rgb.tobytes()
+    mat = spec.add_material(name="marker_board")
+    mat.textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = "tex_marker_board"
+    mat.texrepeat = [1.0, 1.0]
+    mat.texuniform = False
+    w, h = board.sheet_size()
+    geom = spec.worldbody.add_geom(name="marker_board", type=mujoco.mjtGeom.mjGEOM_PLANE)
+    geom.size = [w / 2, h / 2, 0.001]
+    geom.pos = [board.centre[0], board.centre[1], 0.0002]  # paper thickness above the top
+    geom.material = "marker_board"
+    geom.contype = geom.conaffinity = 0
+
+
 def park_position(slot: int) -> list[float]:
     """Position of a parked object: a row below the table top, far from the camera."""
     return [PARK_ORIGIN[0] + 0.4 * slot, PARK_ORIGIN[1], -TABLE_HEIGHT / 2]
@@ -251,6 +280,9 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     cam = world.add_camera(name=CAMERA_NAME, pos=[0.0, 0.0, CAMERA_HEIGHT])
     cam.fovy = CAMERA_FOVY_DEG
     # Identity orientation: MuJoCo cameras look along their -z, with +y up in the image.
+
+    if config.board is not None:
+        add_board_sheet(spec, config.board)
 
     flange = add_ur5(spec, ROBOT_BASE_POS, ROBOT_BASE_YAW)
     add_rg2(spec, flange)
