@@ -639,9 +639,10 @@ def policy_ship(
 
 
 def _register_experiments() -> None:
-    from decograsp.experiments.commands import experiment, report, run_all
+    from decograsp.experiments.commands import experiment, report, run_all, run_real
 
     app.command("experiment")(_friendly(experiment))
+    app.command("run-real")(_friendly(run_real))
     experiments_app = typer.Typer(
         help="All experiments at once, and the report beside the paper.", no_args_is_help=True
     )

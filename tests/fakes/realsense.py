@@ -5,11 +5,13 @@ falsy when the set has no colour frame; frames carry a frame number, a timestamp
 a buffer that the SDK reuses (so the fake overwrites it after each read, to catch an
 adapter that does not copy). ``pipeline.start`` fails with RuntimeError when no device is
 connected. The script of frames to deliver is a list of ``"ok" | "timeout" | "stale" |
-"zeros"``.
+"zeros"``. ``source`` (optional) supplies the pixels of "ok" frames (a scene rendered by
+the simulator), and ``intrinsics`` the device's calibration for the stream.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 
@@ -57,6 +59,8 @@ class FakeRealSense:
     connected: bool = True
     width: int = 640
     height: int = 480
+    source: Callable[[], np.ndarray] | None = None
+    intrinsics: tuple[float, float, float, float] = (615.0, 615.0, 320.0, 240.0)
 
     def __post_init__(self) -> None:
         self.stream = SimpleNamespace(color="color")
@@ -77,7 +81,7 @@ class FakeRealSense:
         if not self.connected:
             raise RuntimeError("No device connected")
         self.started = True
-        intr = _Intrinsics(self.width, self.height)
+        intr = _Intrinsics(self.width, self.height, *self.intrinsics)
         stream = SimpleNamespace(
             as_video_stream_profile=lambda: SimpleNamespace(get_intrinsics=lambda: intr)
         )
@@ -92,6 +96,11 @@ class FakeRealSense:
             return False, _Frames(None)
         if event != "stale":
             self.number += 1
-        self.buffer[:] = 0 if event == "zeros" else (self.number * 37) % 200 + 20
+        if event == "zeros":
+            self.buffer[:] = 0
+        elif self.source is not None:
+            self.buffer[:] = self.source()
+        else:
+            self.buffer[:] = (self.number * 37) % 200 + 20
         frame = _ColorFrame(self.buffer, self.number, 1000.0 * self.number / 30)
         return True, _Frames(frame)

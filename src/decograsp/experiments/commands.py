@@ -151,3 +151,86 @@ def report(folder: Annotated[Path, typer.Argument(help="Folder holding the run J
     if not folder.is_dir():
         raise typer.BadParameter(f"{folder} is not a folder")
     typer.echo(f"wrote {build_report(folder)}")
+
+
+def run_real(
+    task: Annotated[
+        str,
+        typer.Argument(help="Protocol: transfer, disturbance, multi-object, clutter, ..."),
+    ],
+    robot_ip: Annotated[str, typer.Option(help="UR controller address.")],
+    gripper_ip: Annotated[str, typer.Option(help="OnRobot Compute Box address.")],
+    calibration: Annotated[Path, typer.Option(help="File from `decograsp calibrate`.")],
+    cell: Annotated[
+        Path, typer.Option(help="Cell file: table frame in the base, home joints (JSON).")
+    ],
+    json_out: Annotated[
+        Path, typer.Option("--json", help="Results file (resumed if it exists).")
+    ] = Path("real_run.json"),
+    trials: Annotated[
+        int | None, typer.Option(help="Trials per condition (default: the protocol's).")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the semantic targets and orders.")] = 0,
+    execute: Annotated[
+        bool,
+        typer.Option(
+            "--execute/--dry-run",
+            help="Move the robot. Default --dry-run: plan and log every motion, send none.",
+        ),
+    ] = False,
+    yes: Annotated[
+        bool, typer.Option("--yes", help="Do not wait for Enter before each trial.")
+    ] = False,
+    perception_model: Annotated[Path, typer.Option(help="Segmenter folder.")] = Path(
+        "models/perception"
+    ),
+    policy_model: Annotated[Path, typer.Option(help="Policy folder.")] = Path("models/policy"),
+) -> None:
+    """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
+
+    A dry run until --execute is given: the whole loop runs on live camera frames and
+    every planned motion is printed and logged (to the --json file's .log), but nothing
+    moves. Before each trial set the scene the prompt describes and press Enter. A robot
+    fault stops the run; rerun the same command after recovering the arm to resume.
+    Read docs/real-robot.md first.
+    """
+    import logging
+
+    import torch
+
+    from decograsp.experiments import protocols
+    from decograsp.experiments.real import CellConfig, RealRunSettings
+    from decograsp.experiments.real import run_real as run
+
+    torch.set_num_threads(2)
+    protocol = protocols.get(task)
+    settings = RealRunSettings(
+        trials=protocol.trials if trials is None else trials,
+        seed=seed,
+        robot_ip=robot_ip,
+        gripper_ip=gripper_ip,
+        calibration=str(calibration),
+        execute=execute,
+        perception_model=str(perception_model),
+        policy_model=str(policy_model),
+    )
+    if settings.trials < 1:
+        raise typer.BadParameter("--trials must be at least 1")
+    json_out.parent.mkdir(parents=True, exist_ok=True)
+    logging.basicConfig(
+        level=logging.INFO,
+        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+        handlers=[logging.StreamHandler(), logging.FileHandler(json_out.with_suffix(".log"))],
+    )
+    mode = "EXECUTING: the robot will move" if execute else "dry run: nothing will move"
+    typer.secho(f"{task} on {robot_ip} ({mode})", fg="red" if execute else "green")
+
+    def prompt(message: str) -> None:
+        typer.echo(message)
+        if not yes:
+            typer.prompt("set the scene, then press Enter", default="", show_default=False)
+
+    report = run(protocol, settings, CellConfig.load(cell), json_out, prompt)
+    typer.echo(
+        json.dumps({k: v for k, v in report.items() if k not in ("trials", "settings")}, indent=2)
+    )

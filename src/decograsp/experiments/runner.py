@@ -109,6 +109,52 @@ def _random_arm(robot: SimUR5, rng: np.random.Generator, perturb: float = 0.0) -
     return HOME_Q.copy()
 
 
+def run_task(
+    protocol: Protocol,
+    system: GraspingSystem,
+    rng: np.random.Generator,
+    present: Callable[[], list[str]],
+    n_objects: int,
+    ordering: Literal["mask_ratio", "none"] = "mask_ratio",
+) -> list[Attempt]:
+    """The attempts of one trial of ``protocol``'s task (simulated or real cell).
+
+    Args:
+        protocol: What to do: clear the table, grasp named classes, or one object.
+        system: The loop.
+        rng: The trial's generator (semantic targets, unordered clearing).
+        present: The classes on the table now (simulation: ground truth; a real cell:
+            what perception sees), for drawing semantic targets.
+        n_objects: Objects on the table at the start (caps a clearing run's attempts).
+        ordering: Clearing order: largest mask ratio first, or at random (ordering off).
+    """
+    if protocol.task == "clear":
+        if ordering == "mask_ratio":
+            choose = largest_mask_ratio
+        else:  # ordering off: any detection, drawn at random
+            choose = lambda d: d[int(rng.integers(len(d)))] if d else None  # noqa: E731
+        return system.clear(choose, MAX_FAILURES, 2 * n_objects)
+    if protocol.task == "semantic":
+        attempts = []
+        for _ in range(protocol.targets_per_trial):
+            classes = present()
+            if not classes:
+                break
+            wanted = classes[int(rng.integers(len(classes)))]
+            attempts.append(system.grasp(named(wanted, system.robot.state().tcp), wanted))
+        return attempts
+    return [system.grasp(largest_mask_ratio)]
+
+
+def trial_goal(protocol: Protocol, attempts: list[Attempt], objects_left: int) -> bool:
+    """Whether a trial reached its goal (the definitions of docs/experiments.md)."""
+    if protocol.task == "clear":
+        return objects_left == 0
+    if protocol.task == "semantic":
+        return len(attempts) == protocol.targets_per_trial and all(a.success for a in attempts)
+    return bool(attempts) and attempts[-1].success
+
+
 class Runner:
     """Runs the trials of one protocol under one set of run settings."""
 
@@ -163,7 +209,14 @@ class Runner:
         system = self._system(world, robot, camera, on_step)
         n_objects = len(world.objects_on_table())
         try:
-            attempts = self._task(system, world, rng, n_objects)
+            attempts = run_task(
+                p,
+                system,
+                rng,
+                lambda: sorted({o.class_name for o in world.objects_on_table()}),
+                n_objects,
+                s.ordering,
+            )
         finally:
             world.observe(None)
             camera.close()
@@ -174,12 +227,6 @@ class Runner:
             atomic_write_gif(self.video_dir / f"{p.name}_{background}.gif", frames, 0.1)
         left = len(world.objects_on_table())
         grasps = [a for a in attempts if a.outcome in ("grasped", "missed")]
-        if p.task == "clear":
-            goal = left == 0
-        elif p.task == "semantic":
-            goal = all(a.success for a in attempts) and len(attempts) == p.targets_per_trial
-        else:
-            goal = bool(attempts) and attempts[-1].success
         return {
             "trial": trial,
             "background": background,
@@ -188,7 +235,7 @@ class Runner:
             "objects": n_objects,
             "objects_left": left,
             "disturbed": step["disturbed"],
-            "success": goal,
+            "success": trial_goal(p, attempts, left),
             "grasp_attempts": len(grasps),
             "grasps_succeeded": sum(a.success for a in grasps),
             "attempts": [a.as_dict() for a in attempts],
@@ -205,32 +252,11 @@ class Runner:
         n = int(rng.integers(p.n_objects[0], p.n_objects[1] + 1))
         return layouts.make_layout(p.layout, world, rng, n_objects=n)
 
-    def _task(
-        self, system: GraspingSystem, world: SimWorld, rng: np.random.Generator, n_objects: int
-    ) -> list[Attempt]:
-        p = self.protocol
-        if p.task == "clear":
-            if self.settings.ordering == "mask_ratio":
-                choose = largest_mask_ratio
-            else:  # ordering off: any detection, drawn at random
-                choose = lambda d: d[int(rng.integers(len(d)))] if d else None  # noqa: E731
-            return system.clear(choose, MAX_FAILURES, 2 * n_objects)
-        if p.task == "semantic":
-            attempts = []
-            for _ in range(p.targets_per_trial):
-                present = sorted({s.class_name for s in world.objects_on_table()})
-                if not present:
-                    break
-                wanted = present[int(rng.integers(len(present)))]
-                attempts.append(system.grasp(named(wanted, system.robot.state().tcp), wanted))
-            return attempts
-        return [system.grasp(largest_mask_ratio)]
-
     # ----------------------------------------------------------------------- the run
     def run(self, out: Path | None = None, progress: bool = True) -> dict[str, Any]:
         """All trials on every background; resumes from ``out`` if it holds this run."""
         p, s = self.protocol, self.settings
-        report = _resume(out, p, s)
+        report = resume_report(out, p, s)
         done = {(r["background"], r["trial"]) for r in report["trials"]}
         n = s.trials * max(1, len(p.speeds))
         todo = [(bg, t) for bg in p.backgrounds for t in range(n) if (bg, t) not in done]
@@ -239,14 +265,24 @@ class Runner:
             world = worlds.setdefault(bg, SimWorld(SceneConfig(background=bg)))
             report["trials"].append(self.run_trial(world, trial, bg))
             report.update(summarise(report["trials"], p))
-            report["loop_ms"] = _percentiles(self.timings)
+            report["loop_ms"] = percentiles(self.timings)
             if out is not None:
                 atomic_write_json(out, report)
         return report
 
 
-def _resume(out: Path | None, p: Protocol, s: RunSettings) -> dict[str, Any]:
-    header = {"experiment": p.name, "title": p.title, "settings": asdict(s), "paper": p.paper}
+def resume_report(out: Path | None, p: Protocol, settings: Any) -> dict[str, Any]:
+    """The run JSON to continue: ``out``'s if it holds this very run, else a fresh one.
+
+    Raises:
+        ConfigError: ``out`` holds another experiment or other settings.
+    """
+    header = {
+        "experiment": p.name,
+        "title": p.title,
+        "settings": json.loads(json.dumps(asdict(settings))),  # tuples as JSON reads them
+        "paper": p.paper,
+    }
     if out is not None and out.is_file():
         old = json.loads(out.read_text())
         if old.get("experiment") != p.name or old.get("settings") != header["settings"]:
@@ -258,7 +294,8 @@ def _resume(out: Path | None, p: Protocol, s: RunSettings) -> dict[str, Any]:
     return {**header, "trials": []}
 
 
-def _percentiles(seconds: list[float]) -> dict[str, float]:
+def percentiles(seconds: list[float]) -> dict[str, float]:
+    """p50 / p90 / p99 of per-step compute times, in milliseconds."""
     if not seconds:
         return {}
     ms = 1000 * np.asarray(seconds)

@@ -1,0 +1,263 @@
+"""Run an experiment protocol on a real UR5 + RG2 + RealSense cell (``decograsp run-real``).
+
+The loop is :class:`~decograsp.system.GraspingSystem`, unchanged; only its parts differ
+from the simulated runner's: a :class:`~decograsp.cameras.realsense.RealSenseCamera`
+placed by the table calibration, Mask R-CNN detections, and a
+:class:`~decograsp.robots.ur5_rtde.UR5Robot` with its RG2, which is a **dry run** unless
+``execute`` is set (every motion is planned and logged, none is sent).
+
+What the simulator does by itself, the operator does here: each trial starts when the
+operator has set the scene the protocol describes and confirmed it. A grasp succeeds when
+the RG2 reports an object gripped after the lift; the objects left at the end of a
+clearing trial are what perception sees from home. A robot fault (protective stop, lost
+connection, missed deadline) ends the run at once: the finished trials are already saved,
+and the same command resumes at the interrupted trial once the operator has recovered
+the arm.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from decograsp.cameras.realsense import RealSenseCamera
+from decograsp.errors import ConfigError
+from decograsp.experiments.protocols import Protocol
+from decograsp.experiments.runner import (
+    DEFAULT_PERCEPTION,
+    DEFAULT_POLICY,
+    load_controller,
+    load_perception,
+    percentiles,
+    resume_report,
+    run_task,
+    summarise,
+    trial_goal,
+)
+from decograsp.perception.calibration import load_calibration
+from decograsp.perception.detect import SegmenterDetector
+from decograsp.robots.rg2 import RG2Gripper
+from decograsp.robots.units import BaseFromTable
+from decograsp.robots.ur5_rtde import UR5Robot
+from decograsp.storage import atomic_write_json
+from decograsp.system import GraspingSystem
+
+
+@dataclass(frozen=True)
+class CellConfig:
+    """The robot side of a cell's set-up (the camera side is the calibration file).
+
+    Attributes:
+        table_in_base: ``(x, y, z, yaw)`` of the table frame in the robot base frame:
+            its origin (metres) and the angle of its x axis (radians). Teach it with the
+            TCP on the board's origin and on a point along the board's x axis.
+        home_q: Home joint configuration, radians, with the arm clear of the camera's view.
+        speed: TCP speed of the moves, m/s (capped by the safety layer).
+        disturbance_q: Joint configurations (radians) the disturbance protocol may force
+            the arm to mid-approach; empty: that protocol cannot run on this cell.
+    """
+
+    table_in_base: tuple[float, float, float, float]
+    home_q: tuple[float, ...]
+    speed: float = 0.25
+    disturbance_q: tuple[tuple[float, ...], ...] = ()
+
+    @classmethod
+    def load(cls, path: str | Path) -> CellConfig:
+        """Read a cell file (see ``docs/real-robot.md`` for an example).
+
+        The file holds ``table_in_base`` as ``{"x", "y", "z", "yaw_deg"}``, ``home_q_deg``
+        (6 angles), and optionally ``speed`` and ``disturbance_q_deg`` (lists of 6).
+
+        Raises:
+            ConfigError: a missing, malformed or incomplete file.
+        """
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text())
+            t = d["table_in_base"]
+            table = (float(t["x"]), float(t["y"]), float(t["z"]), math.radians(t["yaw_deg"]))
+            home = tuple(math.radians(float(v)) for v in d["home_q_deg"])
+            disturb = tuple(
+                tuple(math.radians(float(v)) for v in q) for q in d.get("disturbance_q_deg", [])
+            )
+            speed = float(d.get("speed", 0.25))
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: no such cell file") from None
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
+            raise ConfigError(f"{path}: not a valid cell file ({type(e).__name__}: {e})") from None
+        if len(home) != 6 or any(len(q) != 6 for q in disturb):
+            raise ConfigError(f"{path}: joint configurations need 6 angles")
+        if not all(math.isfinite(v) for v in (*table, *home, speed)):
+            raise ConfigError(f"{path}: non-finite values")
+        return cls(table, home, speed, disturb)
+
+    @property
+    def base_from_table(self) -> BaseFromTable:
+        """The table -> base transform of the UR5 adapter."""
+        return BaseFromTable.planar(*self.table_in_base)
+
+
+@dataclass(frozen=True)
+class RealRunSettings:
+    """What a real run uses besides the protocol (all recorded in its JSON)."""
+
+    trials: int
+    seed: int
+    robot_ip: str
+    gripper_ip: str
+    calibration: str
+    execute: bool = False
+    perception_model: str = str(DEFAULT_PERCEPTION)
+    policy_model: str = str(DEFAULT_POLICY)
+
+
+@dataclass(frozen=True)
+class Drivers:
+    """Vendor modules to use instead of the installed SDKs (tests pass fakes).
+
+    Attributes:
+        rtde: ``(rtde_control, rtde_receive)``.
+        modbus: ``(host, port, timeout) -> client`` for the Compute Box.
+        realsense: The ``pyrealsense2`` module.
+    """
+
+    rtde: tuple[Any, Any] | None = None
+    modbus: Callable[[str, int, float], Any] | None = None
+    realsense: Any = None
+
+
+def open_cell(
+    settings: RealRunSettings, cell: CellConfig, drivers: Drivers | None = None
+) -> tuple[RealSenseCamera, UR5Robot]:
+    """Connect the camera (checked against the calibration) and the arm with its gripper.
+
+    Raises:
+        CalibrationError: the calibration file is unusable or for another camera mode.
+        CameraError / RobotError / GripperError: a device that does not answer.
+    """
+    drivers = drivers or Drivers()
+    placed = load_calibration(settings.calibration)
+    k = placed.intrinsics
+    camera = RealSenseCamera(
+        placed.T_table_camera, width=k.width, height=k.height, rs_module=drivers.realsense
+    )
+    camera.connect()
+    try:
+        load_calibration(settings.calibration, camera.model.intrinsics)
+        gripper = (
+            RG2Gripper(settings.gripper_ip, client_factory=drivers.modbus)
+            if drivers.modbus
+            else RG2Gripper(settings.gripper_ip)
+        )
+        robot = UR5Robot(
+            settings.robot_ip,
+            gripper,
+            cell.base_from_table,
+            np.array(cell.home_q),
+            speed=cell.speed,
+            execute=settings.execute,
+            rtde=drivers.rtde,
+        )
+        robot.connect()
+    except BaseException:
+        camera.close()
+        raise
+    return camera, robot
+
+
+def instructions(protocol: Protocol, speed: float | None) -> str:
+    """What the operator sets up before a trial."""
+    text = protocol.title
+    if protocol.class_name:
+        text += f" (object: {protocol.class_name})"
+    if speed is not None:
+        text += f"; move it at {100 * speed:.0f} cm/s"
+    return text
+
+
+def run_real(
+    protocol: Protocol,
+    settings: RealRunSettings,
+    cell: CellConfig,
+    out: Path,
+    prompt: Callable[[str], None],
+    drivers: Drivers | None = None,
+) -> dict[str, Any]:
+    """Run (or resume) ``protocol``'s trials on the cell; the JSON is saved after each.
+
+    ``prompt`` is called with the set-up of each trial and returns when the operator has
+    set the scene (the CLI waits for Enter).
+
+    Raises:
+        ConfigError: a protocol the cell cannot run (disturbance without
+            ``disturbance_q``), or ``out`` holding another run.
+        RobotError: a fault; the trials finished before it are in ``out``.
+    """
+    if protocol.disturb_at_step is not None and not cell.disturbance_q:
+        raise ConfigError(
+            "the disturbance protocol forces the arm to another joint configuration "
+            "mid-approach: list some in the cell file's disturbance_q_deg"
+        )
+    report = resume_report(out, protocol, settings)
+    n = settings.trials * max(1, len(protocol.speeds))
+    segmenter = load_perception("maskrcnn", settings.perception_model)
+    controller = load_controller("policy", settings.policy_model)
+    timings: list[float] = []
+    camera, robot = open_cell(settings, cell, drivers)
+    with camera, robot:
+        detector = SegmenterDetector(segmenter, camera.model)  # type: ignore[arg-type]
+        for trial in range(len(report["trials"]), n):
+            rng = np.random.default_rng(settings.seed * 1000 + trial)
+            speed = protocol.speeds[trial // settings.trials] if protocol.speeds else None
+            robot.home()
+            prompt(f"trial {trial + 1}/{n}: {instructions(protocol, speed)}")
+            step = {"n": 0, "disturbed": False}
+
+            def on_step(rng: np.random.Generator = rng, step: dict[str, Any] = step) -> None:
+                step["n"] += 1
+                if step["n"] == protocol.disturb_at_step:
+                    q = cell.disturbance_q[int(rng.integers(len(cell.disturbance_q)))]
+                    robot.set_joints(np.array(q))
+                    step["disturbed"] = True
+
+            system = GraspingSystem(camera, detector, controller, robot, on_step=on_step)
+            n_objects = len(detector.detect(camera.read()))
+            attempts = run_task(
+                protocol,
+                system,
+                rng,
+                lambda: sorted({d.class_name for d in detector.detect(camera.read())}),
+                n_objects,
+            )
+            robot.home()
+            left = len(detector.detect(camera.read()))
+            grasps = [a for a in attempts if a.outcome in ("grasped", "missed")]
+            timings += system.step_seconds
+            report["trials"].append(
+                {
+                    "trial": trial,
+                    "background": "real",
+                    "layout_seed": None,
+                    "speed": speed,
+                    "objects": n_objects,
+                    "objects_left": left,
+                    "disturbed": step["disturbed"],
+                    "success": trial_goal(protocol, attempts, left),
+                    "grasp_attempts": len(grasps),
+                    "grasps_succeeded": sum(a.success for a in grasps),
+                    "attempts": [a.as_dict() for a in attempts],
+                    "planned_motions": list(robot.planned_motions),
+                }
+            )
+            robot.planned_motions.clear()
+            report.update(summarise(report["trials"], protocol))
+            report["loop_ms"] = percentiles(timings)
+            atomic_write_json(out, report)
+    return report

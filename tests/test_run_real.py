@@ -1,0 +1,192 @@
+"""`run-real` end to end on fakes: the unchanged system.py loop, a dry run, no motion sent.
+
+The RealSense fake serves frames rendered by the simulator (so the shipped Mask R-CNN sees
+a real scene), the camera is placed by a calibration fitted from a rendered marker board,
+and ur_rtde and the Compute Box are the faithful fakes of their documented behaviour.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from decograsp.cameras.sim import SimCamera
+from decograsp.cli import app
+from decograsp.errors import CalibrationError, ConfigError, RobotError
+from decograsp.experiments import protocols
+from decograsp.experiments.real import CellConfig, Drivers, RealRunSettings, run_real
+from decograsp.perception.board import MarkerBoard
+from decograsp.perception.calibration import calibrate_image, save_calibration
+from decograsp.robots.base import GRASP_Z, HOVER_Z
+from decograsp.robots.units import BaseFromTable
+from decograsp.sim import layouts
+from decograsp.sim.scene import SceneConfig
+from decograsp.sim.world import SimWorld
+from decograsp.types import ObjectPose, wrap_half_turn
+from fakes.compute_box import FakeComputeBox
+from fakes.realsense import FakeRealSense
+from fakes.ur_rtde import FakeUR
+
+W, H = 640, 480  # a RealSense colour mode
+TABLE_IN_BASE = (0.0, 0.42, 0.0, math.pi / 2)  # table frame in the robot base frame
+CORN = ObjectPose(0.08, 0.05, 0.6)
+
+
+@pytest.fixture(scope="module")
+def cell(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """Calibration, cell file and the rendered scene (corn on the white table)."""
+    folder = tmp_path_factory.mktemp("cell")
+    board = MarkerBoard()
+    board_world = SimWorld(SceneConfig(width=W, height=H, board=board, roster=("corn",)))
+    with SimCamera(board_world, segmentation=False) as camera:
+        k = camera.model.intrinsics
+        fitted, report, _ = calibrate_image(camera.read().rgb, board, k)
+    calibration = save_calibration(folder / "calibration.json", fitted, report, board.as_json())
+    x, y, z, yaw = TABLE_IN_BASE
+    cell_file = folder / "cell.json"
+    cell_file.write_text(
+        json.dumps(
+            {
+                "table_in_base": {"x": x, "y": y, "z": z, "yaw_deg": math.degrees(yaw)},
+                "home_q_deg": [0, -90, 90, -90, -90, 0],
+            }
+        )
+    )
+    world = SimWorld(SceneConfig(width=W, height=H))
+    layouts.apply(
+        world, layouts.single(world, np.random.default_rng(0), class_name="corn", pose=CORN)
+    )
+    with SimCamera(world, segmentation=False) as camera:
+        rgb = camera.read().rgb
+    (corn,) = world.objects_on_table()
+    return {
+        "corn": corn.pose,
+        "calibration": calibration,
+        "cell": cell_file,
+        "rgb": rgb,
+        "intrinsics": (k.fx, k.fy, k.cx, k.cy),
+        "folder": folder,
+    }
+
+
+def drivers(cell: dict, **ur: object) -> tuple[Drivers, FakeUR, FakeRealSense]:
+    frame = BaseFromTable.planar(*TABLE_IN_BASE)
+    fake_ur = FakeUR(frame, start=(0.0, -0.2, HOVER_Z, 0.0), **ur)
+    camera = FakeRealSense(
+        script=["ok"] * 500, source=lambda: cell["rgb"], intrinsics=cell["intrinsics"]
+    )
+    return (
+        Drivers(rtde=fake_ur.modules(), modbus=FakeComputeBox(), realsense=camera),
+        fake_ur,
+        camera,
+    )
+
+
+def settings(cell: dict, **kw: object) -> RealRunSettings:
+    base = {
+        "trials": 1,
+        "seed": 0,
+        "robot_ip": "ur",
+        "gripper_ip": "box",
+        "calibration": str(cell["calibration"]),
+    }
+    return RealRunSettings(**{**base, **kw})  # type: ignore[arg-type]
+
+
+def test_dry_run_plans_a_grasp_on_the_object_and_sends_no_motion(cell: dict) -> None:
+    fakes, fake_ur, camera = drivers(cell)
+    prompts: list[str] = []
+    out = cell["folder"] / "transfer.json"
+    report = run_real(
+        protocols.get("transfer"),
+        settings(cell),
+        CellConfig.load(cell["cell"]),
+        out,
+        prompts.append,
+        fakes,
+    )
+    assert prompts == ["trial 1/1: " + protocols.get("transfer").title + " (object: corn)"]
+    trial = report["trials"][0]
+    attempt = trial["attempts"][0]
+    assert attempt["target_class"] == "corn" and attempt["outcome"] == "missed"  # no grip
+    motions = trial["planned_motions"]
+    grip = motions.index("gripper grip")
+    descent = json.loads(motions[grip - 1].split(" v=")[0].removeprefix("moveL "))
+    x, y, z, yaw = BaseFromTable.planar(*TABLE_IN_BASE).table_pose(descent)
+    # The planned grasp: on the corn (its body is 5 cm across; the policy triggers within
+    # about 2 cm of the centre, and the closing jaws centre the object), jaws across its
+    # long axis (tool yaw = object theta, modulo a half turn), at the grasp height.
+    corn = cell["corn"]
+    assert math.hypot(x - corn.x, y - corn.y) < 0.025
+    assert z == pytest.approx(GRASP_Z)
+    assert abs(wrap_half_turn(yaw - corn.theta)) < math.radians(10)  # the env's yaw convention
+    sent = {"moveL", "moveJ", "RTDEControlInterface", "setWatchdog"}
+    assert not sent & set(fake_ur.calls)  # a dry run never takes control of the arm
+    assert camera.stopped and json.loads(out.read_text())["n_trials"] == 1
+
+
+def test_a_fault_stops_the_run_keeps_finished_trials_and_resumes(cell: dict) -> None:
+    out = cell["folder"] / "resumed.json"
+    cfg = CellConfig.load(cell["cell"])
+    protocol = protocols.get("transfer")
+    fakes, fake_ur, _ = drivers(cell)
+
+    def prompt(message: str) -> None:
+        if message.startswith("trial 2/"):
+            fake_ur.protective = True  # a protective stop as the second trial starts
+
+    with pytest.raises(RobotError, match="protective"):
+        run_real(protocol, settings(cell, trials=2), cfg, out, prompt, fakes)
+    assert json.loads(out.read_text())["n_trials"] == 1  # the finished trial is kept
+    fakes, _, _ = drivers(cell)  # the operator recovered the arm
+    prompts: list[str] = []
+    report = run_real(protocol, settings(cell, trials=2), cfg, out, prompts.append, fakes)
+    assert [p.split(":")[0] for p in prompts] == ["trial 2/2"]  # resumed, not restarted
+    assert [t["trial"] for t in report["trials"]] == [0, 1]
+    assert report["trials"][1]["objects"] == 1  # perception saw the corn
+
+
+def test_refusals_before_any_motion(cell: dict, tmp_path: Path) -> None:
+    cfg = CellConfig.load(cell["cell"])
+    fakes, fake_ur, _ = drivers(cell)
+    with pytest.raises(ConfigError, match="disturbance_q_deg"):
+        run_real(
+            protocols.get("disturbance"), settings(cell), cfg, tmp_path / "d.json", print, fakes
+        )
+    fakes = Drivers(
+        rtde=fakes.rtde,
+        modbus=fakes.modbus,
+        realsense=FakeRealSense(width=1280, height=720, intrinsics=(900, 900, 640, 360)),
+    )
+    with pytest.raises(CalibrationError, match="calibrate again in this mode"):
+        run_real(protocols.get("transfer"), settings(cell), cfg, tmp_path / "t.json", print, fakes)
+    assert "moveL" not in fake_ur.calls
+    bad = tmp_path / "cell.json"
+    bad.write_text('{"table_in_base": {"x": 0}}')
+    with pytest.raises(ConfigError, match="not a valid cell file"):
+        CellConfig.load(bad)
+
+
+def test_run_real_cli_needs_its_files_and_says_so(cell: dict, tmp_path: Path) -> None:
+    result = CliRunner().invoke(
+        app,
+        [
+            "run-real",
+            "transfer",
+            "--robot-ip",
+            "ur",
+            "--gripper-ip",
+            "box",
+            "--calibration",
+            str(tmp_path / "missing.json"),
+            "--cell",
+            str(cell["cell"]),
+            "--json",
+            str(tmp_path / "r.json"),
+            "--yes",
+        ],
+    )
+    assert result.exit_code == 2 and "no such calibration file" in result.output
