@@ -42,20 +42,15 @@ def test_every_module_and_the_cli_work_with_the_vendor_sdks_absent() -> None:
     assert int(done.stdout.split()[-1]) > 50  # the walk really found the package
 
 
-@pytest.mark.parametrize("module", VENDOR)
+@pytest.mark.parametrize("module", ["rtde_control", "rtde_receive", "cv2"])
 def test_each_adapter_names_the_extra_when_its_sdk_is_missing(
     module: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    # (pymodbus and pyrealsense2: test_rg2.py and test_realsense.py)
     monkeypatch.setitem(sys.modules, module, None)  # `import module` now raises ImportError
     if module.startswith("rtde"):
         robot = UR5Robot("ur", RG2Gripper("box"), BaseFromTable.planar(0, 0, 0, 0), np.zeros(6))
         attempt = robot.connect
-    elif module == "pymodbus":
-        attempt = RG2Gripper("box").connect
-    elif module == "pyrealsense2":
-        from decograsp.cameras.realsense import RealSenseCamera
-
-        attempt = RealSenseCamera(np.eye(4)).connect
     else:
         attempt = MarkerBoard().image
     with pytest.raises(MissingDependency, match=r"pip install 'decograsp\[real\]'"):
