@@ -62,7 +62,13 @@ def test_unknown_experiment_is_a_clear_error() -> None:
 
 def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     run("transfer", tmp_path / "transfer.json")
+    run("clutter", tmp_path / "clutter_oracle.json")
     run("moving", tmp_path / "moving.json", "--latency-ms", "100")
+    # The same transfer trial relabelled as a run of the shipped models, to check the
+    # targets table (the report judges only Mask R-CNN + policy runs against targets).
+    shipped = json.loads((tmp_path / "transfer.json").read_text())
+    shipped["settings"].update(perception="maskrcnn", controller="policy")
+    (tmp_path / "transfer_shipped.json").write_text(json.dumps(shipped))
     (tmp_path / "notes.json").write_text("[1, 2]")  # not a run: ignored
     result = runner.invoke(app, ["experiments", "report", str(tmp_path)])
     assert result.exit_code == 0, result.output
@@ -70,6 +76,17 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     assert "| transfer (`transfer`) | oracle + scripted | 1 |" in text
     assert "speed m/s" in text and "0.10" in text
     assert (tmp_path / "moving_success.png").stat().st_size > 1000
-    assert "p50 ms" in text
+    # Table I: the clutter run of another variant has its own row, without the paper's.
+    dense = next(
+        line for line in text.splitlines() if line.startswith("| dense (`clutter_oracle`)")
+    )
+    grasps = json.loads((tmp_path / "clutter_oracle.json").read_text())["trials"][0]
+    assert f"({grasps['grasps_succeeded']}/{grasps['grasp_attempts']})" in dense
+    assert dense.endswith("| - |")
+    verdict = "met" if shipped["success_rate"] == 1.0 else "**missed**"
+    target = next(line for line in text.splitlines() if line.startswith("| `transfer_shipped`"))
+    assert "| success_rate >= 100.0 % |" in target and target.endswith(f"| {verdict} |")
+    assert "| run | loop | perception | policy | frame |" in text
+    assert "## Attempt outcomes" in text
     missing = runner.invoke(app, ["experiments", "run", "--out", str(tmp_path)])
     assert missing.exit_code == 2 and "--all" in missing.output

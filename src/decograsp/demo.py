@@ -110,7 +110,7 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
         viewer.close()
     left = len(world.objects_on_table())
     ok = sum(a.success for a in attempts)
-    ms = 1000 * np.asarray(system.step_seconds) if system.step_seconds else np.zeros(1)
+    ms = 1000 * np.asarray(system.times.loop) if system.times.loop else np.zeros(1)
     summary = {
         "settings": settings.__dict__,
         "grasp_attempts": len(attempts),

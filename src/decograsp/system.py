@@ -22,7 +22,7 @@ import contextlib
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -65,6 +65,38 @@ class LoopSettings:
     lost_frames: int = 5
     latency: float | None = 0.0
     descend: bool = False
+
+
+@dataclass
+class StepTimes:
+    """Compute time of every control step, by stage, in seconds (one entry per step).
+
+    ``frame`` is the camera read (a render in simulation), ``perception`` the detector and
+    tracker, ``policy`` the observation and the policy's forward pass. The loop latency
+    the issue targets is perception + policy; the time a simulated world lets pass per
+    step (``LoopSettings(latency=None)``) is all three.
+    """
+
+    frame: list[float] = field(default_factory=list)
+    perception: list[float] = field(default_factory=list)
+    policy: list[float] = field(default_factory=list)
+
+    def add(self, frame: float, perception: float, policy: float) -> None:
+        """Record one step."""
+        self.frame.append(frame)
+        self.perception.append(perception)
+        self.policy.append(policy)
+
+    def extend(self, other: StepTimes) -> None:
+        """Append another record's steps."""
+        self.frame += other.frame
+        self.perception += other.perception
+        self.policy += other.policy
+
+    @property
+    def loop(self) -> list[float]:
+        """Perception + policy per step."""
+        return [a + b for a, b in zip(self.perception, self.policy, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -120,7 +152,8 @@ class GraspingSystem:
         self.wait = wait
         self.settings = settings or LoopSettings()
         self.on_step = on_step
-        self.step_seconds: list[float] = []  # compute time (perception + policy) per step
+        self.times = StepTimes()
+        self._look = (0.0, 0.0)  # frame and perception seconds of the last look in _choose
 
     def grasp(self, choose: Chooser = largest_mask_ratio, wanted: str | None = None) -> Attempt:
         """One closed-loop attempt: choose a target, track it, move, grasp, place.
@@ -136,23 +169,27 @@ class GraspingSystem:
         tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
         small, compute = 0, []
         for step in range(1, s.max_steps + 1):
-            t0 = time.perf_counter()
             if step > 1:  # the first frame was read to choose the target
+                t0 = time.perf_counter()
                 frame = self.camera.read()
+                t1 = time.perf_counter()
                 pose = tracker.update(
                     self.detector.detect(frame), frame.timestamp, self.robot.state().tcp
                 )
+                look = (t1 - t0, time.perf_counter() - t1)
             else:
-                pose = first.pose
+                pose, look = first.pose, self._look
             if pose is None:
                 self.robot.home()
                 return Attempt(first.class_name, "lost", False, step, _median_ms(compute))
+            t2 = time.perf_counter()
             obs = build_observation(pose, self.robot.state().tcp)
             action, _ = self.policy.predict(obs, deterministic=True)
             action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-            compute.append(time.perf_counter() - t0)
-            self.step_seconds.append(compute[-1])
-            self._let_time_pass(compute[-1])
+            policy_s = time.perf_counter() - t2
+            self.times.add(*look, policy_s)
+            compute.append(look[1] + policy_s)
+            self._let_time_pass(sum(look) + policy_s)
             small = small + 1 if float(np.linalg.norm(action)) < EPSILON else 0
             if small >= TRIGGER_STEPS:
                 return self._grasp_now(first.class_name, wanted, step, _median_ms(compute))
@@ -170,14 +207,20 @@ class GraspingSystem:
 
     def _choose(self, choose: Chooser) -> tuple[Detection | None, Frame]:
         """The target and the frame it was chosen in."""
-        frame = self.camera.read()
-        first = choose(self.detector.detect(frame))
+        first, frame = self._look_and_choose(choose)
         if first is None or first.mask_ratio < MIN_VISIBLE:
             # Nothing seen, or the best target partly hidden - often by the arm itself:
             # look again from home, where the arm is out of the way, before committing.
             self.robot.home()
-            frame = self.camera.read()
-            first = choose(self.detector.detect(frame))
+            first, frame = self._look_and_choose(choose)
+        return first, frame
+
+    def _look_and_choose(self, choose: Chooser) -> tuple[Detection | None, Frame]:
+        t0 = time.perf_counter()
+        frame = self.camera.read()
+        t1 = time.perf_counter()
+        first = choose(self.detector.detect(frame))
+        self._look = (t1 - t0, time.perf_counter() - t1)
         return first, frame
 
     def _let_time_pass(self, measured: float) -> None:

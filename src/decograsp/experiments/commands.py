@@ -96,17 +96,22 @@ def experiment(
     )
 
 
-# The runs of `experiments run --all`: every protocol, plus the variants that measure what a
-# choice buys (clutter without the mask-ratio ordering, moving with the z descent).
+# The runs of `experiments run --all`: every protocol with the shipped models, then the
+# variants that measure what a choice buys: clutter without the mask-ratio ordering, moving
+# with the z descent, oracle masks (perception errors apart from control errors) and the
+# scripted controller in the vision loop.
 ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("transfer", "transfer", {}),
     ("disturbance", "disturbance", {}),
+    ("semantic", "semantic", {}),
     ("multi-object", "multi-object", {}),
     ("clutter", "clutter", {}),
-    ("clutter_no_order", "clutter", {"ordering": "none"}),
-    ("semantic", "semantic", {}),
     ("moving", "moving", {}),
+    ("clutter_no_order", "clutter", {"ordering": "none"}),
     ("moving_descend", "moving", {"descend": True}),
+    ("transfer_scripted", "transfer", {"controller": "scripted"}),
+    ("multi-object_oracle", "multi-object", {"perception": "oracle"}),
+    ("clutter_oracle", "clutter", {"perception": "oracle"}),
 )
 
 

@@ -46,6 +46,9 @@ class Protocol:
         speeds: Belt speeds, m/s (``moving``).
         targets_per_trial: Named grasps per scene (``semantic``).
         paper: The paper's reported figures, for the report's side-by-side table.
+        targets: This project's acceptance targets (shipped models, Mask R-CNN, no
+            retraining): a minimum per summary key; ``per_background`` / ``per_speed``
+            hold minima that every background / the named speed must reach.
     """
 
     name: str
@@ -61,6 +64,7 @@ class Protocol:
     targets_per_trial: int = 1
     random_arm_start: bool = False
     paper: dict[str, Any] = field(default_factory=dict)
+    targets: dict[str, Any] = field(default_factory=dict)
 
 
 PROTOCOLS: dict[str, Protocol] = {
@@ -75,6 +79,7 @@ PROTOCOLS: dict[str, Protocol] = {
             class_name="corn",
             random_arm_start=True,
             paper={"success_rate": 1.0, "n_trials": 20},
+            targets={"success_rate": 1.0},
         ),
         Protocol(
             "disturbance",
@@ -84,6 +89,7 @@ PROTOCOLS: dict[str, Protocol] = {
             trials=20,
             disturb_at_step=3,
             paper={"note": "qualitative: the policy recovers"},
+            targets={"success_rate": 0.95},
         ),
         Protocol(
             "multi-object",
@@ -96,6 +102,7 @@ PROTOCOLS: dict[str, Protocol] = {
                 "grasp_success": {"brown": 1.0, "green": 1.0},
                 "remove_completion": {"brown": 1.0, "green": 1.0},
             },
+            targets={"per_background": {"grasp_success": 1.0, "remove_completion": 1.0}},
         ),
         Protocol(
             "clutter",
@@ -106,6 +113,7 @@ PROTOCOLS: dict[str, Protocol] = {
             backgrounds=("brown",),
             n_objects=(8, 10),
             paper={"grasp_success": 0.937, "remove_completion": 0.8},
+            targets={"grasp_success": 0.95, "remove_completion": 0.9},
         ),
         Protocol(
             "semantic",
@@ -116,6 +124,7 @@ PROTOCOLS: dict[str, Protocol] = {
             n_objects=(12, 13),
             targets_per_trial=12,
             paper={"grasp_success": 1.0, "n_grasps": 60},
+            targets={"grasp_success": 1.0},
         ),
         Protocol(
             "moving",
@@ -124,8 +133,9 @@ PROTOCOLS: dict[str, Protocol] = {
             "moving",
             trials=10,
             class_name="toy_mouse",
-            speeds=(0.0, 0.02, 0.04, 0.06, 0.08, 0.10),
+            speeds=(0.0, 0.02, 0.04, 0.05, 0.06, 0.08, 0.10),
             paper={"note": "grasps the moving mouse; per-speed rates not tabulated"},
+            targets={"per_speed": {"0.05": {"success_rate": 0.9}}},
         ),
     )
 }

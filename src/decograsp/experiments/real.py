@@ -32,9 +32,9 @@ from decograsp.experiments.protocols import Protocol
 from decograsp.experiments.runner import (
     DEFAULT_PERCEPTION,
     DEFAULT_POLICY,
+    latency_report,
     load_controller,
     load_perception,
-    percentiles,
     resume_report,
     run_task,
     summarise,
@@ -46,7 +46,7 @@ from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable
 from decograsp.robots.ur5_rtde import UR5Robot
 from decograsp.storage import atomic_write_json
-from decograsp.system import GraspingSystem
+from decograsp.system import GraspingSystem, StepTimes
 
 
 @dataclass(frozen=True)
@@ -209,7 +209,7 @@ def run_real(
     n = settings.trials * max(1, len(protocol.speeds))
     segmenter = load_perception("maskrcnn", settings.perception_model)
     controller = load_controller("policy", settings.policy_model)
-    timings: list[float] = []
+    times = StepTimes()
     camera, robot = open_cell(settings, cell, drivers)
     with camera, robot:
         detector = SegmenterDetector(segmenter, camera.model)  # type: ignore[arg-type]
@@ -239,7 +239,7 @@ def run_real(
             robot.home()
             left = len(detector.detect(camera.read()))
             grasps = [a for a in attempts if a.outcome in ("grasped", "missed")]
-            timings += system.step_seconds
+            times.extend(system.times)
             report["trials"].append(
                 {
                     "trial": trial,
@@ -258,6 +258,6 @@ def run_real(
             )
             robot.planned_motions.clear()
             report.update(summarise(report["trials"], protocol))
-            report["loop_ms"] = percentiles(timings)
+            report.update(latency_report(times))
             atomic_write_json(out, report)
     return report

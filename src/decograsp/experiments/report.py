@@ -66,6 +66,136 @@ def _headline(runs: dict[str, dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _primary(r: dict[str, Any]) -> bool:
+    """The run the paper's figures and our targets refer to: Mask R-CNN + PPO, paper order."""
+    s = r["settings"]
+    return (
+        s.get("perception", "maskrcnn") == "maskrcnn"
+        and s.get("controller", "policy") == "policy"
+        and s.get("ordering", "mask_ratio") == "mask_ratio"
+    )
+
+
+def _count(rows: list[dict[str, Any]]) -> tuple[str, str]:
+    """``"k/n"`` of grasps and of cleared tables over trial records."""
+    grasps = sum(r["grasps_succeeded"] for r in rows)
+    attempts = sum(r["grasp_attempts"] for r in rows)
+    cleared = sum(r["objects_left"] == 0 for r in rows)
+    g = f"{_pct(grasps / attempts) if attempts else '-'} ({grasps}/{attempts})"
+    return g, f"{_pct(cleared / len(rows))} ({cleared}/{len(rows)})"
+
+
+PAPER_TABLE_I = {  # the paper's Table I: grasp success and remove completion, with counts
+    "brown": ("100 % (112/112)", "100 % (10/10)"),
+    "green": ("100 % (120/120)", "100 % (10/10)"),
+    "dense": ("93.7 % (104/111)", "80 % (8/10)"),
+}
+
+
+def _table_i(runs: dict[str, dict[str, Any]]) -> list[str]:
+    """The paper's Table I (multiple-object removal) with our counts beside it.
+
+    Runs of other variants (oracle masks, the scripted controller, ordering off) get
+    their own rows, named by run, so the paper's column is compared with like only in the
+    plain rows.
+    """
+    rows: list[tuple[str, str, list[dict[str, Any]]]] = []
+    for stem, r in runs.items():
+        tag = "" if _primary(r) else f" (`{stem}`)"
+        if r["experiment"] == "multi-object":
+            for bg in ("white", "brown", "green"):
+                trials = [t for t in r["trials"] if t["background"] == bg]
+                if trials:
+                    rows.append((bg + tag, bg if not tag else "", trials))
+        elif r["experiment"] == "clutter":
+            rows.append(("dense" + tag, "dense" if not tag else "", r["trials"]))
+    if not rows:
+        return []
+    lines = [
+        "",
+        "## Table I: multiple-object removal",
+        "",
+        "| scenario | grasp success (ours) | grasp success (paper) | remove completion (ours) "
+        "| remove completion (paper) |",
+        "|---|---|---|---|---|",
+    ]
+    for name, paper_row, trials in rows:
+        g, c = _count(trials)
+        pg, pc = PAPER_TABLE_I.get(paper_row, ("-", "-"))
+        lines.append(f"| {name} | {g} | {pg} | {c} | {pc} |")
+    return lines
+
+
+def _target_rows(stem: str, r: dict[str, Any]) -> list[str]:
+    rows = []
+
+    def check(where: str, summary: dict[str, Any], minima: dict[str, float]) -> None:
+        for key, minimum in minima.items():
+            value = summary.get(key)
+            met = value is not None and value >= minimum - 1e-9
+            rows.append(
+                f"| `{stem}` | {where}{key} >= {_pct(minimum)} | {_pct(value)} | "
+                f"{'met' if met else '**missed**'} |"
+            )
+
+    targets = PROTOCOLS[r["experiment"]].targets
+    check("", r, {k: v for k, v in targets.items() if not isinstance(v, dict)})
+    for bg, summary in (r.get("per_background") or {}).items():
+        check(f"{bg}: ", summary, targets.get("per_background", {}))
+    for speed, minima in targets.get("per_speed", {}).items():
+        check(f"{100 * float(speed):.0f} cm/s: ", (r.get("per_speed") or {}).get(speed, {}), minima)
+    return rows
+
+
+def _targets(runs: dict[str, dict[str, Any]]) -> list[str]:
+    """Each target of the project beside what the primary runs measured."""
+    rows = [row for stem, r in runs.items() if _primary(r) for row in _target_rows(stem, r)]
+    fastest = []
+    for stem, r in runs.items():
+        ok = [float(v) for v, x in (r.get("per_speed") or {}).items() if x["success_rate"] >= 0.8]
+        if ok:
+            fastest.append(
+                f"- `{stem}`: highest speed with >= 80 % success: {100 * max(ok):.0f} cm/s"
+            )
+    if not rows:
+        return []
+    return [
+        "",
+        "## Targets",
+        "",
+        "| run | target | measured | verdict |",
+        "|---|---|---|---|",
+        *rows,
+        "",
+        *fastest,
+    ]
+
+
+OUTCOMES = ("grasped", "missed", "lost", "step limit", "nothing to grasp")
+
+
+def _outcomes(runs: dict[str, dict[str, Any]]) -> list[str]:
+    """How every attempt ended, per run: where the failures come from."""
+    lines = [
+        "",
+        "## Attempt outcomes",
+        "",
+        "`missed`: the grasp closed on nothing or on another object; `lost`: the target "
+        "left perception for too many frames; `step limit`: no grasp within the step budget; "
+        "`nothing to grasp`: no target found although objects were left.",
+        "",
+        "| run | " + " | ".join(OUTCOMES) + " |",
+        "|---|" + "---|" * len(OUTCOMES),
+    ]
+    for stem, r in runs.items():
+        counts = dict.fromkeys(OUTCOMES, 0)
+        for t in r["trials"]:
+            for a in t["attempts"]:
+                counts[a["outcome"]] = counts.get(a["outcome"], 0) + 1
+        lines.append(f"| {stem} | " + " | ".join(str(counts[o]) for o in OUTCOMES) + " |")
+    return lines
+
+
 def _per_condition(runs: dict[str, dict[str, Any]], key: str, label: str) -> list[str]:
     lines: list[str] = []
     for stem, r in runs.items():
@@ -131,8 +261,11 @@ def build_report(folder: str | Path) -> Path:
         "## Results beside the paper",
         "",
         *_headline(runs),
+        *_table_i(runs),
+        *_targets(runs),
         *_per_condition(runs, "per_background", "table"),
         *_per_condition(runs, "per_speed", "speed m/s"),
+        *_outcomes(runs),
     ]
     disturbed = [(k, r) for k, r in runs.items() if r.get("recovery_rate") is not None]
     if disturbed:
@@ -142,12 +275,25 @@ def build_report(folder: str | Path) -> Path:
                 f"- `{stem}`: {r['n_disturbed']} trials disturbed, recovered and grasped in "
                 f"{_pct(r['recovery_rate'])}"
             )
-    lines += ["", "## Loop latency (perception + policy, per control step)", ""]
-    lines += ["| run | p50 ms | p90 ms | p99 ms |", "|---|---|---|---|"]
+    lines += [
+        "",
+        "## Loop latency per control step (ms, p50 / p90 / p99)",
+        "",
+        "`loop` = perception + policy (the latency target: <= 150 ms median); `frame` is the "
+        "camera read, a render in simulation.",
+        "",
+        "| run | loop | perception | policy | frame |",
+        "|---|---|---|---|---|",
+    ]
+
+    def cell(ms: dict[str, float]) -> str:
+        return " / ".join(str(ms.get(q, "-")) for q in ("p50", "p90", "p99")) if ms else "-"
+
     for stem, r in runs.items():
-        ms = r.get("loop_ms", {})
+        stages = r.get("stage_ms", {})
         lines.append(
-            f"| {stem} | {ms.get('p50', '-')} | {ms.get('p90', '-')} | {ms.get('p99', '-')} |"
+            f"| {stem} | {cell(r.get('loop_ms', {}))} | {cell(stages.get('perception', {}))} | "
+            f"{cell(stages.get('policy', {}))} | {cell(stages.get('frame', {}))} |"
         )
     for picture, caption in (
         ("pca.png", "Perception on one multi-object scene: masks, PCA centres and main axes"),

@@ -32,7 +32,7 @@ from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, SimWorld
 from decograsp.storage import atomic_write_gif, atomic_write_json
-from decograsp.system import Attempt, GraspingSystem, LoopSettings
+from decograsp.system import Attempt, GraspingSystem, LoopSettings, StepTimes
 
 PerceptionKind = Literal["maskrcnn", "oracle"]
 ControllerKind = Literal["policy", "scripted"]
@@ -162,7 +162,7 @@ class Runner:
         self.protocol, self.settings, self.video_dir = protocol, settings, video_dir
         self.controller = load_controller(settings.controller, settings.policy_model)
         self.segmenter = load_perception(settings.perception, settings.perception_model)
-        self.timings: list[float] = []
+        self.times = StepTimes()
 
     # -------------------------------------------------------------------- one world
     def _system(
@@ -222,7 +222,7 @@ class Runner:
             camera.close()
             if video_cam is not None:
                 video_cam.close()
-        self.timings += system.step_seconds
+        self.times.extend(system.times)
         if frames and self.video_dir is not None:
             atomic_write_gif(self.video_dir / f"{p.name}_{background}.gif", frames, 0.1)
         left = len(world.objects_on_table())
@@ -265,7 +265,7 @@ class Runner:
             world = worlds.setdefault(bg, SimWorld(SceneConfig(background=bg)))
             report["trials"].append(self.run_trial(world, trial, bg))
             report.update(summarise(report["trials"], p))
-            report["loop_ms"] = percentiles(self.timings)
+            report.update(latency_report(self.times))
             if out is not None:
                 atomic_write_json(out, report)
         return report
@@ -300,6 +300,18 @@ def percentiles(seconds: list[float]) -> dict[str, float]:
         return {}
     ms = 1000 * np.asarray(seconds)
     return {f"p{q}": round(float(np.percentile(ms, q)), 1) for q in (50, 90, 99)}
+
+
+def latency_report(times: StepTimes) -> dict[str, Any]:
+    """``loop_ms`` (perception + policy, the latency target) and ``stage_ms`` percentiles."""
+    return {
+        "loop_ms": percentiles(times.loop),
+        "stage_ms": {
+            "frame": percentiles(times.frame),
+            "perception": percentiles(times.perception),
+            "policy": percentiles(times.policy),
+        },
+    }
 
 
 def summarise(trials: list[dict[str, Any]], p: Protocol) -> dict[str, Any]:
