@@ -65,3 +65,22 @@ def test_a_target_that_vanishes_is_given_up_after_the_lost_frames(clean_world) -
     with camera:
         attempt = system.grasp()
     assert attempt.outcome == "lost" and not attempt.success and attempt.steps == 3
+
+
+def test_a_lost_target_is_looked_for_again_from_home_and_grasped(clean_world) -> None:
+    layout = layouts.scattered(clean_world, np.random.default_rng(5), n_objects=1)
+    for redetections, outcome in ((1, "grasped"), (0, "lost")):
+        layouts.apply(clean_world, layout)
+        system, camera = make_system(clean_world, lost_frames=2, redetections=redetections)
+        see = system.detector.detect
+        calls = {"n": 0}
+
+        def blind_for_two_frames(frame, see=see, calls=calls):
+            calls["n"] += 1
+            return [] if calls["n"] in (2, 3) else see(frame)  # lost at the third step
+
+        system.detector.detect = blind_for_two_frames  # type: ignore[method-assign]
+        with camera:
+            attempt = system.grasp()
+        assert attempt.outcome == outcome, attempt
+        assert attempt.success == (outcome == "grasped")

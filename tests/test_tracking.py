@@ -82,3 +82,17 @@ def test_a_target_hidden_right_under_the_gripper_is_not_lost() -> None:
         assert pose is not None and not tr.lost
     assert tr.update([], 0.6, gripper=ObjectPose(-0.1, 0.1, 0.0)) is not None
     assert tr.update([], 0.7, gripper=ObjectPose(-0.1, 0.1, 0.0)) is None
+
+
+def test_another_label_inside_the_targets_footprint_is_a_partial_sighting() -> None:
+    # The visible end of a half-hidden corn labelled as something else keeps the track, at
+    # the predicted pose; a detection beyond the reach does not.
+    tr = TargetTracker(det("corn", 0.0, 0.0), 0.0, lost_frames=2)
+    for k in range(1, 5):
+        pose = tr.update([det("lemon", 0.05, 0.02, pixels=300)], 0.1 * k)
+        assert pose == ObjectPose(0.0, 0.0, 0.3) and tr.occluded and not tr.lost
+    far = TargetTracker(det("corn", 0.0, 0.0), 0.0, lost_frames=2)
+    far.update([det("lemon", MAX_JUMP + 0.01, 0.0)], 0.1)
+    assert far.update([det("lemon", MAX_JUMP + 0.01, 0.0)], 0.2) is None and far.lost
+    small = TargetTracker(det("apple", 0.0, 0.0), 0.0, lost_frames=1)  # 7.6 cm across
+    assert small.update([det("lemon", 0.05, 0.0)], 0.1) is None  # outside an apple

@@ -9,6 +9,7 @@ Read this first. Every control step::
     a          = policy.predict(s)
     if |a| < EPSILON for TRIGGER_STEPS steps: grasp, and place the object outside
     else: robot.move_by(a * max step)
+    (target lost: go home, look again and re-choose, at most ``redetections`` times)
 
 The same loop runs on the simulated cell and on a real one: only the camera, robot and
 detector passed in differ. The constants of the trigger and of the action scaling are the
@@ -53,6 +54,8 @@ class LoopSettings:
         max_steps: Control steps before the attempt gives up (the training env allows 40;
             the vision loop gets more for re-detections and moving targets).
         lost_frames: Frames in a row without the target before it counts as lost.
+        redetections: Times a lost target is looked for again from home (with the same
+            choice rule) before the attempt ends as lost.
         latency: Seconds of compute time to let pass in the world between a frame and the
             motion it causes: ``None`` measures the loop's own compute time; only a
             simulated world needs it (a real one moves on by itself).
@@ -63,6 +66,7 @@ class LoopSettings:
 
     max_steps: int = 60
     lost_frames: int = 5
+    redetections: int = 2
     latency: float | None = 0.0
     descend: bool = False
 
@@ -167,7 +171,7 @@ class GraspingSystem:
         if first is None:
             return Attempt("", "nothing to grasp", False, 0, 0.0)
         tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
-        small, compute = 0, []
+        small, compute, redetections = 0, [], s.redetections
         for step in range(1, s.max_steps + 1):
             if step > 1:  # the first frame was read to choose the target
                 t0 = time.perf_counter()
@@ -179,6 +183,15 @@ class GraspingSystem:
                 look = (t1 - t0, time.perf_counter() - t1)
             else:
                 pose, look = first.pose, self._look
+            if pose is None and redetections > 0:
+                # Lost: look again from home, where the arm hides nothing, and re-choose.
+                redetections -= 1
+                self.robot.home()
+                again, frame = self._look_and_choose(choose)
+                if again is not None:
+                    first, small = again, 0
+                    tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
+                    pose, look = first.pose, self._look
             if pose is None:
                 self.robot.home()
                 return Attempt(first.class_name, "lost", False, step, _median_ms(compute))

@@ -18,7 +18,11 @@ only the prediction is used. The prediction is the last good pose moved by a smo
 velocity estimate (zero for still objects, the belt speed for moving ones), measured
 only between two clean views (at least ``CLEAN_VIEW`` of the area). After
 ``lost_frames`` frames in a row with no match at all the target is lost, unless it is
-expected right under the gripper (``UNDER_GRIPPER``), where the arm hides it completely.
+expected right under the gripper (``UNDER_GRIPPER``), where the arm hides it completely,
+or something is detected within the target's own footprint (half its longest top-view
+side, from the catalog, and at most ``MAX_JUMP``): the segmenter often labels the visible
+end of a half-hidden object as another class, so such a *partial sighting* keeps the
+target (at its predicted pose) without moving it.
 A target chosen in a view the arm already cut (mask ratio under ``MIN_VISIBLE``) is not
 trusted: the search radius doubles until a clean view of it comes.
 """
@@ -29,6 +33,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
+from decograsp.sim.catalog import CATALOG
 from decograsp.types import Detection, ObjectPose
 
 RATIO_TIE = 0.05
@@ -39,6 +44,7 @@ UNDER_GRIPPER = 0.05  # m: a target this close under the TCP may vanish behind t
 CLEAN_VIEW = 0.95  # fraction of it needed for a velocity measurement
 MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
 VELOCITY_GAIN = 0.5  # weight of a new velocity measurement in the smoothed estimate
+DEFAULT_REACH = 0.05  # m: footprint half-length of a class the catalog does not know
 
 Chooser = Callable[[Sequence[Detection]], Detection | None]
 
@@ -69,6 +75,15 @@ def named(class_name: str, gripper: ObjectPose | None = None) -> Chooser:
     return choose
 
 
+def footprint_reach(class_name: str) -> float:
+    """Reach of a partial sighting: half the longest top-view side, at most ``MAX_JUMP``."""
+    cls = CATALOG.get(class_name)
+    if cls is None:
+        return DEFAULT_REACH
+    hx, hy, _ = cls.bounds()
+    return min(max(hx, hy), MAX_JUMP)
+
+
 class TargetTracker:
     """Follows one chosen object across frames (see the module docstring).
 
@@ -91,6 +106,7 @@ class TargetTracker:
         self.lost_frames = lost_frames
         self.missed = 0
         self.occluded = False
+        self.reach = footprint_reach(first.class_name)
 
     @property
     def lost(self) -> bool:
@@ -131,7 +147,12 @@ class TargetTracker:
             under = gripper is not None and (
                 math.hypot(gripper.x - expected.x, gripper.y - expected.y) < UNDER_GRIPPER
             )
-            if under:
+            partial = any(
+                math.hypot(d.pose.x - expected.x, d.pose.y - expected.y) <= self.reach
+                for d in detections
+            )
+            if under or partial:
+                self.occluded = True
                 return expected
             self.missed += 1
             return None if self.lost else expected
