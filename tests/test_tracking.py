@@ -1,5 +1,7 @@
 import math
 
+import pytest
+
 from decograsp.perception.tracking import (
     MAX_JUMP,
     TargetTracker,
@@ -96,3 +98,13 @@ def test_another_label_inside_the_targets_footprint_is_a_partial_sighting() -> N
     assert far.update([det("lemon", MAX_JUMP + 0.01, 0.0)], 0.2) is None and far.lost
     small = TargetTracker(det("apple", 0.0, 0.0), 0.0, lost_frames=1)  # 7.6 cm across
     assert small.update([det("lemon", 0.05, 0.0)], 0.1) is None  # outside an apple
+
+
+def test_an_angle_near_the_wrap_keeps_its_side_until_it_really_turns() -> None:
+    near = math.pi / 2 - 0.01  # lying at about 89 deg
+    tr = TargetTracker(det("corn", 0.0, 0.0, theta=near), 0.0)
+    for k, reading in enumerate((-math.pi / 2 + 0.01, near, -math.pi / 2 + 0.05), 1):
+        pose = tr.update([det("corn", 0.0, 0.0, theta=reading)], 0.1 * k)
+        assert pose is not None and pose.theta > math.pi / 2 - 0.05  # noise: same side
+    turned = tr.update([det("corn", 0.0, 0.0, theta=-math.pi / 2 + 0.4)], 0.5)
+    assert turned is not None and turned.theta == pytest.approx(-math.pi / 2 + 0.4)

@@ -25,6 +25,13 @@ end of a half-hidden object as another class, so such a *partial sighting* keeps
 target (at its predicted pose) without moving it.
 A target chosen in a view the arm already cut (mask ratio under ``MIN_VISIBLE``) is not
 trusted: the search radius doubles until a clean view of it comes.
+
+**Angle continuity**: an object's angle is defined modulo a half turn and reported in
+[-pi/2, pi/2). For an object lying near +-pi/2, pixel noise flips the reading from one
+end of the range to the other between frames, which the policy sees as a half-turn jump
+and chases back and forth (a lemon at -89 deg never got grasped in 60 steps). The tracker
+therefore keeps the side of the boundary the target was on while a reading crosses it by
+less than ``WRAP_HOLD``, and accepts the wrap only beyond that (a real rotation).
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from decograsp.sim.catalog import CATALOG
-from decograsp.types import Detection, ObjectPose
+from decograsp.types import Detection, ObjectPose, wrap_half_turn
 
 RATIO_TIE = 0.05
 SCORE_TIE = 0.05
@@ -45,6 +52,7 @@ CLEAN_VIEW = 0.95  # fraction of it needed for a velocity measurement
 MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
 VELOCITY_GAIN = 0.5  # weight of a new velocity measurement in the smoothed estimate
 DEFAULT_REACH = 0.05  # m: footprint half-length of a class the catalog does not know
+WRAP_HOLD = math.radians(10.0)  # readings this far across +-pi/2 keep the previous side
 
 Chooser = Callable[[Sequence[Detection]], Detection | None]
 
@@ -73,6 +81,20 @@ def named(class_name: str, gripper: ObjectPose | None = None) -> Chooser:
         return min(tied, key=lambda d: math.hypot(d.pose.x - gripper.x, d.pose.y - gripper.y))
 
     return choose
+
+
+def continuous_theta(measured: float, previous: float) -> float:
+    """``measured`` (an angle modulo a half turn) on ``previous``'s side of +-pi/2.
+
+    The result is the representative of ``measured`` nearest ``previous``, held just
+    inside [-pi/2, pi/2) when it lies beyond the boundary by less than ``WRAP_HOLD``
+    (otherwise the wrapped reading itself).
+    """
+    theta = previous + wrap_half_turn(measured - previous)
+    limit = math.pi / 2
+    if limit <= abs(theta) < limit + WRAP_HOLD:
+        return math.copysign(limit - 1e-6, theta)
+    return wrap_half_turn(theta)
 
 
 def footprint_reach(class_name: str) -> float:
@@ -164,10 +186,10 @@ class TargetTracker:
             if math.hypot(vx, vy) <= MAX_SPEED:
                 self.vx += VELOCITY_GAIN * (vx - self.vx)
                 self.vy += VELOCITY_GAIN * (vy - self.vy)
-        if match.ambiguous:  # a round object's angle is arbitrary: keep the jaws' course
-            match = replace(
-                match, pose=ObjectPose(match.pose.x, match.pose.y, self.last.pose.theta)
-            )
+        previous = self.last.pose.theta
+        # A round object's angle is arbitrary: keep the jaws' course. Others: continuity.
+        theta = previous if match.ambiguous else continuous_theta(match.pose.theta, previous)
+        match = replace(match, pose=ObjectPose(match.pose.x, match.pose.y, theta))
         self.last, self.last_time, self.missed, self.trusted = match, timestamp, 0, True
         self.last_clean = clean
         self.best_pixels = max(self.best_pixels, match.n_pixels)
