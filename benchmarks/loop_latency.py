@@ -3,7 +3,7 @@
 On fresh scattered scenes of 10-13 objects (the arm at home), one control step is timed
 in its parts: rendering the frame (simulation only - a real camera delivers it), Mask
 R-CNN inference, pose extraction (PCA, calibration, mask ratio for every instance),
-tracking, and the policy's forward pass. "Loop" is what the issue's target counts:
+tracking, and the policy's forward pass. "Loop" is what the latency target counts:
 perception + policy, without the render.
 
 Two pose routes run side by side on every frame, interleaved:

@@ -77,8 +77,8 @@ class StepTimes:
 
     ``frame`` is the camera read (a render in simulation), ``perception`` the detector and
     tracker, ``policy`` the observation and the policy's forward pass. The loop latency
-    the issue targets is perception + policy; the time a simulated world lets pass per
-    step (``LoopSettings(latency=None)``) is all three.
+    of the targets (docs/experiments.md) is perception + policy; the time a simulated
+    world lets pass per step (``LoopSettings(latency=None)``) is all three.
     """
 
     frame: list[float] = field(default_factory=list)
