@@ -70,17 +70,27 @@ def read_rgb(path: str | os.PathLike[str]) -> Any:
 
 
 def atomic_write_gif(
-    path: str | os.PathLike[str], frames: list[Image.Image], frame_seconds: float = 0.1
+    path: str | os.PathLike[str],
+    frames: list[Image.Image],
+    frame_seconds: float = 0.1,
+    colours: int = 48,
 ) -> Path:
-    """Write an animated GIF of ``frames`` atomically (looping forever)."""
+    """Write an animated GIF of ``frames`` atomically (looping forever).
+
+    Every frame shares the first frame's palette of ``colours`` colours, undithered:
+    renders of the cell have few colours, and a shared palette keeps a GIF of hundreds
+    of frames small enough to commit.
+    """
     if not frames:
         raise ValueError("a GIF needs at least one frame")
+    palette = frames[0].convert("RGB").quantize(colors=colours, method=Image.Quantize.MEDIANCUT)
+    q = [f.convert("RGB").quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     buf = io.BytesIO()
-    frames[0].save(
+    q[0].save(
         buf,
         format="GIF",
         save_all=True,
-        append_images=frames[1:],
+        append_images=q[1:],
         duration=round(frame_seconds * 1000),
         loop=0,
         optimize=True,

@@ -160,6 +160,7 @@ class Runner:
 
     def __init__(self, protocol: Protocol, settings: RunSettings, video_dir: Path | None = None):
         self.protocol, self.settings, self.video_dir = protocol, settings, video_dir
+        self.video_name = protocol.name  # GIFs are <video_name>_<background>.gif
         self.controller = load_controller(settings.controller, settings.policy_model)
         self.segmenter = load_perception(settings.perception, settings.perception_model)
         self.times = StepTimes()
@@ -193,10 +194,10 @@ class Runner:
         frames: list[Image.Image] = []
         record_video = self.video_dir is not None and trial == 0
         video_cam = (
-            SimCamera(world, width=200, height=200, segmentation=False) if record_video else None
+            SimCamera(world, width=160, height=160, segmentation=False) if record_video else None
         )
         if video_cam is not None:
-            world.observe(lambda: frames.append(Image.fromarray(video_cam.read().rgb)), 0.2)
+            world.observe(lambda: frames.append(Image.fromarray(video_cam.read().rgb)), 0.6)
         step = {"n": 0, "disturbed": False}
 
         def on_step() -> None:
@@ -224,7 +225,7 @@ class Runner:
                 video_cam.close()
         self.times.extend(system.times)
         if frames and self.video_dir is not None:
-            atomic_write_gif(self.video_dir / f"{p.name}_{background}.gif", frames, 0.1)
+            atomic_write_gif(self.video_dir / f"{self.video_name}_{background}.gif", frames, 0.15)
         left = len(world.objects_on_table())
         grasps = [a for a in attempts if a.outcome in ("grasped", "missed")]
         return {
@@ -256,6 +257,8 @@ class Runner:
     def run(self, out: Path | None = None, progress: bool = True) -> dict[str, Any]:
         """All trials on every background; resumes from ``out`` if it holds this run."""
         p, s = self.protocol, self.settings
+        if out is not None:
+            self.video_name = out.stem  # variants of one protocol keep their own GIFs
         report = resume_report(out, p, s)
         done = {(r["background"], r["trial"]) for r in report["trials"]}
         n = s.trials * max(1, len(p.speeds))
