@@ -253,8 +253,8 @@ class Segmenter:
             full_masks: Resize the masks to the input resolution (for metrics and
                 figures). ``False`` keeps them at the working resolution with their
                 :attr:`~decograsp.types.Instance.scale`: the control loop's poses need no
-                more, and the resize plus PCA on full-size masks cost more than half as
-                much again as the network (``benchmarks/loop_latency.py``).
+                more, and the resize plus PCA on full-size masks make a control step
+                about 1.2x slower (``benchmarks/loop_latency.py``).
         """
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ConfigError(f"expected an (H, W, 3) uint8 image, got {rgb.shape} {rgb.dtype}")
