@@ -4,10 +4,12 @@ import numpy as np
 import pytest
 
 from decograsp.experiments.grasp_trials import aligned_grasp
+from decograsp.robots.base import GRASP_Z, grasp_descent
+from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.robots.sim_ur5 import CLOSED_WIDTH, SimUR5
 from decograsp.sim.catalog import CATALOG
 from decograsp.sim.layouts import footprint_half_extents
-from decograsp.sim.world import SimWorld
+from decograsp.sim.world import Placement, SimWorld
 from decograsp.types import ObjectPose
 
 YAWS_PER_CLASS = 4
@@ -58,3 +60,26 @@ def test_placing_outside_clears_the_object_from_the_table(robot: SimUR5) -> None
     robot.place_outside()
     assert robot.world.objects_on_table() == []
     assert robot.state().gripper_width == pytest.approx(0.110, abs=1e-3)
+
+
+def test_a_grasp_aimed_at_the_object_descends_to_it_the_short_way(robot: SimUR5) -> None:
+    world = robot.world
+    world.place([Placement("corn", 0.05, 0.02, 0.3)])
+    world.settle(0.5)
+    pose = world.object_state("corn").pose
+    # Hover 3 cm off, with the jaws 25 deg off; aim with the angle a half turn away.
+    robot.move_to_hover(ObjectPose(pose.x + 0.03, pose.y, pose.theta + math.radians(25)))
+    wrist_before = robot.current_target().yaw
+    result = robot.grasp(at=ObjectPose(pose.x, pose.y, pose.theta + math.pi))
+    assert result.success and result.object_name == "corn"
+    here = robot.current_target()
+    assert math.hypot(here.x - pose.x, here.y - pose.y) < 0.004
+    assert abs(here.yaw - wrist_before) == pytest.approx(math.radians(25), abs=0.02)
+
+
+def test_aimed_descents_stay_inside_the_workspace() -> None:
+    limits = SafetyLimits()
+    start = CartesianTarget(0.2, 0.0, 0.18, 0.0)
+    low = grasp_descent(start, ObjectPose(0.9, -0.9, 0.1), limits)
+    assert (low.x, low.y, low.z) == (limits.workspace_x[1], limits.workspace_y[0], GRASP_Z)
+    assert grasp_descent(start, None, limits) == CartesianTarget(0.2, 0.0, GRASP_Z, 0.0)

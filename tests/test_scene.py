@@ -126,13 +126,20 @@ def test_circular_path_stays_on_its_circle(world: SimWorld) -> None:
     assert max(abs(r - path.radius) for r in radii) < 0.01
 
 
-def test_moving_object_stays_inside_the_workspace(world: SimWorld) -> None:
+def test_moving_object_bounces_off_the_edges_and_keeps_its_speed(world: SimWorld) -> None:
     layout = layouts.moving(world, np.random.default_rng(0), speed=0.1, path="straight")
     layouts.apply(world, layout)
-    for _ in range(60):
+    prev, dist, hits = world.object_state(layout.moving[0]).pose, 0.0, 0
+    for _ in range(60):  # 6 s at 10 cm/s: over half a metre, so it must meet a wall
         world.step(50)
         s = world.object_state(layout.moving[0]).pose
         assert abs(s.x) < layouts.REGION and abs(s.y) < layouts.REGION
+        dist += math.hypot(s.x - prev.x, s.y - prev.y)
+        hits += max(abs(s.x), abs(s.y)) > layouts.EDGE
+        prev = s
+    # An object pinned at the wall (jittering there) would fall far short of 0.6 m.
+    assert hits > 0
+    assert dist == pytest.approx(0.6, rel=0.1)
 
 
 def test_single_layout_at_a_given_pose(world: SimWorld) -> None:

@@ -1,14 +1,20 @@
 """The vision loop (system.py) end to end on the simulated cell."""
 
+import math
+
 import numpy as np
+import pytest
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.detect import OracleDetector
 from decograsp.perception.tracking import named
+from decograsp.policy.env import MAX_STEP_XY, MAX_STEP_YAW
 from decograsp.policy.scripted import ScriptedController
+from decograsp.robots.base import GRASP_Z
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.system import GraspingSystem, LoopSettings
+from decograsp.types import ObjectPose, RobotState
 
 
 def make_system(world, **settings) -> tuple[GraspingSystem, SimCamera]:
@@ -84,3 +90,43 @@ def test_a_lost_target_is_looked_for_again_from_home_and_grasped(clean_world) ->
             attempt = system.grasp()
         assert attempt.outcome == outcome, attempt
         assert attempt.success == (outcome == "grasped")
+
+
+class _ArmAt:
+    """Just enough robot for :meth:`GraspingSystem._aim`: a TCP pose and a grasp speed."""
+
+    grasp_speed = 0.1
+
+    def __init__(self, x: float, y: float, theta: float, z: float) -> None:
+        self._state = RobotState(ObjectPose(x, y, theta), z, (0.0,) * 6, 0.11)
+
+    def state(self) -> RobotState:
+        return self._state
+
+
+def _aim(robot: _ArmAt, pose: ObjectPose, velocity=(0.0, 0.0), age: float = 0.0) -> ObjectPose:
+    system = GraspingSystem(None, None, None, robot)  # type: ignore[arg-type]
+    return system._aim(pose, velocity, age)
+
+
+def test_the_grasp_is_aimed_at_the_target_within_one_action_step() -> None:
+    # Near: the jaws go straight to the target's pose.
+    at = _aim(_ArmAt(0.10, 0.0, 0.0, 0.18), ObjectPose(0.11, -0.005, math.radians(8)))
+    assert (at.x, at.y, at.theta) == pytest.approx((0.11, -0.005, math.radians(8)))
+    # Far (a bad frame): at most one action step towards it, in xy and in yaw.
+    at = _aim(_ArmAt(0.10, 0.0, 0.0, 0.18), ObjectPose(0.20, 0.0, math.radians(60)))
+    assert (at.x, at.y, at.theta) == pytest.approx((0.10 + MAX_STEP_XY, 0.0, MAX_STEP_YAW))
+    # Across the +-pi/2 seam the short way round: -88 deg is 4 deg from +88 deg.
+    at = _aim(_ArmAt(0.0, 0.0, math.radians(88), 0.18), ObjectPose(0.0, 0.0, math.radians(-88)))
+    assert at.theta == pytest.approx(math.radians(92))
+
+
+def test_a_moving_target_is_led_by_its_motion_over_the_descent() -> None:
+    # Straight below: a 0.16 m descent at 0.1 m/s takes 1.6 s, plus 0.2 s since the frame.
+    robot = _ArmAt(0.0, 0.0, 0.0, GRASP_Z + 0.16)
+    at = _aim(robot, ObjectPose(0.0, 0.0, 0.0), velocity=(0.0, 0.05), age=0.2)
+    lead = at.y / 0.05
+    # The descent is longer than the drop, since it also runs along with the target.
+    assert at.x == 0.0 and lead > 0.2 + 1.6
+    assert lead - 0.2 == pytest.approx(math.hypot(0.16, at.y) / 0.1, abs=0.01)
+

@@ -71,6 +71,15 @@ def test_tracker_estimates_the_velocity_of_a_moving_target() -> None:
     assert math.isclose(tr.predict(0.9).x, 0.07 + 0.2 * tr.vx)
 
 
+def test_the_first_velocity_measurement_is_not_smoothed_in_from_zero() -> None:
+    # The arm often allows only a couple of clean views before the grasp.
+    tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0)
+    tr.update([det("toy_mouse", 0.008, 0.0)], 0.1)
+    assert tr.velocity == pytest.approx((0.08, 0.0))
+    tr.update([det("toy_mouse", 0.012, 0.0)], 0.2)  # later ones are smoothed
+    assert tr.velocity == pytest.approx((0.06, 0.0))
+
+
 def test_round_objects_keep_the_jaw_course_instead_of_an_arbitrary_angle() -> None:
     tr = TargetTracker(det("apple", 0.0, 0.0, theta=0.4), 0.0)
     pose = tr.update([det("apple", 0.0, 0.0, theta=-1.2, ambiguous=True)], 0.1)

@@ -7,9 +7,18 @@ Read this first. Every control step::
     pose       = tracker.update(detections)       # the target, followed across frames
     s          = build_observation(pose, robot.state().tcp)   # the training env's builder
     a          = policy.predict(s)
-    if |a| < EPSILON for TRIGGER_STEPS steps: grasp, and place the object outside
+    if |a| < EPSILON for TRIGGER_STEPS steps: grasp (aimed), and place the object outside
     else: robot.move_by(a * max step)
     (target lost: go home, look again and re-choose, at most ``redetections`` times)
+
+**Aiming the grasp.** The paper closes the jaws straight below wherever the trigger left
+the TCP. The trigger tolerates |a| < 0.25, so the shipped policy leaves the TCP a median
+11 mm (90th percentile 19 mm) from the object even with perfect poses; a simulated
+grasp forgives that, but it adds to perception's error on thin or heavy objects, and a
+moving object slides on for the 1-2 s of the descent. With ``LoopSettings(aim=True)``
+(the default) the descent therefore goes, in one straight line, to where the target will
+be when the jaws arrive: its tracked pose (a correction of at most one action step) moved
+on by its tracked velocity. ``aim=False`` is the paper's rule, kept for comparison.
 
 The same loop runs on the simulated cell and on a real one: only the camera, robot and
 detector passed in differ. The constants of the trigger and of the action scaling are the
@@ -40,10 +49,11 @@ from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEP_YAW, TRIGGER_STE
 from decograsp.policy.evaluate import Controller
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, Robot
-from decograsp.types import Detection, Frame
+from decograsp.types import Detection, Frame, ObjectPose, wrap_half_turn
 
 DESCENT_STEP = 0.02  # m per control step (descend variant)
 DESCENT_FLOOR = GRASP_Z + 0.05  # m: the rest of the way is the grasp's own descent
+FOLLOW_SPEED = 0.01  # m/s: slower tracked motion is taken for measurement noise
 
 
 @dataclass(frozen=True)
@@ -62,6 +72,8 @@ class LoopSettings:
         descend: The paper's variant for moving objects: lower the TCP by
             ``DESCENT_STEP`` per control step while tracking (down to ``DESCENT_FLOOR``),
             so that the final grasp has less far to go.
+        aim: Aim the grasp at the target (see the module docstring); False: the paper's
+            rule, straight down from where the trigger left the TCP.
     """
 
     max_steps: int = 60
@@ -69,6 +81,7 @@ class LoopSettings:
     redetections: int = 2
     latency: float | None = 0.0
     descend: bool = False
+    aim: bool = True
 
 
 @dataclass
@@ -108,7 +121,8 @@ class Attempt:
     """The outcome of one grasp attempt.
 
     Attributes:
-        target_class: Class of the chosen target ("" if nothing was found).
+        target_class: Class of the chosen target; if nothing was found, the class asked
+            for (semantic grasping) or "".
         outcome: ``"grasped"``, ``"missed"`` (grasp closed on nothing or on another
             object), ``"nothing to grasp"``, ``"lost"``, ``"step limit"``.
         success: The chosen object was lifted (and then placed outside).
@@ -158,6 +172,7 @@ class GraspingSystem:
         self.on_step = on_step
         self.times = StepTimes()
         self._look = (0.0, 0.0)  # frame and perception seconds of the last look in _choose
+        self._step_s = 0.0  # how long the last control step's motion took
 
     def grasp(self, choose: Chooser = largest_mask_ratio, wanted: str | None = None) -> Attempt:
         """One closed-loop attempt: choose a target, track it, move, grasp, place.
@@ -168,8 +183,8 @@ class GraspingSystem:
         """
         s = self.settings
         first, frame = self._choose(choose)
-        if first is None:
-            return Attempt("", "nothing to grasp", False, 0, 0.0)
+        if first is None:  # named as the class asked for, if any
+            return Attempt(wanted or "", "nothing to grasp", False, 0, 0.0)
         tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
         small, compute, redetections = 0, [], s.redetections
         for step in range(1, s.max_steps + 1):
@@ -195,6 +210,9 @@ class GraspingSystem:
             if pose is None:
                 self.robot.home()
                 return Attempt(first.class_name, "lost", False, step, _median_ms(compute))
+            age = self._let_time_pass(sum(look))  # the world moved on while we looked
+            velocity = self._velocity(tracker)
+            pose = _moved(pose, velocity, age)  # where the target is now
             t2 = time.perf_counter()
             obs = build_observation(pose, self.robot.state().tcp)
             action, _ = self.policy.predict(obs, deterministic=True)
@@ -202,17 +220,15 @@ class GraspingSystem:
             policy_s = time.perf_counter() - t2
             self.times.add(*look, policy_s)
             compute.append(look[1] + policy_s)
-            self._let_time_pass(sum(look) + policy_s)
+            age = self._let_time_pass(policy_s)
             small = small + 1 if float(np.linalg.norm(action)) < EPSILON else 0
-            if small >= TRIGGER_STEPS:
+            trigger = small >= TRIGGER_STEPS
+            if trigger and s.aim:
+                at = self._aim(pose, velocity, age)
+                return self._grasp_now(first.class_name, wanted, step, _median_ms(compute), at)
+            self._step(action, velocity)  # on the trigger step too, as in the training env
+            if trigger:
                 return self._grasp_now(first.class_name, wanted, step, _median_ms(compute))
-            dz = 0.0
-            if s.descend:
-                dz = -min(DESCENT_STEP, max(0.0, self.robot.state().z - DESCENT_FLOOR))
-            with contextlib.suppress(UnreachableError):  # refused before moving: decide anew
-                self.robot.move_by(
-                    action[0] * MAX_STEP_XY, action[1] * MAX_STEP_XY, action[2] * MAX_STEP_YAW, dz
-                )
             if self.on_step is not None:
                 self.on_step()
         self.robot.home()
@@ -236,17 +252,71 @@ class GraspingSystem:
         self._look = (t1 - t0, time.perf_counter() - t1)
         return first, frame
 
-    def _let_time_pass(self, measured: float) -> None:
+    def _let_time_pass(self, measured: float) -> float:
+        """Let a simulated world catch up with the compute time; the seconds that passed."""
         if self.wait is None:
-            return
+            return measured  # a real world moved on by itself
         latency = measured if self.settings.latency is None else self.settings.latency
         if latency > 0:
             self.wait(latency)
+        return latency
+
+    def _velocity(self, tracker: TargetTracker) -> tuple[float, float]:
+        """The target's tracked motion, when the loop aims and it is more than noise."""
+        v = tracker.velocity
+        return v if self.settings.aim and math.hypot(*v) >= FOLLOW_SPEED else (0.0, 0.0)
+
+    def _step(self, action: np.ndarray, velocity: tuple[float, float]) -> None:
+        """Move by the scaled action, carried along with the target's motion.
+
+        The policy sees the target where it is now (a still object, as in training); the
+        TCP also moves with the target for as long as the last step took, so that it
+        keeps up and the trigger can fire on a moving target. In the descend variant the
+        TCP is also lowered.
+        """
+        dz = 0.0
+        if self.settings.descend:
+            dz = -min(DESCENT_STEP, max(0.0, self.robot.state().z - DESCENT_FLOOR))
+        carry = self._step_s
+        with contextlib.suppress(UnreachableError):  # refused before moving: decide anew
+            report = self.robot.move_by(
+                action[0] * MAX_STEP_XY + velocity[0] * carry,
+                action[1] * MAX_STEP_XY + velocity[1] * carry,
+                action[2] * MAX_STEP_YAW,
+                dz,
+            )
+            self._step_s = report.duration
+
+    def _aim(self, pose: ObjectPose, velocity: tuple[float, float], age: float) -> ObjectPose:
+        """Where the jaws should close on a target that was at ``pose`` ``age`` seconds ago.
+
+        The correction from the TCP to the pose is capped at one action step, so one bad
+        frame cannot send the grasp far; the target's motion is then added over ``age``
+        plus the descent, whose duration depends on its own length (solved by a few
+        fixed-point passes).
+        """
+        state = self.robot.state()
+        tcp = state.tcp
+        dx, dy = pose.x - tcp.x, pose.y - tcp.y
+        scale = min(1.0, MAX_STEP_XY / max(math.hypot(dx, dy), 1e-9))
+        dyaw = float(np.clip(wrap_half_turn(pose.theta - tcp.theta), -MAX_STEP_YAW, MAX_STEP_YAW))
+        x, y = tcp.x + dx * scale, tcp.y + dy * scale
+        vx, vy = velocity
+        drop, lead = state.z - GRASP_Z, 0.0
+        for _ in range(10):  # converges by |v| / grasp_speed (< 1) per pass
+            ahead = math.hypot(x + vx * (age + lead) - tcp.x, y + vy * (age + lead) - tcp.y)
+            lead = math.hypot(ahead, drop) / self.robot.grasp_speed
+        return ObjectPose(x + vx * (age + lead), y + vy * (age + lead), tcp.theta + dyaw)
 
     def _grasp_now(
-        self, target_class: str, wanted: str | None, steps: int, compute_ms: float
+        self,
+        target_class: str,
+        wanted: str | None,
+        steps: int,
+        compute_ms: float,
+        at: ObjectPose | None = None,
     ) -> Attempt:
-        result = self.robot.grasp()
+        result = self.robot.grasp(at)
         # On hardware only "something was gripped" is known; in simulation, also what.
         ok = result.success and (wanted is None or result.object_class in (None, wanted))
         if result.success:
@@ -270,6 +340,10 @@ class GraspingSystem:
             attempts.append(attempt)
             failures = 0 if attempt.success else failures + 1
         return attempts
+
+
+def _moved(pose: ObjectPose, velocity: tuple[float, float], seconds: float) -> ObjectPose:
+    return ObjectPose(pose.x + velocity[0] * seconds, pose.y + velocity[1] * seconds, pose.theta)
 
 
 def _median_ms(seconds: list[float]) -> float:

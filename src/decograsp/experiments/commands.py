@@ -60,6 +60,13 @@ def experiment(
         bool,
         typer.Option("--descend", help="Moving: descend while tracking (the paper's variant)."),
     ] = False,
+    aim: Annotated[
+        bool,
+        typer.Option(
+            help="Aim the grasp at the tracked target (--no-aim: the paper's rule, straight "
+            "down from where the trigger left the gripper)."
+        ),
+    ] = True,
     perception_model: Annotated[Path, typer.Option(help="Segmenter folder.")] = Path(
         "models/perception"
     ),
@@ -85,6 +92,7 @@ def experiment(
         ordering=ordering.value,  # type: ignore[arg-type]
         latency_ms=latency_ms,
         descend=descend,
+        aim=aim,
         perception_model=str(perception_model),
         policy_model=str(policy_model),
     )

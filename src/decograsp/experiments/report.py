@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import json
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +56,7 @@ def _headline(runs: dict[str, dict[str, Any]]) -> list[str]:
             variant += f", order {s['ordering']}"
         if r["experiment"] == "moving":
             variant += ", descend" if s["descend"] else ""
+        variant += "" if s.get("aim", True) else ", paper's grasp (no aim)"
         paper = r.get("paper", {})
         ref = paper.get("grasp_success", paper.get("success_rate", paper.get("note", "-")))
         ref_text = _paper({"x": ref}, "x") if not isinstance(ref, str) else ref
@@ -73,6 +75,7 @@ def _primary(r: dict[str, Any]) -> bool:
         s.get("perception", "maskrcnn") == "maskrcnn"
         and s.get("controller", "policy") == "policy"
         and s.get("ordering", "mask_ratio") == "mask_ratio"
+        and s.get("aim", True)
     )
 
 
@@ -196,6 +199,35 @@ def _outcomes(runs: dict[str, dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _hard_classes(runs: dict[str, dict[str, Any]]) -> list[str]:
+    """Which classes the failures involve: failed attempts' targets, and what was left."""
+    lines = [
+        "",
+        "## Which objects failed",
+        "",
+        "Per run, the classes of failed attempts' targets (for `nothing to grasp` in semantic "
+        "runs, the class asked for) and of the objects still on the table when a trial ended; "
+        "the most frequent first, with counts.",
+        "",
+        "| run | failed targets | left on the table |",
+        "|---|---|---|",
+    ]
+
+    def top(counts: Counter[str]) -> str:
+        return ", ".join(f"{c} {n}" for c, n in counts.most_common(8)) or "-"
+
+    for stem, r in runs.items():
+        failed: Counter[str] = Counter()
+        left: Counter[str] = Counter()
+        for t in r["trials"]:
+            failed.update(a["target_class"] for a in t["attempts"] if not a["success"])
+            left.update(t.get("left_classes", []))
+        failed.pop("", None)
+        if failed or left:
+            lines.append(f"| {stem} | {top(failed)} | {top(left)} |")
+    return lines
+
+
 def _per_condition(runs: dict[str, dict[str, Any]], key: str, label: str) -> list[str]:
     lines: list[str] = []
     for stem, r in runs.items():
@@ -266,6 +298,7 @@ def build_report(folder: str | Path) -> Path:
         *_per_condition(runs, "per_background", "table"),
         *_per_condition(runs, "per_speed", "speed m/s"),
         *_outcomes(runs),
+        *_hard_classes(runs),
     ]
     disturbed = [(k, r) for k, r in runs.items() if r.get("recovery_rate") is not None]
     if disturbed:

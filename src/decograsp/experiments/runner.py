@@ -51,6 +51,7 @@ class RunSettings:
     ordering: Literal["mask_ratio", "none"] = "mask_ratio"
     latency_ms: float | None = None  # None: the loop's measured compute time (moving)
     descend: bool = False  # the paper's simultaneous z descent while tracking (moving)
+    aim: bool = True  # aim the grasp at the target (system.py); False: the paper's rule
     perception_model: str = str(DEFAULT_PERCEPTION)
     policy_model: str = str(DEFAULT_POLICY)
 
@@ -178,7 +179,7 @@ class Runner:
             self.controller,
             robot,
             wait=world.settle if moving else None,
-            settings=LoopSettings(latency=latency, descend=moving and s.descend),
+            settings=LoopSettings(latency=latency, descend=moving and s.descend, aim=s.aim),
             on_step=on_step,
         )
 
@@ -226,7 +227,8 @@ class Runner:
         self.times.extend(system.times)
         if frames and self.video_dir is not None:
             atomic_write_gif(self.video_dir / f"{self.video_name}_{background}.gif", frames, 0.15)
-        left = len(world.objects_on_table())
+        left_classes = sorted(o.class_name for o in world.objects_on_table())
+        left = len(left_classes)
         grasps = [a for a in attempts if a.outcome in ("grasped", "missed")]
         return {
             "trial": trial,
@@ -235,6 +237,7 @@ class Runner:
             "speed": speed,
             "objects": n_objects,
             "objects_left": left,
+            "left_classes": left_classes,
             "disturbed": step["disturbed"],
             "success": trial_goal(p, attempts, left),
             "grasp_attempts": len(grasps),

@@ -16,7 +16,8 @@ hides part of it, which biases the centre of a cut-down mask; a match whose visi
 falls below ``MIN_VISIBLE`` of the largest area seen is therefore treated as occluded and
 only the prediction is used. The prediction is the last good pose moved by a smoothed
 velocity estimate (zero for still objects, the belt speed for moving ones), measured
-only between two clean views (at least ``CLEAN_VIEW`` of the area). After
+only between two clean views (at least ``CLEAN_VIEW`` of the area), the first one taken
+whole. After
 ``lost_frames`` frames in a row with no match at all the target is lost, unless it is
 expected right under the gripper (``UNDER_GRIPPER``), where the arm hides it completely,
 or something is detected within the target's own footprint (half its longest top-view
@@ -125,10 +126,16 @@ class TargetTracker:
         self.trusted = first.n_pixels >= MIN_VISIBLE * self.best_pixels
         self.last_clean = first.n_pixels >= CLEAN_VIEW * self.best_pixels
         self.vx = self.vy = 0.0
+        self.measured = False  # a velocity has been measured (between two clean views)
         self.lost_frames = lost_frames
         self.missed = 0
         self.occluded = False
         self.reach = footprint_reach(first.class_name)
+
+    @property
+    def velocity(self) -> tuple[float, float]:
+        """The smoothed planar velocity estimate, m/s (zero until two clean views)."""
+        return self.vx, self.vy
 
     @property
     def lost(self) -> bool:
@@ -184,8 +191,12 @@ class TargetTracker:
             vx = (match.pose.x - self.last.pose.x) / dt
             vy = (match.pose.y - self.last.pose.y) / dt
             if math.hypot(vx, vy) <= MAX_SPEED:
-                self.vx += VELOCITY_GAIN * (vx - self.vx)
-                self.vy += VELOCITY_GAIN * (vy - self.vy)
+                # The first measurement is taken whole: smoothing it in from zero would
+                # leave the estimate biased low for the few clean views the arm allows.
+                gain = VELOCITY_GAIN if self.measured else 1.0
+                self.vx += gain * (vx - self.vx)
+                self.vy += gain * (vy - self.vy)
+                self.measured = True
         previous = self.last.pose.theta
         # A round object's angle is arbitrary: keep the jaws' course. Others: continuity.
         theta = previous if match.ambiguous else continuous_theta(match.pose.theta, previous)

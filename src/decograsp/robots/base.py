@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from decograsp.closing import Closing
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
-from decograsp.types import GraspResult, RobotState
+from decograsp.types import GraspResult, ObjectPose, RobotState, wrap_half_turn
 
 # The heights of the paper's 3-DOF grasp, shared by every robot (sim and real).
 HOVER_Z = 0.18  # TCP height while the policy moves: pads clear the tallest object
@@ -43,10 +43,33 @@ class MoveReport:
     duration: float
 
 
+def grasp_descent(
+    start: CartesianTarget, at: ObjectPose | None, limits: SafetyLimits
+) -> CartesianTarget:
+    """Where a grasp's descent from ``start`` ends: ``GRASP_Z`` below ``at``.
+
+    ``None`` means straight below the TCP. Otherwise the jaws turn to ``at.theta`` the
+    short way (they are symmetric under a half turn, so the wrist never turns more than a
+    quarter turn), and the point is kept inside the workspace the policy acts in.
+    """
+    if at is None:
+        return CartesianTarget(start.x, start.y, GRASP_Z, start.yaw)
+    x = min(max(at.x, limits.workspace_x[0]), limits.workspace_x[1])
+    y = min(max(at.y, limits.workspace_y[0]), limits.workspace_y[1])
+    return CartesianTarget(x, y, GRASP_Z, start.yaw + wrap_half_turn(at.theta - start.yaw))
+
+
 class Robot(Closing, abc.ABC):
-    """An arm with a parallel gripper pointing down at the table (3-DOF grasping)."""
+    """An arm with a parallel gripper pointing down at the table (3-DOF grasping).
+
+    Attributes:
+        limits: The safety layer every command passes.
+        grasp_speed: TCP speed of the grasp's descent and lift, m/s (the loop needs it to
+            time a grasp on a moving object).
+    """
 
     limits: SafetyLimits
+    grasp_speed: float = 0.15
 
     def close(self) -> None:
         """Release connections; the robot accepts no commands afterwards."""
@@ -64,8 +87,12 @@ class Robot(Closing, abc.ABC):
         """Move the TCP by a planar step (plus an optional descent ``dz``), clamped to the caps."""
 
     @abc.abstractmethod
-    def grasp(self) -> GraspResult:
-        """Descend to the grasp height, close, lift, and check success (the paper's rule)."""
+    def grasp(self, at: ObjectPose | None = None) -> GraspResult:
+        """Descend to the grasp height, close, lift, and check success (the paper's rule).
+
+        ``at``: where the jaws close (table frame, see :func:`grasp_descent`); the descent
+        is one straight line from the TCP to it. ``None``: straight below the TCP.
+        """
 
     @abc.abstractmethod
     def place_outside(self) -> None:

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.errors import ConfigError, SafetyViolation, UnreachableError
-from decograsp.robots.base import GRASP_Z, HOVER_Z, LIFT_Z, MoveReport, Robot
+from decograsp.robots.base import HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.sim.gripper import STROKE
 from decograsp.sim.ik import DLSSolver, down_quat, tool_yaw
@@ -213,20 +213,20 @@ class SimUR5(Robot):
         self._ramp_fingers(0.0, hold=0.3)
 
     # -------------------------------------------------------------------------- grasp
-    def grasp(self) -> GraspResult:
-        """The paper's 3-DOF grasp: descend to the fixed height, close, lift, check.
+    def grasp(self, at: ObjectPose | None = None) -> GraspResult:
+        """The paper's 3-DOF grasp: descend to the fixed height (at ``at``), close, lift.
 
         Success: some object rose by at least ``LIFT_CLEAR`` while touching the gripper,
         and the opening stayed above ``CLOSED_WIDTH`` (the fingers did not close fully).
         """
         w = self.world
-        start = self.current_target()
         if w.gripper_width() < STROKE - 0.002:
             self.open_gripper()
         z_before = {s.name: s.z for s in w.objects_on_table()}
-        self.move_to(CartesianTarget(start.x, start.y, GRASP_Z, start.yaw), speed=0.15)
+        low = grasp_descent(self.current_target(), at, self.limits)
+        self.move_to(low, speed=self.grasp_speed)
         self.close_gripper()
-        self.move_to(CartesianTarget(start.x, start.y, LIFT_Z, start.yaw), speed=0.15)
+        self.move_to(CartesianTarget(low.x, low.y, LIFT_Z, low.yaw), speed=self.grasp_speed)
         w.settle(0.3)
         width = w.gripper_width()
         lifted_name, lifted = None, 0.0

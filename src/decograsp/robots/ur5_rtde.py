@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.errors import GripperError, MissingDependency, RobotError
-from decograsp.robots.base import GRASP_Z, HOVER_Z, LIFT_Z, MoveReport, Robot
+from decograsp.robots.base import HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.robots.units import BaseFromTable
@@ -59,6 +59,9 @@ def _import_rtde() -> tuple[Any, Any]:
 
 class UR5Robot(Robot):
     """A UR5 + RG2 cell. Nothing is opened until :meth:`connect`.
+
+    Grasps descend and lift at ``grasp_speed`` = 0.1 m/s, slower than the simulated arm:
+    a real first contact should be gentle.
 
     Args:
         host: Robot controller address.
@@ -89,6 +92,7 @@ class UR5Robot(Robot):
         self.limits = limits or SafetyLimits()
         self.limits.check_speed(speed)
         self.speed, self.deadline, self.execute = speed, deadline, execute
+        self.grasp_speed = 0.1
         self._rtde = rtde
         self._control: Any = None
         self._receive: Any = None
@@ -266,14 +270,14 @@ class UR5Robot(Robot):
         if self.execute:
             self.gripper.open()
 
-    def grasp(self) -> GraspResult:
-        """Descend to the grasp height, close, lift; success = the RG2's grip-detected bit.
+    def grasp(self, at: ObjectPose | None = None) -> GraspResult:
+        """Descend to the grasp height (at ``at``), close, lift; success = grip detected.
 
         A gripper fault ends the grasp as failed (the arm has lifted or stays where it
         is); the fault itself is logged.
         """
-        start = self.current_target()
-        self.move_to(CartesianTarget(start.x, start.y, GRASP_Z, start.yaw), speed=0.1)
+        low = grasp_descent(self.current_target(), at, self.limits)
+        self.move_to(low, speed=self.grasp_speed)
         self.planned_motions.append("gripper grip")
         gripped, width, fully_closed = False, 0.0, False
         if self.execute:
@@ -282,7 +286,7 @@ class UR5Robot(Robot):
                 width = self.gripper.status().width
             except GripperError as e:
                 log.error("grasp failed: %s", e)
-        self.move_to(CartesianTarget(start.x, start.y, LIFT_Z, start.yaw), speed=0.1)
+        self.move_to(CartesianTarget(low.x, low.y, LIFT_Z, low.yaw), speed=self.grasp_speed)
         if self.execute and gripped:
             try:
                 status = self.gripper.status()

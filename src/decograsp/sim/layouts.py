@@ -85,17 +85,24 @@ def _inside_region(corners: NDArray[np.float64]) -> bool:
 
 
 # ------------------------------------------------------------------------ motion paths
-@dataclass(frozen=True)
+EDGE = REGION - 0.06  # m: where a sliding object bounces back toward the middle
+
+
+@dataclass
 class StraightPath:
-    """Constant speed along a heading, reflected at the region's edges."""
+    """Constant speed along a heading, bouncing off the region's edges.
+
+    Mutable: the path remembers the walls it bounced off (one path per trial).
+    """
 
     speed: float
     heading: float
+    mirror: list[float] = field(default_factory=lambda: [1.0, 1.0], repr=False)
 
     def velocity(self, t: float, xy: NDArray[np.float64]) -> tuple[float, float]:
         """See :class:`~decograsp.sim.world.MotionPath`."""
         vx, vy = self.speed * math.cos(self.heading), self.speed * math.sin(self.heading)
-        return _reflect(xy, vx, vy)
+        return _bounce(self.mirror, xy, vx, vy)
 
 
 @dataclass(frozen=True)
@@ -115,27 +122,38 @@ class CircularPath:
         return self.speed * tx + radial * dx / r, self.speed * ty + radial * dy / r
 
 
-@dataclass(frozen=True)
+@dataclass
 class RandomPath:
-    """Piecewise-straight wandering: a new seeded heading every ``segment`` seconds."""
+    """Piecewise-straight wandering: a new seeded heading every ``segment`` seconds.
+
+    Bounces off the region's edges like :class:`StraightPath` (and is mutable like it).
+    """
 
     speed: float
     headings: tuple[float, ...]
     segment: float = 1.0
+    mirror: list[float] = field(default_factory=lambda: [1.0, 1.0], repr=False)
 
     def velocity(self, t: float, xy: NDArray[np.float64]) -> tuple[float, float]:
         """See :class:`~decograsp.sim.world.MotionPath`."""
         h = self.headings[min(int(t / self.segment), len(self.headings) - 1)]
-        return _reflect(xy, self.speed * math.cos(h), self.speed * math.sin(h))
+        return _bounce(self.mirror, xy, self.speed * math.cos(h), self.speed * math.sin(h))
 
 
-def _reflect(xy: NDArray[np.float64], vx: float, vy: float) -> tuple[float, float]:
-    """Turn a velocity back toward the middle at the region's edges."""
-    edge = REGION - 0.06
-    if (xy[0] > edge and vx > 0) or (xy[0] < -edge and vx < 0):
-        vx = -vx
-    if (xy[1] > edge and vy > 0) or (xy[1] < -edge and vy < 0):
-        vy = -vy
+def _bounce(
+    mirror: list[float], xy: NDArray[np.float64], vx: float, vy: float
+) -> tuple[float, float]:
+    """``(vx, vy)`` mirrored at every wall hit so far; ``mirror`` is updated in place.
+
+    A wall flips its axis's sign for good - a real bounce. (Flipping the velocity only
+    while the object is beyond the wall would pin it there, jittering: an object that
+    reached the edge would stand still, which makes fast objects easy to grasp.)
+    """
+    vx, vy = mirror[0] * vx, mirror[1] * vy
+    if (xy[0] > EDGE and vx > 0) or (xy[0] < -EDGE and vx < 0):
+        mirror[0], vx = -mirror[0], -vx
+    if (xy[1] > EDGE and vy > 0) or (xy[1] < -EDGE and vy < 0):
+        mirror[1], vy = -mirror[1], -vy
     return vx, vy
 
 
