@@ -129,4 +129,3 @@ def test_a_moving_target_is_led_by_its_motion_over_the_descent() -> None:
     # The descent is longer than the drop, since it also runs along with the target.
     assert at.x == 0.0 and lead > 0.2 + 1.6
     assert lead - 0.2 == pytest.approx(math.hypot(0.16, at.y) / 0.1, abs=0.01)
-
