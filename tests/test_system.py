@@ -10,7 +10,7 @@ from decograsp.perception.detect import OracleDetector
 from decograsp.perception.tracking import named
 from decograsp.policy.env import MAX_STEP_XY, MAX_STEP_YAW
 from decograsp.policy.scripted import ScriptedController
-from decograsp.robots.base import GRASP_Z
+from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.system import GraspingSystem, LoopSettings
@@ -35,11 +35,15 @@ def test_the_loop_clears_a_two_object_scene(clean_world) -> None:
     layout = layouts.scattered(clean_world, np.random.default_rng(3), n_objects=2)
     layouts.apply(clean_world, layout)
     system, camera = make_system(clean_world)
+    heights: list[float] = []
+    system.on_step = lambda: heights.append(system.robot.state().z)
     with camera:
         attempts = system.clear()
     assert [a.outcome for a in attempts] == ["grasped", "grasped"]
     assert clean_world.objects_on_table() == []
     assert all(a.steps >= 3 and a.compute_ms > 0 for a in attempts)
+    # The policy acts at the hover height it was trained at, not at home (0.30 m).
+    assert heights and max(abs(z - HOVER_Z) for z in heights) < 0.005
 
 
 def test_semantic_choice_grasps_the_named_class(clean_world) -> None:
@@ -70,7 +74,9 @@ def test_a_target_that_vanishes_is_given_up_after_the_lost_frames(clean_world) -
     system.detector.detect = detect_then_vanish  # type: ignore[method-assign]
     with camera:
         attempt = system.grasp()
-    assert attempt.outcome == "lost" and not attempt.success and attempt.steps == 3
+    # The arm went from home to the hover height first, so every step read a new frame:
+    # lost at the second step, after lost_frames = 2 frames without the target.
+    assert attempt.outcome == "lost" and not attempt.success and attempt.steps == 2
 
 
 def test_a_lost_target_is_looked_for_again_from_home_and_grasped(clean_world) -> None:
@@ -129,3 +135,18 @@ def test_a_moving_target_is_led_by_its_motion_over_the_descent() -> None:
     # The descent is longer than the drop, since it also runs along with the target.
     assert at.x == 0.0 and lead > 0.2 + 1.6
     assert lead - 0.2 == pytest.approx(math.hypot(0.16, at.y) / 0.1, abs=0.01)
+
+
+def test_aimed_grasps_catch_a_sliding_target_that_the_papers_rule_misses(clean_world) -> None:
+    caught = {}
+    for aim in (True, False):
+        caught[aim] = 0
+        for seed in range(4):
+            layout = layouts.moving(clean_world, np.random.default_rng(seed), speed=0.05)
+            layouts.apply(clean_world, layout)
+            system, camera = make_system(clean_world, latency=0.1, aim=aim)
+            with camera:
+                caught[aim] += system.grasp().success
+    # Measured (scripted controller, 5 cm/s, 0.1 s latency): aimed 2 of 4, the paper's 0.
+    assert caught[True] >= 2, caught
+    assert caught[True] - caught[False] >= 2, caught

@@ -1,6 +1,7 @@
 """The grasping system: the paper's Algorithm 1, camera to gripper, in one loop.
 
-Read this first. Every control step::
+Read this first. Once per attempt the target is chosen (largest mask ratio, or a named
+class) and the arm goes to the hover height of training; then every control step::
 
     frame      = camera.read()
     detections = detector.detect(frame)           # Mask R-CNN -> PCA -> calibration
@@ -18,7 +19,10 @@ grasp forgives that, but it adds to perception's error on thin or heavy objects,
 moving object slides on for the 1-2 s of the descent. With ``LoopSettings(aim=True)``
 (the default) the descent therefore goes, in one straight line, to where the target will
 be when the jaws arrive: its tracked pose (a correction of at most one action step) moved
-on by its tracked velocity. ``aim=False`` is the paper's rule, kept for comparison.
+on by its tracked velocity. A moving target is also shown to the policy where it is at
+decision time, and each step carries the TCP along with the target's motion, so that the
+TCP keeps up and the trigger (trained on still objects) can fire. ``aim=False`` is the
+paper's rule, kept for comparison.
 
 The same loop runs on the simulated cell and on a real one: only the camera, robot and
 detector passed in differ. The constants of the trigger and of the action scaling are the
@@ -48,12 +52,13 @@ from decograsp.perception.tracking import (
 from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEP_YAW, TRIGGER_STEPS
 from decograsp.policy.evaluate import Controller
 from decograsp.policy.observation import build_observation
-from decograsp.robots.base import GRASP_Z, Robot
+from decograsp.robots.base import GRASP_Z, HOVER_Z, Robot
 from decograsp.types import Detection, Frame, ObjectPose, wrap_half_turn
 
 DESCENT_STEP = 0.02  # m per control step (descend variant)
 DESCENT_FLOOR = GRASP_Z + 0.05  # m: the rest of the way is the grasp's own descent
 FOLLOW_SPEED = 0.01  # m/s: slower tracked motion is taken for measurement noise
+HOVER_TOLERANCE = 0.01  # m: closer to HOVER_Z than this, the loop does not move there first
 
 
 @dataclass(frozen=True)
@@ -187,8 +192,9 @@ class GraspingSystem:
             return Attempt(wanted or "", "nothing to grasp", False, 0, 0.0)
         tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
         small, compute, redetections = 0, [], s.redetections
+        stale = self._hover()  # the choosing frame shows the world before that motion
         for step in range(1, s.max_steps + 1):
-            if step > 1:  # the first frame was read to choose the target
+            if step > 1 or stale:  # else the frame read to choose the target is current
                 t0 = time.perf_counter()
                 frame = self.camera.read()
                 t1 = time.perf_counter()
@@ -207,6 +213,7 @@ class GraspingSystem:
                     first, small = again, 0
                     tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
                     pose, look = first.pose, self._look
+                    self._hover()
             if pose is None:
                 self.robot.home()
                 return Attempt(first.class_name, "lost", False, step, _median_ms(compute))
@@ -252,6 +259,19 @@ class GraspingSystem:
         self._look = (t1 - t0, time.perf_counter() - t1)
         return first, frame
 
+    def _hover(self) -> bool:
+        """Go to the hover height the policy was trained at; whether the arm moved.
+
+        Home is higher, so the arm's silhouette in the overhead view is larger there, and
+        the grasp's descent longer.
+        """
+        dz = HOVER_Z - self.robot.state().z
+        if abs(dz) < HOVER_TOLERANCE:
+            return False
+        with contextlib.suppress(UnreachableError):
+            self.robot.move_by(0.0, 0.0, 0.0, dz)
+        return True
+
     def _let_time_pass(self, measured: float) -> float:
         """Let a simulated world catch up with the compute time; the seconds that passed."""
         if self.wait is None:
@@ -292,8 +312,7 @@ class GraspingSystem:
 
         The correction from the TCP to the pose is capped at one action step, so one bad
         frame cannot send the grasp far; the target's motion is then added over ``age``
-        plus the descent, whose duration depends on its own length (solved by a few
-        fixed-point passes).
+        plus the descent, whose duration depends on its own length (a fixed point).
         """
         state = self.robot.state()
         tcp = state.tcp
