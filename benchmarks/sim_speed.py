@@ -20,8 +20,9 @@ import mujoco
 import numpy as np
 
 from decograsp.cameras.sim import SimCamera
+from decograsp.robots.base import GRASP_Z
 from decograsp.robots.safety import CartesianTarget
-from decograsp.robots.sim_ur5 import GRASP_Z, SimUR5
+from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.ik import down_quat
 from decograsp.sim.scene import SceneConfig

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from decograsp.errors import UnreachableError
+from decograsp.robots.base import GRASP_Z
 from decograsp.robots.safety import CartesianTarget
-from decograsp.robots.sim_ur5 import GRASP_Z, SimUR5
+from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim.ik import tool_yaw
 from decograsp.sim.ur5 import DH_A, DH_ALPHA, DH_D
 from decograsp.sim.world import HOME_Q, SimWorld
