@@ -90,3 +90,13 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     assert "## Attempt outcomes" in text
     missing = runner.invoke(app, ["experiments", "run", "--out", str(tmp_path)])
     assert missing.exit_code == 2 and "--all" in missing.output
+
+
+def test_summary_rates_print_like_the_counts_they_come_from() -> None:
+    from decograsp.experiments.report import _pct
+    from decograsp.experiments.runner import summarise
+
+    trial = {"success": False, "grasp_attempts": 121, "grasps_succeeded": 119}
+    summary = summarise([{**trial, "objects_left": 1, "background": "brown"}], PROTOCOLS["clutter"])
+    # 119/121 = 98.35 %: four decimals (0.9835) would print as 98.4 % beside a 98.3 % count.
+    assert _pct(summary["grasp_success"]) == _pct(119 / 121) == "98.3 %"

@@ -9,8 +9,9 @@ from decograsp.robots.base import GRASP_Z
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim.ik import tool_yaw
+from decograsp.sim.scene import CAMERA_NAME
 from decograsp.sim.ur5 import DH_A, DH_ALPHA, DH_D
-from decograsp.sim.world import HOME_Q, SimWorld
+from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
 from decograsp.types import wrap_half_turn
 
 
@@ -80,6 +81,37 @@ def test_unreachable_targets_are_reported(robot: SimUR5) -> None:
 def test_home_configuration_is_the_documented_pose(clean_world: SimWorld) -> None:
     pos = clean_world.tcp_position()
     np.testing.assert_allclose(pos, [0.0, -0.22, 0.30], atol=1e-3)
+
+
+def test_the_clear_view_configuration_leaves_the_camera_a_clear_table(world: SimWorld) -> None:
+    m = world.model
+    base = m.body("base_link").id
+
+    def on_arm(body: int) -> bool:
+        while body not in (0, base):
+            body = int(m.body_parentid[body])
+        return body == base
+
+    arm_geom = np.array([on_arm(int(m.geom_bodyid[g])) for g in range(m.ngeom)])
+    renderer = mujoco.Renderer(m, 200, 200)
+    renderer.enable_segmentation_rendering()
+
+    def arm_pixels(q: np.ndarray) -> int:
+        world.reset(q)
+        renderer.update_scene(world.data, camera=CAMERA_NAME)
+        ids, kinds = np.moveaxis(renderer.render(), -1, 0)
+        geom = (kinds == int(mujoco.mjtObj.mjOBJ_GEOM)) & (ids >= 0)
+        return int(arm_geom[ids[geom]].sum())
+
+    try:
+        # At home the gripper covers part of the table (around (0, -0.23)); at VIEW_Q
+        # nothing of the arm is in view.
+        assert arm_pixels(HOME_Q) > 100
+        assert arm_pixels(VIEW_Q) == 0
+        np.testing.assert_allclose(world.tcp_position(), [0.0, -0.30, 0.40], atol=1e-3)
+    finally:
+        renderer.close()
+        world.reset()
 
 
 def test_move_to_tracks_under_physics(robot: SimUR5) -> None:

@@ -7,12 +7,13 @@ import pytest
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.detect import OracleDetector
-from decograsp.perception.tracking import named
+from decograsp.perception.tracking import MIN_VISIBLE, named
 from decograsp.policy.env import MAX_STEP_XY, MAX_STEP_YAW
 from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
+from decograsp.sim.world import Placement
 from decograsp.system import GraspingSystem, LoopSettings
 from decograsp.types import ObjectPose, RobotState
 
@@ -79,7 +80,7 @@ def test_a_target_that_vanishes_is_given_up_after_the_lost_frames(clean_world) -
     assert attempt.outcome == "lost" and not attempt.success and attempt.steps == 2
 
 
-def test_a_lost_target_is_looked_for_again_from_home_and_grasped(clean_world) -> None:
+def test_a_lost_target_is_looked_for_again_out_of_the_arms_way_and_grasped(clean_world) -> None:
     layout = layouts.scattered(clean_world, np.random.default_rng(5), n_objects=1)
     for redetections, outcome in ((1, "grasped"), (0, "lost")):
         layouts.apply(clean_world, layout)
@@ -96,6 +97,26 @@ def test_a_lost_target_is_looked_for_again_from_home_and_grasped(clean_world) ->
             attempt = system.grasp()
         assert attempt.outcome == outcome, attempt
         assert attempt.success == (outcome == "grasped")
+
+
+def test_a_target_partly_hidden_by_the_arm_at_home_is_chosen_from_the_clear_view(
+    clean_world,
+) -> None:
+    # Right under the gripper at home a lemon is about a third hidden. A detector that
+    # misses partly hidden objects (as Mask R-CNN may, with pale ones on a pale table)
+    # sees nothing from home, however often it looks from there.
+    lemon = next(n for n in clean_world.object_names if clean_world.class_of(n) == "lemon")
+    clean_world.place([Placement(lemon, 0.0, -0.235, 0.0)])
+    clean_world.settle(0.3)
+    system, camera = make_system(clean_world)
+    see = system.detector.detect
+    system.detector.detect = lambda frame: [  # type: ignore[method-assign]
+        d for d in see(frame) if d.mask_ratio >= MIN_VISIBLE
+    ]
+    with camera:
+        attempt = system.grasp(named("lemon"), "lemon")
+    assert attempt.outcome == "grasped", attempt
+    assert clean_world.objects_on_table() == []
 
 
 class _ArmAt:

@@ -10,7 +10,8 @@ class) and the arm goes to the hover height of training; then every control step
     a          = policy.predict(s)
     if |a| < EPSILON for TRIGGER_STEPS steps: grasp (aimed), and place the object outside
     else: robot.move_by(a * max step)
-    (target lost: go home, look again and re-choose, at most ``redetections`` times)
+    (target lost: look again with the arm out of view and re-choose, at most
+     ``redetections`` times)
 
 **Aiming the grasp.** The paper closes the jaws straight below wherever the trigger left
 the TCP. The trigger tolerates |a| < 0.25, so the shipped policy leaves the TCP a median
@@ -69,8 +70,8 @@ class LoopSettings:
         max_steps: Control steps before the attempt gives up (the training env allows 40;
             the vision loop gets more for re-detections and moving targets).
         lost_frames: Frames in a row without the target before it counts as lost.
-        redetections: Times a lost target is looked for again from home (with the same
-            choice rule) before the attempt ends as lost.
+        redetections: Times a lost target is looked for again with the arm out of the
+            camera's view (with the same choice rule) before the attempt ends as lost.
         latency: Seconds of compute time to let pass in the world between a frame and the
             motion it causes: ``None`` measures the loop's own compute time; only a
             simulated world needs it (a real one moves on by itself).
@@ -205,10 +206,8 @@ class GraspingSystem:
             else:
                 pose, look = first.pose, self._look
             if pose is None and redetections > 0:
-                # Lost: look again from home, where the arm hides nothing, and re-choose.
                 redetections -= 1
-                self.robot.home()
-                again, frame = self._look_and_choose(choose)
+                again, frame = self._look_clear(choose)
                 if again is not None:
                     first, small = again, 0
                     tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
@@ -245,11 +244,17 @@ class GraspingSystem:
         """The target and the frame it was chosen in."""
         first, frame = self._look_and_choose(choose)
         if first is None or first.mask_ratio < MIN_VISIBLE:
-            # Nothing seen, or the best target partly hidden - often by the arm itself:
-            # look again from home, where the arm is out of the way, before committing.
-            self.robot.home()
-            first, frame = self._look_and_choose(choose)
+            # Nothing seen, or the best target partly hidden - often by the arm itself
+            # (even at home, on the simulated cell): look again without it, before committing.
+            first, frame = self._look_clear(choose)
         return first, frame
+
+    def _look_clear(self, choose: Chooser) -> tuple[Detection | None, Frame]:
+        """Choose from a frame taken with the arm out of view; the arm then goes home."""
+        self.robot.clear_view()
+        found = self._look_and_choose(choose)
+        self.robot.home()  # the policy starts from home's hover point, as on every attempt
+        return found
 
     def _look_and_choose(self, choose: Chooser) -> tuple[Detection | None, Frame]:
         t0 = time.perf_counter()

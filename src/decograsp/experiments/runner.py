@@ -324,17 +324,19 @@ def summarise(trials: list[dict[str, Any]], p: Protocol) -> dict[str, Any]:
     """The headline rates over trials (overall, per background and per speed)."""
 
     def rates(rows: list[dict[str, Any]]) -> dict[str, Any]:
+        # Six decimals: the report rounds to 0.1 %, and rounding twice can differ from a
+        # count's own rate (119/121 is 98.3 %, but 0.9835 prints as 98.4 %).
         attempts = sum(r["grasp_attempts"] for r in rows)
         out = {
             "n_trials": len(rows),
-            "success_rate": round(sum(r["success"] for r in rows) / len(rows), 4),
-            "grasp_success": round(sum(r["grasps_succeeded"] for r in rows) / attempts, 4)
+            "success_rate": round(sum(r["success"] for r in rows) / len(rows), 6),
+            "grasp_success": round(sum(r["grasps_succeeded"] for r in rows) / attempts, 6)
             if attempts
             else 0.0,
         }
         if p.task == "clear":
             out["remove_completion"] = round(
-                sum(r["objects_left"] == 0 for r in rows) / len(rows), 4
+                sum(r["objects_left"] == 0 for r in rows) / len(rows), 6
             )
         return out
 
@@ -354,7 +356,7 @@ def summarise(trials: list[dict[str, Any]], p: Protocol) -> dict[str, Any]:
     if p.disturb_at_step is not None:
         disturbed = [r for r in trials if r["disturbed"]]
         summary["recovery_rate"] = (
-            round(sum(r["success"] for r in disturbed) / len(disturbed), 4) if disturbed else None
+            round(sum(r["success"] for r in disturbed) / len(disturbed), 6) if disturbed else None
         )
         summary["n_disturbed"] = len(disturbed)
     return summary

@@ -192,13 +192,13 @@ def train(
             values = {k: float(v.detach()) for k, v in losses.items()}
             for k, v in values.items():
                 writer.add_scalar(f"loss/{k}", v, step)
-            writer.add_scalar("loss/total", float(loss), step)
+            writer.add_scalar("loss/total", float(loss.detach()), step)
             writer.add_scalar("lr", optim.param_groups[0]["lr"], step)
             if on_step is not None:
                 on_step(step, values)
             step += 1
             bar.update()
-            bar.set_postfix(loss=f"{float(loss):.3f}")
+            bar.set_postfix(loss=f"{float(loss.detach()):.3f}")
             if step % cfg.checkpoint_every == 0:
                 _save_checkpoint(
                     run, model, optim, step, bad_total, wall_before + time.perf_counter() - t0

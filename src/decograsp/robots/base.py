@@ -106,6 +106,14 @@ class Robot(Closing, abc.ABC):
     def home(self) -> None:
         """Return to the home configuration above the workspace."""
 
+    def clear_view(self) -> None:
+        """Move the arm wholly out of the camera's view, to see the whole table.
+
+        By default this is :meth:`home`: a real cell's home is taught clear of the view
+        (docs/real-robot.md). The simulated arm's home is not quite, so it overrides this.
+        """
+        self.home()
+
     @abc.abstractmethod
     def set_joints(self, q: NDArray[np.float64]) -> None:
         """Drive the arm to a joint configuration (used to disturb it mid-task)."""

@@ -20,7 +20,7 @@ from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.sim.gripper import STROKE
 from decograsp.sim.ik import DLSSolver, down_quat, tool_yaw
 from decograsp.sim.ur5 import JOINT_NAMES
-from decograsp.sim.world import HOME_Q, SimWorld
+from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
 from decograsp.types import GraspResult, ObjectPose, RobotState, wrap_half_turn
 
 LIFT_CLEAR = 0.05  # an object counts as lifted when it rose at least this much (m)
@@ -193,6 +193,10 @@ class SimUR5(Robot):
     def home(self) -> None:
         """Joint-space move to the home configuration (TCP above the workspace)."""
         self._joint_move(HOME_Q.copy())
+
+    def clear_view(self) -> None:
+        """Joint move to the clear-view configuration (TCP 0.40 m above (0, -0.30))."""
+        self._joint_move(VIEW_Q.copy())
 
     # ------------------------------------------------------------------------ gripper
     def _ramp_fingers(self, goal: float, hold: float) -> None:

@@ -33,6 +33,9 @@ _WATCHED_WARNINGS = (
 # Home: TCP 0.30 m above (0, -0.22), jaws along x, elbow up, the arm almost out of the
 # camera view (found once by the IK solver; see tests/test_ik.py).
 HOME_Q = np.array([-0.5768, -2.3087, 1.8923, -1.1544, -1.5708, -2.1476])
+# Clear view: TCP 0.40 m above (0, -0.30), same branch; no part of the arm is in the
+# camera's view there (at home the gripper hides the table around (0, -0.23)).
+VIEW_Q = np.array([-1.1410, -2.3994, 1.5828, -0.7542, -1.5708, -2.7118])
 
 
 @dataclass(frozen=True)
