@@ -80,7 +80,7 @@ def test_a_target_that_vanishes_is_given_up_after_the_lost_frames(clean_world) -
     assert attempt.outcome == "lost" and not attempt.success and attempt.steps == 2
 
 
-def test_a_lost_target_is_looked_for_again_out_of_the_arms_way_and_grasped(clean_world) -> None:
+def test_a_lost_target_is_looked_for_again_from_home_and_grasped(clean_world) -> None:
     layout = layouts.scattered(clean_world, np.random.default_rng(5), n_objects=1)
     for redetections, outcome in ((1, "grasped"), (0, "lost")):
         layouts.apply(clean_world, layout)

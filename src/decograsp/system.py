@@ -10,8 +10,7 @@ class) and the arm goes to the hover height of training; then every control step
     a          = policy.predict(s)
     if |a| < EPSILON for TRIGGER_STEPS steps: grasp (aimed), and place the object outside
     else: robot.move_by(a * max step)
-    (target lost: look again with the arm out of view and re-choose, at most
-     ``redetections`` times)
+    (target lost: go home, look again and re-choose, at most ``redetections`` times)
 
 **Aiming the grasp.** The paper closes the jaws straight below wherever the trigger left
 the TCP. The trigger tolerates |a| < 0.25, so the shipped policy leaves the TCP a median
@@ -70,8 +69,8 @@ class LoopSettings:
         max_steps: Control steps before the attempt gives up (the training env allows 40;
             the vision loop gets more for re-detections and moving targets).
         lost_frames: Frames in a row without the target before it counts as lost.
-        redetections: Times a lost target is looked for again with the arm out of the
-            camera's view (with the same choice rule) before the attempt ends as lost.
+        redetections: Times a lost target is looked for again from home (with the same
+            choice rule) before the attempt ends as lost.
         latency: Seconds of compute time to let pass in the world between a frame and the
             motion it causes: ``None`` measures the loop's own compute time; only a
             simulated world needs it (a real one moves on by itself).
@@ -206,8 +205,11 @@ class GraspingSystem:
             else:
                 pose, look = first.pose, self._look
             if pose is None and redetections > 0:
+                # Lost: look again from home and re-choose. (Not from the clear view: its
+                # extra motion lets a moving target get away; that is for hidden targets.)
                 redetections -= 1
-                again, frame = self._look_clear(choose)
+                self.robot.home()
+                again, frame = self._look_and_choose(choose)
                 if again is not None:
                     first, small = again, 0
                     tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
