@@ -30,10 +30,12 @@ from decograsp.sim.catalog import classes_in
 from decograsp.sim.mask_area import full_mask_area
 from decograsp.sim.randomize import DomainRandomizer
 from decograsp.sim.scene import SceneConfig
-from decograsp.sim.world import HOME_Q, SimWorld
+from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
 from decograsp.storage import atomic_write_image, atomic_write_json
 
-GENERATOR_VERSION = 2  # 2: light tables in the randomisation (sim/randomize.py)
+# 2: light tables in the randomisation (sim/randomize.py)
+# 3: more and brighter light tables; a fifth of the renders with the arm out of view
+GENERATOR_VERSION = 3
 SETTINGS = "generator.json"
 PARTS = "parts"
 MIN_VISIBLE_RATIO = 0.05  # instances hidden more than this are not labelled
@@ -89,10 +91,19 @@ class SceneSampler:
         self.camera = SimCamera(self.world)
         self.min_pixels = MIN_VISIBLE_PIXELS_600 * width * height / 600**2
 
-    def _arm_pose(self, rng: np.random.Generator) -> np.ndarray:
-        """Home half the time, otherwise a random reachable pose above the objects."""
-        if rng.random() < 0.5:
-            return HOME_Q.copy()
+    def _arm_pose(self, rng: np.random.Generator) -> tuple[np.ndarray, str]:
+        """Home 40 %, the clear view 20 %, otherwise a random reachable pose above the objects.
+
+        The clear view (the loop's second look, ``Robot.clear_view``) leaves the camera a
+        bare table, a frame generator v2 never rendered: there the model hallucinated a
+        milk carton in the bright centre of an empty table (docs/experiments.md).
+        Returns the joint configuration and which of the three it is.
+        """
+        u = rng.random()
+        if u < 0.4:
+            return HOME_Q.copy(), "home"
+        if u < 0.6:
+            return VIEW_Q.copy(), "clear_view"
         for _ in range(5):  # high corners of the box are out of reach: draw again
             target = CartesianTarget(
                 float(rng.uniform(-0.28, 0.28)),
@@ -101,10 +112,10 @@ class SceneSampler:
                 float(rng.uniform(-math.pi / 2, math.pi / 2)),
             )
             try:
-                return self.robot.solve(target, HOME_Q)
+                return self.robot.solve(target, HOME_Q), "above"
             except UnreachableError:
                 continue
-        return HOME_Q.copy()
+        return HOME_Q.copy(), "home"
 
     def _layout(self, rng: np.random.Generator) -> layouts.Layout:
         u = rng.random()
@@ -123,7 +134,8 @@ class SceneSampler:
             layout = self._layout(rng)
         except LayoutError:  # a rare unlucky draw: fall back to a few scattered objects
             layout = layouts.scattered(self.world, rng, n_objects=5)
-        layouts.apply(self.world, layout, arm_q=self._arm_pose(rng))
+        arm_q, arm = self._arm_pose(rng)
+        layouts.apply(self.world, layout, arm_q=arm_q)
         frame = self.camera.read()
         assert frame.instance_ids is not None
         h, w = frame.rgb.shape[:2]
@@ -148,7 +160,7 @@ class SceneSampler:
                     pose=[round(s.pose.x, 5), round(s.pose.y, 5), round(s.pose.theta, 5)],
                 )
             )
-        drawn.update(layout=layout.kind, objects=len(layout.placements))
+        drawn.update(layout=layout.kind, objects=len(layout.placements), arm=arm)
         return frame.rgb, anns, drawn
 
     def close(self) -> None:

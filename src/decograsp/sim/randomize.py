@@ -28,12 +28,16 @@ class RandomizationConfig:
 
     Attributes:
         min_colour_distance: Table colours are redrawn while their RGB distance to any
-            of the paper's test tables is below this.
+            of the paper's test tables is below this. 0.22 (generator v1-v2) excluded
+            every grey above 0.79, so the white test table (0.92) was brighter than any
+            training table; 0.12 (v3, about 7 % per channel) still keeps the test colours
+            and their near neighbours out.
         light_table_probability: Chance that the table is drawn from light, weakly tinted
             greys (``light_grey`` plus ``light_tint``) instead of uniformly over RGB. A
             uniform draw almost never gives a light table, so white objects were seldom
             seen on a background of similar brightness (generator v1: milk-carton AP50
-            0.08 on the white test table). The test white itself stays excluded.
+            0.08 on the white test table). 0.3 in v2, 0.5 in v3. The test white itself
+            stays excluded.
         light_grey: Range of the grey level of a light table.
         light_tint: Per-channel tint added to a light table's grey.
         texture_probability: Chance that the table gets a tinted texture.
@@ -50,8 +54,8 @@ class RandomizationConfig:
         size_jitter: Object scale range (relative).
     """
 
-    min_colour_distance: float = 0.22
-    light_table_probability: float = 0.3
+    min_colour_distance: float = 0.12
+    light_table_probability: float = 0.5
     light_grey: tuple[float, float] = (0.6, 1.0)
     light_tint: float = 0.08
     texture_probability: float = 0.5
