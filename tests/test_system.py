@@ -15,7 +15,7 @@ from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.world import Placement
 from decograsp.system import GraspingSystem, LoopSettings
-from decograsp.types import ObjectPose, RobotState
+from decograsp.types import Detection, ObjectPose, RobotState
 
 
 def make_system(world, **settings) -> tuple[GraspingSystem, SimCamera]:
@@ -117,6 +117,30 @@ def test_a_target_partly_hidden_by_the_arm_at_home_is_chosen_from_the_clear_view
         attempt = system.grasp(named("lemon"), "lemon")
     assert attempt.outcome == "grasped", attempt
     assert clean_world.objects_on_table() == []
+
+
+def test_a_phantom_only_the_clear_view_sees_is_not_chosen(clean_world) -> None:
+    # The lemon under the gripper is partly hidden at home, so the loop looks again from
+    # the clear view. Every view but home's "sees" a milk carton on the bare table, with a
+    # larger mask ratio than the lemon's but a weak score (as Mask R-CNN once did, at
+    # 0.54): home never saw it, so it is not believed, and the lemon is grasped.
+    lemon = next(n for n in clean_world.object_names if clean_world.class_of(n) == "lemon")
+    clean_world.place([Placement(lemon, 0.0, -0.235, 0.0)])
+    clean_world.settle(0.3)
+    system, camera = make_system(clean_world)
+    see = system.detector.detect
+    phantom = Detection("milk_carton", 0.54, ObjectPose(0.05, 0.05, 0.0), 1.29, False, 900, False)
+
+    def see_a_phantom_from_the_clear_view(frame):
+        found = see(frame)
+        tcp = system.robot.state()
+        at_home = math.dist((tcp.tcp.x, tcp.tcp.y, tcp.z), (0.0, -0.22, 0.30)) < 0.01
+        return found if at_home else [*found, phantom]
+
+    system.detector.detect = see_a_phantom_from_the_clear_view  # type: ignore[method-assign]
+    with camera:
+        attempt = system.grasp()
+    assert attempt.target_class == "lemon" and attempt.outcome == "grasped", attempt
 
 
 class _ArmAt:

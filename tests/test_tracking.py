@@ -3,8 +3,10 @@ import math
 import pytest
 
 from decograsp.perception.tracking import (
+    LONE_SCORE,
     MAX_JUMP,
     TargetTracker,
+    confirmed,
     largest_mask_ratio,
     named,
 )
@@ -32,6 +34,19 @@ def test_largest_mask_ratio_orders_clutter_and_breaks_ties_documentedly() -> Non
     unsure = det("lemon", 0.0, -0.25, ratio=0.97, score=0.6)
     assert largest_mask_ratio([free, unsure]) is free  # tie -> higher score first
     assert largest_mask_ratio([]) is None
+
+
+def test_a_second_look_is_believed_where_the_first_confirms_it() -> None:
+    first = [det("lemon", 0.0, -0.23, ratio=0.6), det("apple", 0.2, 0.1)]
+    second = [
+        det("lemon", 0.01, -0.235, ratio=1.0, score=0.6),  # the same lemon, now whole
+        det("apple", 0.2 + MAX_JUMP + 0.01, 0.1, score=0.6),  # too far from the first apple
+        det("banana", 0.1, 0.0, score=0.6),  # only the second look has it, weakly
+        det("soap_bar", 0.0, -0.22, score=LONE_SCORE),  # hidden before, confident now
+    ]
+    kept = confirmed(second, first)
+    assert [d.class_name for d in kept] == ["lemon", "soap_bar"]
+    assert confirmed(second, []) == [second[3]]
 
 
 def test_named_chooser_picks_the_class_nearest_the_gripper() -> None:

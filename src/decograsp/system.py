@@ -47,6 +47,7 @@ from decograsp.perception.tracking import (
     MIN_VISIBLE,
     Chooser,
     TargetTracker,
+    confirmed,
     largest_mask_ratio,
 )
 from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEP_YAW, TRIGGER_STEPS
@@ -244,27 +245,32 @@ class GraspingSystem:
 
     def _choose(self, choose: Chooser) -> tuple[Detection | None, Frame]:
         """The target and the frame it was chosen in."""
-        first, frame = self._look_and_choose(choose)
+        seen, frame = self._look_once()
+        first = choose(seen)
         if first is None or first.mask_ratio < MIN_VISIBLE:
             # Nothing seen, or the best target partly hidden - often by the arm itself
-            # (even at home, on the simulated cell): look again without it, before committing.
-            first, frame = self._look_clear(choose)
+            # (even at home, on the simulated cell): look again without it, before
+            # committing, and believe that look where this one confirms it.
+            self.robot.clear_view()
+            clear, clear_frame = self._look_once()
+            self.robot.home()  # the policy starts from home's hover point, as on every attempt
+            again = choose(confirmed(clear, seen))
+            if again is not None:
+                first, frame = again, clear_frame
         return first, frame
 
-    def _look_clear(self, choose: Chooser) -> tuple[Detection | None, Frame]:
-        """Choose from a frame taken with the arm out of view; the arm then goes home."""
-        self.robot.clear_view()
-        found = self._look_and_choose(choose)
-        self.robot.home()  # the policy starts from home's hover point, as on every attempt
-        return found
-
     def _look_and_choose(self, choose: Chooser) -> tuple[Detection | None, Frame]:
+        seen, frame = self._look_once()
+        return choose(seen), frame
+
+    def _look_once(self) -> tuple[list[Detection], Frame]:
+        """One frame and its detections; their compute time is kept for the first step."""
         t0 = time.perf_counter()
         frame = self.camera.read()
         t1 = time.perf_counter()
-        first = choose(self.detector.detect(frame))
+        seen = self.detector.detect(frame)
         self._look = (t1 - t0, time.perf_counter() - t1)
-        return first, frame
+        return seen, frame
 
     def _hover(self) -> bool:
         """Go to the hover height the policy was trained at; whether the arm moved.

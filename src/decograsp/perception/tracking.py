@@ -9,6 +9,12 @@
 - :func:`named` - semantic grasping: the highest-scoring detection of a class, ties
   (within 0.05 in score) to the one nearest the gripper.
 
+A second look (the clear view, when the first is empty or its best target partly
+hidden) is believed only where the first confirms it: :func:`confirmed` keeps a detection
+the first look also saw (same class, within ``MAX_JUMP``) or one scoring at least
+``LONE_SCORE`` on its own. The clear view shows a frame the segmenter rarely sees, and a
+phantom there (a milk carton at score 0.54 on a bare table) once cost a whole trial.
+
 **Tracking** (every control step): :class:`TargetTracker` keeps the target's class and
 matches the nearest detection of that class within ``MAX_JUMP`` of where it expects the
 object. The arm hangs between the overhead camera and the object during the approach and
@@ -53,6 +59,7 @@ CLEAN_VIEW = 0.95  # fraction of it needed for a velocity measurement
 MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
 VELOCITY_GAIN = 0.5  # weight of a new velocity measurement in the smoothed estimate
 DEFAULT_REACH = 0.05  # m: footprint half-length of a class the catalog does not know
+LONE_SCORE = 0.8  # a detection only the second look has must be this confident
 WRAP_HOLD = math.radians(10.0)  # readings this far across +-pi/2 keep the previous side
 
 Chooser = Callable[[Sequence[Detection]], Detection | None]
@@ -82,6 +89,25 @@ def named(class_name: str, gripper: ObjectPose | None = None) -> Chooser:
         return min(tied, key=lambda d: math.hypot(d.pose.x - gripper.x, d.pose.y - gripper.y))
 
     return choose
+
+
+def confirmed(
+    detections: Sequence[Detection], earlier: Sequence[Detection], lone_score: float = LONE_SCORE
+) -> list[Detection]:
+    """The ``detections`` of a second look that ``earlier`` (the first look) confirms.
+
+    A detection counts if the first look saw the same class within ``MAX_JUMP`` of it, or
+    if it scores at least ``lone_score`` by itself (an object the arm hid completely).
+    """
+
+    def seen_before(d: Detection) -> bool:
+        return any(
+            e.class_name == d.class_name
+            and math.hypot(e.pose.x - d.pose.x, e.pose.y - d.pose.y) <= MAX_JUMP
+            for e in earlier
+        )
+
+    return [d for d in detections if d.score >= lone_score or seen_before(d)]
 
 
 def continuous_theta(measured: float, previous: float) -> float:
