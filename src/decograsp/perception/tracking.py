@@ -20,14 +20,10 @@ matches the nearest detection of that class within ``MAX_JUMP`` of where it expe
 object. The arm hangs between the overhead camera and the object during the approach and
 hides part of it, which biases the centre of a cut-down mask; a match whose visible area
 falls below ``MIN_VISIBLE`` of the largest area seen is therefore treated as occluded and
-only the prediction is used. The prediction is the last good pose moved by a velocity
-estimate (zero for still objects, the belt speed for moving ones): the least-squares
-slope through the clean views (at least ``CLEAN_VIEW`` of the area) of the last
-``VELOCITY_WINDOW`` seconds. A frame-to-frame difference would not do: a Mask R-CNN centre
-jitters by a few millimetres, which over one 0.1-0.3 s step is centimetres per second of
-noise, and the aimed grasp leads a moving target by that velocity over a descent of more
-than a second. A clean view more than ``RESTART`` off the fitted line (a bounce) starts
-the fit afresh from the view before it. After
+only the prediction is used. The prediction is the last good pose moved by a smoothed
+velocity estimate (zero for still objects, the belt speed for moving ones), measured
+only between two clean views (at least ``CLEAN_VIEW`` of the area), the first one taken
+whole. After
 ``lost_frames`` frames in a row with no match at all the target is lost, unless it is
 expected right under the gripper (``UNDER_GRIPPER``), where the arm hides it completely,
 or something is detected within the target's own footprint (half its longest top-view
@@ -51,8 +47,6 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
-import numpy as np
-
 from decograsp.sim.catalog import CATALOG
 from decograsp.types import Detection, ObjectPose, wrap_half_turn
 
@@ -63,8 +57,7 @@ MIN_VISIBLE = 0.85  # fraction of the largest visible area still trusted
 UNDER_GRIPPER = 0.05  # m: a target this close under the TCP may vanish behind the arm
 CLEAN_VIEW = 0.95  # fraction of it needed for a velocity measurement
 MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
-VELOCITY_WINDOW = 1.0  # s of clean views the velocity is fitted over
-RESTART = 0.012  # m off the fitted line: the motion changed, fit afresh
+VELOCITY_GAIN = 0.5  # weight of a new velocity measurement in the smoothed estimate
 DEFAULT_REACH = 0.05  # m: footprint half-length of a class the catalog does not know
 LONE_SCORE = 0.8  # a detection only the second look has must be this confident
 WRAP_HOLD = math.radians(10.0)  # readings this far across +-pi/2 keep the previous side
@@ -157,11 +150,9 @@ class TargetTracker:
         # as such and does not become the reference.
         self.best_pixels = max(first.n_pixels, first.n_pixels / max(first.mask_ratio, 1e-3))
         self.trusted = first.n_pixels >= MIN_VISIBLE * self.best_pixels
-        # Clean views (t, x, y) the velocity is fitted through.
-        self.track: list[tuple[float, float, float]] = []
-        if first.n_pixels >= CLEAN_VIEW * self.best_pixels:
-            self.track.append((timestamp, first.pose.x, first.pose.y))
+        self.last_clean = first.n_pixels >= CLEAN_VIEW * self.best_pixels
         self.vx = self.vy = 0.0
+        self.measured = False  # a velocity has been measured (between two clean views)
         self.lost_frames = lost_frames
         self.missed = 0
         self.occluded = False
@@ -169,7 +160,7 @@ class TargetTracker:
 
     @property
     def velocity(self) -> tuple[float, float]:
-        """The planar velocity estimate, m/s (zero until two clean views)."""
+        """The smoothed planar velocity estimate, m/s (zero until two clean views)."""
         return self.vx, self.vy
 
     @property
@@ -220,39 +211,23 @@ class TargetTracker:
                 return expected
             self.missed += 1
             return None if self.lost else expected
-        if self.trusted and match.n_pixels >= CLEAN_VIEW * self.best_pixels:
-            self._fit_velocity(timestamp, match.pose)
+        dt = timestamp - self.last_time
+        clean = match.n_pixels >= CLEAN_VIEW * self.best_pixels
+        if dt > 1e-6 and self.trusted and clean and self.last_clean:
+            vx = (match.pose.x - self.last.pose.x) / dt
+            vy = (match.pose.y - self.last.pose.y) / dt
+            if math.hypot(vx, vy) <= MAX_SPEED:
+                # The first measurement is taken whole: smoothing it in from zero would
+                # leave the estimate biased low for the few clean views the arm allows.
+                gain = VELOCITY_GAIN if self.measured else 1.0
+                self.vx += gain * (vx - self.vx)
+                self.vy += gain * (vy - self.vy)
+                self.measured = True
         previous = self.last.pose.theta
         # A round object's angle is arbitrary: keep the jaws' course. Others: continuity.
         theta = previous if match.ambiguous else continuous_theta(match.pose.theta, previous)
         match = replace(match, pose=ObjectPose(match.pose.x, match.pose.y, theta))
         self.last, self.last_time, self.missed, self.trusted = match, timestamp, 0, True
+        self.last_clean = clean
         self.best_pixels = max(self.best_pixels, match.n_pixels)
         return match.pose
-
-    def _fit_velocity(self, timestamp: float, pose: ObjectPose) -> None:
-        """Add a clean view to the track and refit the velocity (see the module docstring)."""
-        track = [p for p in self.track if timestamp - p[0] <= VELOCITY_WINDOW]
-        if track and timestamp - track[-1][0] <= 1e-6:
-            return
-        if len(track) >= 2:
-            v, t_mean, xy_mean = _line(track)
-            at = xy_mean + v * (timestamp - t_mean)
-            if math.hypot(at[0] - pose.x, at[1] - pose.y) > RESTART:  # it turned
-                track = track[-1:]
-        track.append((timestamp, pose.x, pose.y))
-        if len(track) < 2:
-            self.track = track
-            return
-        v, _, _ = _line(track)
-        if math.hypot(*v) <= MAX_SPEED:  # else a measurement glitch: drop this view
-            self.track = track
-            self.vx, self.vy = float(v[0]), float(v[1])
-
-
-def _line(track: list[tuple[float, float, float]]) -> tuple[np.ndarray, float, np.ndarray]:
-    """Least-squares velocity through ``(t, x, y)`` points, their mean time and position."""
-    t = np.array([p[0] for p in track])
-    xy = np.array([p[1:] for p in track])
-    dt = t - t.mean()
-    return (dt @ (xy - xy.mean(axis=0))) / float(dt @ dt), float(t.mean()), xy.mean(axis=0)
