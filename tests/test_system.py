@@ -182,6 +182,19 @@ def test_a_moving_target_is_led_by_its_motion_over_the_descent() -> None:
     assert lead - 0.2 == pytest.approx(math.hypot(0.16, at.y) / 0.1, abs=0.01)
 
 
+def test_a_fixed_latency_passes_once_per_control_step(clean_world) -> None:
+    # LoopSettings.latency is the compute time between a frame and its motion: the world
+    # must move on by that much per step, not once for perception and again for the policy.
+    layout = layouts.scattered(clean_world, np.random.default_rng(3), n_objects=1)
+    layouts.apply(clean_world, layout)
+    system, camera = make_system(clean_world, latency=0.1)
+    waited: list[float] = []
+    system.wait = lambda seconds: (waited.append(seconds), clean_world.settle(seconds))[1]
+    with camera:
+        attempt = system.grasp()
+    assert attempt.steps >= 3 and sum(waited) == pytest.approx(0.1 * attempt.steps)
+
+
 def test_aimed_grasps_catch_a_sliding_target_that_the_papers_rule_misses(clean_world) -> None:
     caught = {}
     for aim in (True, False):

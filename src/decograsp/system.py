@@ -219,7 +219,7 @@ class GraspingSystem:
             if pose is None:
                 self.robot.home()
                 return Attempt(first.class_name, "lost", False, step, _median_ms(compute))
-            age = self._let_time_pass(sum(look))  # the world moved on while we looked
+            age = self._let_time_pass(sum(look), 1.0)  # the world moved on while we looked
             velocity = self._velocity(tracker)
             pose = _moved(pose, velocity, age)  # where the target is now
             t2 = time.perf_counter()
@@ -229,7 +229,7 @@ class GraspingSystem:
             policy_s = time.perf_counter() - t2
             self.times.add(*look, policy_s)
             compute.append(look[1] + policy_s)
-            age = self._let_time_pass(policy_s)
+            age = self._let_time_pass(policy_s, 0.0)
             small = small + 1 if float(np.linalg.norm(action)) < EPSILON else 0
             trigger = small >= TRIGGER_STEPS
             if trigger and s.aim:
@@ -285,11 +285,17 @@ class GraspingSystem:
             self.robot.move_by(0.0, 0.0, 0.0, dz)
         return True
 
-    def _let_time_pass(self, measured: float) -> float:
-        """Let a simulated world catch up with the compute time; the seconds that passed."""
+    def _let_time_pass(self, measured: float, share: float) -> float:
+        """Let a simulated world catch up with the compute time; the seconds that passed.
+
+        Called twice per step, after the look and after the policy; a fixed
+        ``settings.latency`` is the whole step's, split by ``share`` (1 after the look,
+        0 after the policy: perception is nearly all of it).
+        """
         if self.wait is None:
             return measured  # a real world moved on by itself
-        latency = measured if self.settings.latency is None else self.settings.latency
+        fixed = self.settings.latency
+        latency = measured if fixed is None else fixed * share
         if latency > 0:
             self.wait(latency)
         return latency
