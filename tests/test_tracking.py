@@ -132,3 +132,43 @@ def test_an_angle_near_the_wrap_keeps_its_side_until_it_really_turns() -> None:
         assert pose is not None and pose.theta > math.pi / 2 - 0.05  # noise: same side
     turned = tr.update([det("corn", 0.0, 0.0, theta=-math.pi / 2 + 0.4)], 0.5)
     assert turned is not None and turned.theta == pytest.approx(-math.pi / 2 + 0.4)
+
+
+def _slide(tr: TargetTracker, xs: list[float], t0: float, dt: float = 0.5) -> None:
+    for k, x in enumerate(xs):
+        tr.update([det("toy_mouse", x, 0.0)], t0 + dt * k)
+
+
+def test_a_target_that_turns_gets_its_new_velocity_at_once() -> None:
+    # 5 cm/s along +x, then it bounces off an edge at t = 2 s and comes back.
+    tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0)
+    _slide(tr, [0.025, 0.05, 0.075, 0.1], 0.5)
+    assert tr.vx == pytest.approx(0.05)
+    _slide(tr, [0.075], 2.5)  # 5 cm from where it was expected
+    assert tr.vx == pytest.approx(-0.05)  # not a blend of the two courses
+
+
+def test_a_hidden_target_that_turned_is_found_again_beyond_max_jump() -> None:
+    tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0)
+    _slide(tr, [0.025, 0.05], 0.5)  # 5 cm/s
+    under = ObjectPose(0.06, 0.0, 0.0)
+    for t in (1.5, 2.0):  # hidden under the arm: it turns meanwhile
+        assert tr.update([], t, gripper=under) is not None and tr.occluded
+    back = 0.05 - 0.05 * 1.0  # 1 s back the other way
+    assert abs(tr.predict(2.5).x - back) > MAX_JUMP  # farther than a still target's search
+    pose = tr.update([det("toy_mouse", back, 0.0)], 2.5)
+    assert pose is not None and pose.x == pytest.approx(back) and not tr.occluded
+
+
+def test_a_still_target_is_not_searched_for_farther_the_longer_it_hides() -> None:
+    tr = TargetTracker(det("corn", 0.0, 0.0), 0.0, lost_frames=1)
+    tr.update([det("corn", 0.0, 0.0)], 0.5)
+    for t in (1.0, 2.0, 3.0):
+        tr.update([], t, gripper=ObjectPose(0.0, 0.0, 0.0))
+    assert tr.update([det("corn", MAX_JUMP + 0.01, 0.0)], 4.0) is None and tr.lost
+
+
+def test_a_velocity_handed_on_moves_the_prediction_from_the_start() -> None:
+    tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0, velocity=(0.05, 0.0))
+    assert tr.predict(1.0).x == pytest.approx(0.05)
+    assert TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0).predict(1.0).x == 0.0

@@ -212,8 +212,12 @@ class GraspingSystem:
                 self.robot.home()
                 again, frame = self._look_and_choose(choose)
                 if again is not None:
+                    # The same object, most likely: it moves on as it did.
+                    same = again.class_name == tracker.class_name and tracker.measured
                     first, small = again, 0
-                    tracker = TargetTracker(first, frame.timestamp, s.lost_frames)
+                    tracker = TargetTracker(
+                        first, frame.timestamp, s.lost_frames, tracker.velocity if same else None
+                    )
                     pose, look = first.pose, self._look
                     self._hover()
             if pose is None:

@@ -22,8 +22,14 @@ hides part of it, which biases the centre of a cut-down mask; a match whose visi
 falls below ``MIN_VISIBLE`` of the largest area seen is therefore treated as occluded and
 only the prediction is used. The prediction is the last good pose moved by a smoothed
 velocity estimate (zero for still objects, the belt speed for moving ones), measured
-only between two clean views (at least ``CLEAN_VIEW`` of the area), the first one taken
-whole. After
+only between two clean views (at least ``CLEAN_VIEW`` of the area: the centre of a mask
+the arm cuts is biased, and a still object would seem to move). A measurement is taken
+whole, not smoothed, when it is the
+first, or when the target turned up more than ``TURNED`` from where it was expected (a
+sliding object that bounced off an edge: smoothing the old course in would leave the
+gripper behind it for several steps). A target that moves may also have turned while it
+was hidden, so the search radius grows by twice its speed for every second since the last
+good view (``MAX_RADIUS`` at most). After
 ``lost_frames`` frames in a row with no match at all the target is lost, unless it is
 expected right under the gripper (``UNDER_GRIPPER``), where the arm hides it completely,
 or something is detected within the target's own footprint (half its longest top-view
@@ -55,9 +61,11 @@ SCORE_TIE = 0.05
 MAX_JUMP = 0.06  # m between expected and detected centre
 MIN_VISIBLE = 0.85  # fraction of the largest visible area still trusted
 UNDER_GRIPPER = 0.05  # m: a target this close under the TCP may vanish behind the arm
-CLEAN_VIEW = 0.95  # fraction of it needed for a velocity measurement
 MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
+CLEAN_VIEW = 0.95  # fraction of it needed for a velocity measurement
 VELOCITY_GAIN = 0.5  # weight of a new velocity measurement in the smoothed estimate
+TURNED = 0.02  # m off the prediction: the target changed course, its old velocity is void
+MAX_RADIUS = 0.25  # m: the search radius of a hidden moving target grows to this at most
 DEFAULT_REACH = 0.05  # m: footprint half-length of a class the catalog does not know
 LONE_SCORE = 0.8  # a detection only the second look has must be this confident
 WRAP_HOLD = math.radians(10.0)  # readings this far across +-pi/2 keep the previous side
@@ -140,9 +148,17 @@ class TargetTracker:
         first: The chosen detection.
         timestamp: Capture time of its frame, seconds.
         lost_frames: Frames in a row without a good match before the target is lost.
+        velocity: The target's velocity, where it is known already (the same object
+            chosen again after it was lost); None: measured from the views to come.
     """
 
-    def __init__(self, first: Detection, timestamp: float, lost_frames: int = 5) -> None:
+    def __init__(
+        self,
+        first: Detection,
+        timestamp: float,
+        lost_frames: int = 5,
+        velocity: tuple[float, float] | None = None,
+    ) -> None:
         self.class_name = first.class_name
         self.last = first
         self.last_time = timestamp
@@ -151,8 +167,8 @@ class TargetTracker:
         self.best_pixels = max(first.n_pixels, first.n_pixels / max(first.mask_ratio, 1e-3))
         self.trusted = first.n_pixels >= MIN_VISIBLE * self.best_pixels
         self.last_clean = first.n_pixels >= CLEAN_VIEW * self.best_pixels
-        self.vx = self.vy = 0.0
-        self.measured = False  # a velocity has been measured (between two clean views)
+        self.vx, self.vy = velocity or (0.0, 0.0)
+        self.measured = velocity is not None  # a velocity is known (measured, or handed on)
         self.lost_frames = lost_frames
         self.missed = 0
         self.occluded = False
@@ -193,6 +209,9 @@ class TargetTracker:
         ]
         # An estimate from an occluded view may be off by a few centimetres: look wider.
         radius = MAX_JUMP if self.trusted else 2 * MAX_JUMP
+        # A moving target may have turned since it was last seen well: as far again.
+        hidden_for = max(0.0, timestamp - self.last_time)
+        radius = min(MAX_RADIUS, radius + 2 * math.hypot(self.vx, self.vy) * hidden_for)
         candidates = [(dist, d) for dist, d in candidates if dist <= radius]
         match = min(candidates, key=lambda c: c[0])[1] if candidates else None
         self.occluded = match is not None and match.n_pixels < MIN_VISIBLE * self.best_pixels
@@ -217,9 +236,10 @@ class TargetTracker:
             vx = (match.pose.x - self.last.pose.x) / dt
             vy = (match.pose.y - self.last.pose.y) / dt
             if math.hypot(vx, vy) <= MAX_SPEED:
-                # The first measurement is taken whole: smoothing it in from zero would
-                # leave the estimate biased low for the few clean views the arm allows.
-                gain = VELOCITY_GAIN if self.measured else 1.0
+                # Taken whole the first time (smoothing it in from zero would leave the
+                # estimate low for the few views the arm allows) and after a turn.
+                turned = math.hypot(match.pose.x - expected.x, match.pose.y - expected.y)
+                gain = VELOCITY_GAIN if self.measured and turned <= TURNED else 1.0
                 self.vx += gain * (vx - self.vx)
                 self.vy += gain * (vy - self.vy)
                 self.measured = True
