@@ -100,3 +100,31 @@ def test_summary_rates_print_like_the_counts_they_come_from() -> None:
     summary = summarise([{**trial, "objects_left": 1, "background": "brown"}], PROTOCOLS["clutter"])
     # 119/121 = 98.35 %: four decimals (0.9835) would print as 98.4 % beside a 98.3 % count.
     assert _pct(summary["grasp_success"]) == _pct(119 / 121) == "98.3 %"
+
+
+def test_moving_runs_at_the_speeds_asked_for_and_resumes_only_at_those(tmp_path) -> None:
+    out = tmp_path / "m.json"
+    report = run("moving", out, "--speeds", "0.03,0.07", "--latency-ms", "100")
+    assert report["speeds"] == [0.03, 0.07] and len(report["trials"]) == 2
+    assert set(report["per_speed"]) == {"0.03", "0.07"}
+    args = ["experiment", "moving", "--trials", "1", "--seed", "3", "--json", str(out)]
+    args += ["--perception", "oracle", "--controller", "scripted", "--latency-ms", "100"]
+    clash = runner.invoke(app, [*args, "--speeds", "0.05"])
+    assert clash.exit_code == 2 and "different run" in clash.output
+    clash = runner.invoke(app, args)  # the protocol's own speeds are another run too
+    assert clash.exit_code == 2 and "different run" in clash.output
+
+
+@pytest.mark.parametrize(
+    ("name", "speeds", "message"),
+    [
+        ("transfer", "0.05", "moving only"),
+        ("moving", "fast", "m/s values"),
+        ("moving", "0.05,0.9", "distinct values in [0, 0.5]"),
+        ("moving", "0.05,0.05", "distinct values"),
+    ],
+)
+def test_bad_speeds_are_refused_before_anything_runs(name, speeds, message, tmp_path) -> None:
+    out = tmp_path / "x.json"
+    result = runner.invoke(app, ["experiment", name, "--speeds", speeds, "--json", str(out)])
+    assert result.exit_code == 2 and message in result.output and not out.exists()

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import json
+import math
+from dataclasses import replace
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
+
+if TYPE_CHECKING:
+    from decograsp.experiments.protocols import Protocol
 
 
 class PerceptionChoice(StrEnum):
@@ -67,6 +72,13 @@ def experiment(
             "down from where the trigger left the gripper)."
         ),
     ] = True,
+    speeds: Annotated[
+        str | None,
+        typer.Option(
+            help="Moving: comma-separated belt speeds in m/s, e.g. 0.04,0.05 (default: the "
+            "protocol's 0-0.10); --trials is then per speed."
+        ),
+    ] = None,
     perception_model: Annotated[Path, typer.Option(help="Segmenter folder.")] = Path(
         "models/perception"
     ),
@@ -82,8 +94,10 @@ def experiment(
     from decograsp.experiments import protocols
     from decograsp.experiments.runner import Runner, RunSettings
 
-    torch.set_num_threads(2)
     protocol = protocols.get(name)
+    if speeds is not None:
+        protocol = replace(protocol, speeds=_parse_speeds(speeds, protocol))
+    torch.set_num_threads(2)
     settings = RunSettings(
         trials=protocol.trials if trials is None else trials,
         seed=seed,
@@ -105,6 +119,24 @@ def experiment(
 
 
 # The runs of `experiments run --all`: every protocol with the shipped models, then the
+def _parse_speeds(text: str, protocol: Protocol) -> tuple[float, ...]:
+    """``--speeds`` as m/s values for the moving protocol (a clear error otherwise)."""
+    from decograsp.sim.layouts import MAX_SLIDE_SPEED
+
+    if protocol.task != "moving":
+        raise typer.BadParameter(f"--speeds applies to moving only, not {protocol.name}")
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise typer.BadParameter(f"--speeds {text!r}: give m/s values like 0.04,0.05") from None
+    bad = [v for v in values if not (math.isfinite(v) and 0.0 <= v <= MAX_SLIDE_SPEED)]
+    if bad or len(set(values)) != len(values):
+        raise typer.BadParameter(
+            f"--speeds {text!r}: distinct values in [0, {MAX_SLIDE_SPEED}] m/s, e.g. 0.04,0.05"
+        )
+    return values
+
+
 # variants that measure what a choice buys: clutter without the mask-ratio ordering, moving
 # with the z descent, oracle masks (perception errors apart from control errors) and the
 # scripted controller in the vision loop.

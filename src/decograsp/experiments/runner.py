@@ -21,6 +21,7 @@ from tqdm import tqdm
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError, UnreachableError
+from decograsp.experiments import protocols
 from decograsp.experiments.protocols import MAX_FAILURES, Protocol
 from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
 from decograsp.perception.segmenter import Segmenter
@@ -289,9 +290,18 @@ def resume_report(out: Path | None, p: Protocol, settings: Any) -> dict[str, Any
         "settings": json.loads(json.dumps(asdict(settings))),  # tuples as JSON reads them
         "paper": p.paper,
     }
+    if p.speeds:
+        header["speeds"] = list(p.speeds)
     if out is not None and out.is_file():
         old = json.loads(out.read_text())
-        if old.get("experiment") != p.name or old.get("settings") != header["settings"]:
+        # Runs written before speeds were recorded ran at the protocol's own.
+        own = list(protocols.get(p.name).speeds) or None
+        same_speeds = old.get("speeds", own) == header.get("speeds")
+        if (
+            old.get("experiment") != p.name
+            or old.get("settings") != header["settings"]
+            or not same_speeds
+        ):
             raise ConfigError(
                 f"{out} holds a different run ({old.get('experiment')}, {old.get('settings')}); "
                 "choose another --json path"

@@ -27,6 +27,7 @@ from decograsp.types import ObjectPose
 LayoutKind = Literal["single", "scattered", "cluster", "moving"]
 PathKind = Literal["straight", "circular", "random"]
 LAYOUT_KINDS: tuple[str, ...] = ("single", "scattered", "cluster", "moving")
+MAX_SLIDE_SPEED = 0.5  # m/s: the fastest a moving layout slides its object
 PATH_KINDS: tuple[str, ...] = ("straight", "circular", "random")
 
 # Object footprints must lie inside this square (table frame, metres): the camera sees it
@@ -356,8 +357,8 @@ def moving(
     path: PathKind = "straight",
 ) -> Layout:
     """One object sliding on the table at ``speed`` m/s along a ``path``."""
-    if not (math.isfinite(speed) and 0.0 <= speed <= 0.5):
-        raise ConfigError(f"speed {speed} m/s outside [0, 0.5] m/s")
+    if not (math.isfinite(speed) and 0.0 <= speed <= MAX_SLIDE_SPEED):
+        raise ConfigError(f"speed {speed} m/s outside [0, {MAX_SLIDE_SPEED}] m/s")
     start = single(world, rng, class_name=class_name, object_set=None)
     p = start.placements[0]
     motion: MotionPath
