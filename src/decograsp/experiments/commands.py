@@ -118,7 +118,6 @@ def experiment(
     )
 
 
-# The runs of `experiments run --all`: every protocol with the shipped models, then the
 def _parse_speeds(text: str, protocol: Protocol) -> tuple[float, ...]:
     """``--speeds`` as m/s values for the moving protocol (a clear error otherwise)."""
     from decograsp.sim.layouts import MAX_SLIDE_SPEED
@@ -137,6 +136,7 @@ def _parse_speeds(text: str, protocol: Protocol) -> tuple[float, ...]:
     return values
 
 
+# The runs of `experiments run --all`: every protocol with the shipped models, then the
 # variants that measure what a choice buys: clutter without the mask-ratio ordering, moving
 # with the z descent, oracle masks (perception errors apart from control errors) and the
 # scripted controller in the vision loop.

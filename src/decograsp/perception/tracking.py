@@ -24,12 +24,12 @@ only the prediction is used. The prediction is the last good pose moved by a smo
 velocity estimate (zero for still objects, the belt speed for moving ones), measured
 only between two clean views (at least ``CLEAN_VIEW`` of the area: the centre of a mask
 the arm cuts is biased, and a still object would seem to move). A measurement is taken
-whole, not smoothed, when it is the
-first, or when the target turned up more than ``TURNED`` from where it was expected (a
-sliding object that bounced off an edge: smoothing the old course in would leave the
-gripper behind it for several steps). A target that moves may also have turned while it
-was hidden, so the search radius grows by twice its speed for every second since the last
-good view (``MAX_RADIUS`` at most). After
+whole, not smoothed, when it is the first, or when the target turned up more than
+``TURNED`` from where it was expected (a sliding object that bounced off an edge:
+smoothing the old course in would leave the gripper behind it for several steps). A
+target that moves may also have turned while it was hidden, so the search radius grows
+by twice its speed for every second since the last good view (``MAX_RADIUS`` at most).
+After
 ``lost_frames`` frames in a row with no match at all the target is lost, unless it is
 expected right under the gripper (``UNDER_GRIPPER``), where the arm hides it completely,
 or something is detected within the target's own footprint (half its longest top-view
@@ -61,8 +61,8 @@ SCORE_TIE = 0.05
 MAX_JUMP = 0.06  # m between expected and detected centre
 MIN_VISIBLE = 0.85  # fraction of the largest visible area still trusted
 UNDER_GRIPPER = 0.05  # m: a target this close under the TCP may vanish behind the arm
-MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
 CLEAN_VIEW = 0.95  # fraction of it needed for a velocity measurement
+MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
 VELOCITY_GAIN = 0.5  # weight of a new velocity measurement in the smoothed estimate
 TURNED = 0.02  # m off the prediction: the target changed course, its old velocity is void
 MAX_RADIUS = 0.25  # m: the search radius of a hidden moving target grows to this at most
