@@ -128,7 +128,7 @@ def _parse_speeds(text: str, protocol: Protocol) -> tuple[float, ...]:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
         raise typer.BadParameter(f"--speeds {text!r}: give m/s values like 0.04,0.05") from None
-    bad = [v for v in values if not (math.isfinite(v) and 0.0 <= v <= MAX_SLIDE_SPEED)]
+    bad = any(not (math.isfinite(v) and 0.0 <= v <= MAX_SLIDE_SPEED) for v in values)
     if bad or len(set(values)) != len(values):
         raise typer.BadParameter(
             f"--speeds {text!r}: distinct values in [0, {MAX_SLIDE_SPEED}] m/s, e.g. 0.04,0.05"
