@@ -86,6 +86,8 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     verdict = "met" if shipped["success_rate"] == 1.0 else "**missed**"
     target = next(line for line in text.splitlines() if line.startswith("| `transfer_shipped`"))
     assert "| success_rate >= 100.0 % |" in target and target.endswith(f"| {verdict} |")
+    median = shipped["loop_ms"]["p50"]
+    assert f"| `transfer_shipped` | loop latency p50 <= 150 ms | {median} ms | " in text
     assert "| run | loop | perception | policy | frame |" in text
     assert "## Attempt outcomes" in text
     missing = runner.invoke(app, ["experiments", "run", "--out", str(tmp_path)])
@@ -93,8 +95,8 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
 
 
 def test_summary_rates_print_like_the_counts_they_come_from() -> None:
+    from decograsp.experiments.protocols import summarise
     from decograsp.experiments.report import _pct
-    from decograsp.experiments.runner import summarise
 
     trial = {"success": False, "grasp_attempts": 121, "grasps_succeeded": 119}
     summary = summarise([{**trial, "objects_left": 1, "background": "brown"}], PROTOCOLS["clutter"])
@@ -128,3 +130,18 @@ def test_bad_speeds_are_refused_before_anything_runs(name, speeds, message, tmp_
     out = tmp_path / "x.json"
     result = runner.invoke(app, ["experiment", name, "--speeds", speeds, "--json", str(out)])
     assert result.exit_code == 2 and message in result.output and not out.exists()
+
+
+def test_semantic_success_counts_named_targets_never_found_as_missed() -> None:
+    from decograsp.experiments.protocols import summarise
+
+    def attempt(outcome: str) -> dict:
+        return {"outcome": outcome, "success": outcome == "grasped"}
+
+    outcomes = ["grasped"] * 9 + ["missed", "nothing to grasp", "nothing to grasp"]
+    trial = {"success": False, "grasp_attempts": 10, "grasps_succeeded": 9}
+    summary = summarise(
+        [{**trial, "attempts": [attempt(o) for o in outcomes]}], PROTOCOLS["semantic"]
+    )
+    assert summary["grasp_success"] == 0.9  # 9 of the 10 grasps made
+    assert summary["named_targets"] == [9, 12] and summary["named_success"] == 0.75

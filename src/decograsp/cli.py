@@ -639,7 +639,7 @@ def policy_ship(
 
 
 def _register_experiments() -> None:
-    from decograsp.experiments.commands import experiment, report, run_all, run_real
+    from decograsp.experiments.commands import end_to_end, experiment, report, run_all, run_real
 
     app.command("experiment")(_friendly(experiment))
     app.command("run-real")(_friendly(run_real))
@@ -648,6 +648,7 @@ def _register_experiments() -> None:
     )
     experiments_app.command("run")(_friendly(run_all))
     experiments_app.command("report")(_friendly(report))
+    experiments_app.command("end-to-end")(_friendly(end_to_end))
     app.add_typer(experiments_app, name="experiments")
 
 

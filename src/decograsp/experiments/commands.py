@@ -166,14 +166,17 @@ def run_all(
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the scenes.")] = 0,
 ) -> None:
-    """Run every experiment with the shipped models and write OUT/REPORT.md.
+    """Run every experiment with the shipped models, then the end-to-end baseline, and
+    write OUT/REPORT.md.
 
     Long: hours on a laptop CPU at the protocols' trial counts. Each run is resumable
-    (its JSON is kept trial by trial), so interrupt and rerun at will.
+    (its JSON is kept trial by trial, the baseline at every evaluation), so interrupt and
+    rerun at will.
     """
     import torch
 
     from decograsp.experiments import protocols
+    from decograsp.experiments.end_to_end import EndToEndConfig, compare
     from decograsp.experiments.report import build_report, write_figures
     from decograsp.experiments.runner import DEFAULT_PERCEPTION, DEFAULT_POLICY, Runner, RunSettings
 
@@ -185,8 +188,52 @@ def run_all(
         settings = RunSettings(trials=trials or protocol.trials, seed=seed, **extra)  # type: ignore[arg-type]
         typer.echo(f"== {stem}")
         Runner(protocol, settings, out / "videos").run(out / f"{stem}.json")
+    typer.echo("== end-to-end (PPO from pixels vs from poses, the shipped policy's budget)")
+    compare(EndToEndConfig(seed=seed), out, _echo_evaluation)
     write_figures(out, str(DEFAULT_PERCEPTION), str(DEFAULT_POLICY), seed)
     typer.echo(f"wrote {build_report(out)}")
+
+
+def end_to_end(
+    out: Annotated[Path, typer.Option(help="Folder for end_to_end.json (resumed if there).")],
+    timesteps: Annotated[
+        int | None,
+        typer.Option(help="Training steps of each agent [default: 40000, the shipped policy's]."),
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of both agents' training.")] = 0,
+    eval_every: Annotated[
+        int | None, typer.Option(help="Steps between evaluations [default: 4096].")
+    ] = None,
+    eval_episodes: Annotated[
+        int | None,
+        typer.Option(help="Fixed episodes per evaluation, the same for both [default: 30]."),
+    ] = None,
+) -> None:
+    """PPO from pixels against PPO from poses: the paper's data-efficiency claim.
+
+    Both agents train on the same environment with the same PPO settings and step budget;
+    the result (success against training episodes, and the ratio of episodes each needs
+    to reach 80 %) goes to OUT/end_to_end.json, which `experiments report` shows. About
+    25 min on 2 CPU cores at the defaults; interrupt and rerun to resume.
+    """
+    import torch
+
+    from decograsp.experiments.end_to_end import EndToEndConfig, compare
+    from decograsp.experiments.report import END_TO_END
+
+    given = {"timesteps": timesteps, "eval_every": eval_every, "eval_episodes": eval_episodes}
+    cfg = EndToEndConfig(seed=seed, **{k: v for k, v in given.items() if v is not None})
+    cfg.check()
+    torch.set_num_threads(2)
+    result = compare(cfg, out, _echo_evaluation)
+    typer.echo(f"wrote {out / END_TO_END}: episodes to 80 %: {result['episodes_to_level']}")
+
+
+def _echo_evaluation(observation: str, entry: dict[str, object]) -> None:
+    typer.echo(
+        f"{observation}: {entry['timesteps']} steps, {entry['episodes']} episodes, "
+        f"success {entry['success_rate']}, {entry['wall_seconds']} s"
+    )
 
 
 def report(folder: Annotated[Path, typer.Argument(help="Folder holding the run JSONs.")]) -> None:

@@ -1,17 +1,30 @@
 """The end-to-end baseline beside our policy: PPO from pixels vs PPO from poses.
 
 Both agents get the same environment (``Grasp-v0``; the pixel one through
-:class:`~decograsp.policy.pixels.PixelGraspEnv`), the same PPO settings (the ``fast``
-preset) and the same step budget; only the observation and the network differ (SB3's
-NatureCNN ``CnnPolicy`` on a 64 x 64 overhead image vs the paper's 6-512-512 MLP on the
-pose state). Both are evaluated every ``eval_every`` steps on the same fixed episodes.
-The result is success against training episodes for each, and the ratio of episodes each
-needed to first reach ``level`` success: the paper's data-efficiency claim, measured.
+:class:`~decograsp.policy.pixels.PixelGraspEnv`), the same PPO settings and learning-rate
+schedule (the ``fast`` preset the shipped policy was trained with) and the same step
+budget (by default the shipped policy's, 40 000 steps); only the observation and the
+network differ (SB3's NatureCNN ``CnnPolicy`` on a 64 x 64 overhead image vs the paper's
+6-512-512 MLP on the pose state). Both are evaluated every ``eval_every`` steps on the
+same fixed episodes. The result is success against training episodes for each, and the
+ratio of episodes each needed to first reach ``level`` success: the paper's
+data-efficiency claim, measured. Where the pixel agent never gets there, the ratio is
+only bounded below, by the episodes it trained for over the episodes ours needed.
+
+A run in a folder is resumable: each agent's curve and a checkpoint of its trainer (SB3's
+own zip, optimizer included) are written atomically at every evaluation, and a run
+started again with the same settings continues from there. A resumed agent's curve is
+not bit-identical to an uninterrupted one (the rollout restarts), but it is reproducible
+from the same interruption point. The checkpoints are deleted once the agent finishes.
 """
 
 from __future__ import annotations
 
+import io
+import json
 import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,108 +34,201 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from decograsp.errors import ConfigError
+from decograsp.experiments.report import END_TO_END
 from decograsp.policy.checkpoint import LoadedPolicy
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.pixels import PixelGraspEnv
-from decograsp.policy.train import PRESETS, first_reaching
-from decograsp.storage import atomic_write_json
+from decograsp.policy.train import PRESETS, first_reaching, learning_rate
+from decograsp.storage import atomic_write_bytes, atomic_write_json
+
+OBSERVATIONS = ("poses", "pixels")
+EVAL_SEED = 777  # the evaluation episodes of the shipped policy's training
+
+
+@dataclass(frozen=True)
+class EndToEndConfig:
+    """Settings of one comparison (recorded in its JSON; a resume must match them)."""
+
+    timesteps: int = 40_000  # the shipped policy's budget (models/policy/MODEL_CARD.md)
+    seed: int = 0
+    eval_every: int = 4096
+    eval_episodes: int = 30
+    level: float = 0.8
+
+    def check(self) -> None:
+        """Raises ConfigError on a setting no run can use."""
+        for name in ("timesteps", "eval_every", "eval_episodes"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if not 0.0 < self.level <= 1.0:
+            raise ConfigError(f"level must be in (0, 1], got {self.level}")
+
+
+Reporter = Callable[[str, dict[str, Any]], None]
 
 
 class _Evaluations(BaseCallback):
-    def __init__(self, make_env: Any, every: int, episodes: int, seed: int, out: Path | None):
+    """Periodic evaluation; after each, the curve and a trainer checkpoint are saved."""
+
+    def __init__(
+        self,
+        make_env: Callable[[], Any],
+        cfg: EndToEndConfig,
+        state: dict[str, Any],
+        save: Callable[[PPO, dict[str, Any]], None],
+        report: Reporter | None,
+        observation: str,
+    ) -> None:
         super().__init__()
-        self.make_env, self.every, self.episodes, self.seed, self.out = (
-            make_env,
-            every,
-            episodes,
-            seed,
-            out,
-        )
+        self.make_env, self.cfg, self.state, self.save = make_env, cfg, state, save
+        self.report, self.observation = report, observation
         self.env: Any = None
-        self.records: list[dict[str, Any]] = []
-        self.n_episodes = 0
-        self.next = every
+        self.next = (state["timesteps"] // cfg.eval_every + 1) * cfg.eval_every
         self.t0 = time.perf_counter()
+        self.wall_before = state["wall_seconds"]
 
     def _on_step(self) -> bool:
-        self.n_episodes += int(np.sum(self.locals.get("dones", [])))
+        self.state["episodes"] += int(np.sum(self.locals.get("dones", [])))
         if self.num_timesteps < self.next:
             return True
-        self.next += self.every
+        self.next += self.cfg.eval_every
         self.env = self.env or self.make_env()
-        report = evaluate(
+        result = evaluate(
             LoadedPolicy(self.model.policy, {}),
-            self.episodes,
-            self.seed,
+            self.cfg.eval_episodes,
+            EVAL_SEED,
             env=self.env,
             progress=False,
         )
         self.model.policy.train()
-        self.records.append(
-            {
-                "timesteps": self.num_timesteps,
-                "episodes": self.n_episodes,
-                "wall_seconds": round(time.perf_counter() - self.t0, 1),
-                "success_rate": report["success_rate"],
-            }
-        )
-        if self.out is not None:
-            atomic_write_json(self.out, self.records)
+        entry = {
+            "timesteps": self.num_timesteps,
+            "episodes": self.state["episodes"],
+            "wall_seconds": round(self.wall_before + time.perf_counter() - self.t0, 1),
+            "success_rate": result["success_rate"],
+        }
+        self.state["curve"].append(entry)
+        self.state.update(timesteps=self.num_timesteps, wall_seconds=entry["wall_seconds"])
+        self.save(self.model, self.state)
+        if self.report is not None:
+            self.report(self.observation, entry)
         return True
 
 
 def train_and_track(
     observation: str,
-    timesteps: int,
-    seed: int,
-    eval_every: int,
-    eval_episodes: int,
-    out: Path | None = None,
+    cfg: EndToEndConfig,
+    folder: Path | None = None,
+    report: Reporter | None = None,
 ) -> list[dict[str, Any]]:
-    """Train one agent (``"pixels"`` or ``"poses"``) and return its evaluation curve."""
-    preset = dict(PRESETS["fast"])
-    if observation == "pixels":
-        make_env: Any = PixelGraspEnv
-        policy: Any = "CnnPolicy"
-    elif observation == "poses":
-        make_env, policy = GraspEnv, PaperPolicy
-    else:
-        raise ValueError(f"observation must be 'pixels' or 'poses', got {observation!r}")
+    """Train one agent (``"pixels"`` or ``"poses"``) and return its evaluation curve.
+
+    With ``folder``, the agent's state is kept in ``folder/end_to_end_<observation>.json``
+    (and a checkpoint beside it) and an interrupted agent resumes from its last
+    evaluation. ``report(observation, entry)`` is called after every evaluation.
+
+    Raises:
+        ConfigError: unknown observation, bad settings, or ``folder`` holds an agent
+            trained with other settings.
+    """
+    if observation not in OBSERVATIONS:
+        raise ConfigError(
+            f"observation must be one of {', '.join(OBSERVATIONS)}, got {observation!r}"
+        )
+    cfg.check()
+    make_env: Callable[[], Any] = PixelGraspEnv if observation == "pixels" else GraspEnv
+    policy: Any = "CnnPolicy" if observation == "pixels" else PaperPolicy
+    state_path = None if folder is None else folder / f"end_to_end_{observation}.json"
+    checkpoint = None if folder is None else folder / f"end_to_end_{observation}.zip"
+    state = _resume(state_path, cfg)
+    if state["done"]:
+        return state["curve"]
     env = DummyVecEnv([lambda: Monitor(make_env())])
-    env.seed(seed)
-    model = PPO(policy, env, seed=seed, device="cpu", verbose=0, **preset)
-    callback = _Evaluations(make_env, eval_every, eval_episodes, 777, out)
-    model.learn(timesteps, callback=callback)
+    env.seed(cfg.seed)
+    preset = PRESETS["fast"]
+    if checkpoint is not None and checkpoint.is_file() and state["timesteps"] > 0:
+        model = PPO.load(checkpoint, env=env, device="cpu")
+        model.set_random_seed(cfg.seed + state["timesteps"])  # reproducible from here
+    else:
+        state.update(timesteps=0, episodes=0, wall_seconds=0.0, curve=[])
+        model = PPO(
+            policy,
+            env,
+            seed=cfg.seed,
+            device="cpu",
+            verbose=0,
+            **{**preset, "learning_rate": learning_rate(preset)},
+        )
+
+    def save(model: PPO, state: dict[str, Any]) -> None:
+        if checkpoint is not None and state_path is not None:
+            buf = io.BytesIO()
+            model.save(buf)
+            atomic_write_bytes(checkpoint, buf.getvalue())  # before the state naming it
+            atomic_write_json(state_path, state)
+
+    callback = _Evaluations(make_env, cfg, state, save, report, observation)
+    remaining = cfg.timesteps - model.num_timesteps
+    if remaining > 0:
+        model.learn(remaining, callback=callback, reset_num_timesteps=state["timesteps"] == 0)
     env.close()
-    return callback.records
+    state["done"] = True
+    if state_path is not None:
+        atomic_write_json(state_path, state)
+        if checkpoint is not None:
+            checkpoint.unlink(missing_ok=True)
+    return state["curve"]
+
+
+def _resume(path: Path | None, cfg: EndToEndConfig) -> dict[str, Any]:
+    fresh = {"config": asdict(cfg), "timesteps": 0, "episodes": 0, "wall_seconds": 0.0}
+    fresh.update(curve=[], done=False)
+    if path is None or not path.is_file():
+        return fresh
+    old = json.loads(path.read_text())
+    if old.get("config") != fresh["config"]:
+        raise ConfigError(
+            f"{path} holds a run with other settings ({old.get('config')}); "
+            "choose another folder or the same settings"
+        )
+    return old
 
 
 def compare(
-    timesteps: int,
-    seed: int,
-    eval_every: int,
-    eval_episodes: int,
-    level: float = 0.8,
-    folder: Path | None = None,
+    cfg: EndToEndConfig, folder: Path | None = None, report: Reporter | None = None
 ) -> dict[str, Any]:
-    """Both agents on the same budget; episodes to ``level`` success and their ratio."""
-    curves = {
-        obs: train_and_track(
-            obs,
-            timesteps,
-            seed,
-            eval_every,
-            eval_episodes,
-            None if folder is None else folder / f"end_to_end_{obs}_{seed}.json",
-        )
-        for obs in ("poses", "pixels")
+    """Both agents on the same budget, then :func:`outcome` of their curves.
+
+    With ``folder``, the agents resume there and the result is also written to
+    ``folder/end_to_end.json``, where the experiment report finds it.
+    """
+    result = outcome({obs: train_and_track(obs, cfg, folder, report) for obs in OBSERVATIONS}, cfg)
+    if folder is not None:
+        atomic_write_json(folder / END_TO_END, result)
+    return result
+
+
+def outcome(curves: dict[str, list[dict[str, Any]]], cfg: EndToEndConfig) -> dict[str, Any]:
+    """Episodes each agent needed to first reach ``cfg.level``, and pixels over poses.
+
+    ``ratio`` is None unless both got there; ``ratio_lower_bound`` is set instead when
+    only the pose agent did (the pixel agent needs more episodes than it trained for).
+    """
+    reached = {obs: first_reaching(c, cfg.level, "episodes") for obs, c in curves.items()}
+    ratio = bound = None
+    if reached["poses"]:
+        if reached["pixels"] is not None:
+            ratio = reached["pixels"] / reached["poses"]
+        elif curves["pixels"]:
+            bound = curves["pixels"][-1]["episodes"] / reached["poses"]
+    return {
+        "experiment": "end-to-end",
+        "config": asdict(cfg),
+        "curves": curves,
+        "episodes_to_level": reached,
+        "ratio": ratio,
+        "ratio_lower_bound": bound,
     }
-    reached = {obs: first_reaching(c, level, "episodes") for obs, c in curves.items()}
-    ratio = (
-        reached["pixels"] / reached["poses"]
-        if reached["pixels"] is not None and reached["poses"]
-        else None
-    )
-    return {"level": level, "curves": curves, "episodes_to_level": reached, "ratio": ratio}

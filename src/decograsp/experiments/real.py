@@ -28,7 +28,7 @@ import numpy as np
 
 from decograsp.cameras.realsense import RealSenseCamera
 from decograsp.errors import ConfigError
-from decograsp.experiments.protocols import Protocol
+from decograsp.experiments.protocols import Protocol, summarise
 from decograsp.experiments.runner import (
     DEFAULT_PERCEPTION,
     DEFAULT_POLICY,
@@ -37,7 +37,6 @@ from decograsp.experiments.runner import (
     load_perception,
     resume_report,
     run_task,
-    summarise,
     trial_goal,
 )
 from decograsp.perception.calibration import load_calibration

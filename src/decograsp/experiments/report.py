@@ -11,13 +11,15 @@ from __future__ import annotations
 import io
 import json
 from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from decograsp.experiments.protocols import PROTOCOLS
+from decograsp.experiments.protocols import LATENCY_TARGET_MS, PROTOCOLS, summarise
 from decograsp.storage import atomic_write_bytes
 
 REPORT = "REPORT.md"
+END_TO_END = "end_to_end.json"  # the end-to-end baseline's result, when it was run
 
 
 def _pct(value: float | None) -> str:
@@ -34,11 +36,18 @@ def _paper(p: dict[str, Any], key: str) -> str:
 
 
 def load_runs(folder: Path) -> dict[str, dict[str, Any]]:
-    """Every run JSON in ``folder`` keyed by file stem (e.g. ``clutter``, ``clutter_none``)."""
+    """Every run JSON in ``folder`` keyed by file stem (e.g. ``clutter``, ``clutter_none``).
+
+    The rates are summarised afresh from the trial records, so a run saved before a rate
+    was defined (``named_success``) is reported like a new one.
+    """
     runs = {}
     for path in sorted(folder.glob("*.json")):
         data = json.loads(path.read_text())
-        if isinstance(data, dict) and data.get("experiment") in PROTOCOLS:
+        if isinstance(data, dict) and data.get("experiment") in PROTOCOLS and data.get("trials"):
+            protocol = PROTOCOLS[data["experiment"]]
+            speeds = tuple(data.get("speeds", protocol.speeds))
+            data.update(summarise(data["trials"], replace(protocol, speeds=speeds)))
             runs[path.stem] = data
     return runs
 
@@ -60,9 +69,12 @@ def _headline(runs: dict[str, dict[str, Any]]) -> list[str]:
         paper = r.get("paper", {})
         ref = paper.get("grasp_success", paper.get("success_rate", paper.get("note", "-")))
         ref_text = _paper({"x": ref}, "x") if not isinstance(ref, str) else ref
+        grasps = _pct(r["grasp_success"])
+        if "named_targets" in r:  # the paper's figure counts named targets (60/60)
+            grasps += " (named: {}/{})".format(*r["named_targets"])
         lines.append(
             f"| {r['experiment']} (`{stem}`) | {variant} | {r['n_trials']} | "
-            f"{_pct(r['success_rate'])} | {_pct(r['grasp_success'])} | "
+            f"{_pct(r['success_rate'])} | {grasps} | "
             f"{_pct(r.get('remove_completion'))} | {ref_text} |"
         )
     return lines
@@ -136,8 +148,11 @@ def _target_rows(stem: str, r: dict[str, Any]) -> list[str]:
         for key, minimum in minima.items():
             value = summary.get(key)
             met = value is not None and value >= minimum - 1e-9
+            measured = _pct(value)
+            if key == "named_success" and "named_targets" in summary:
+                measured += " ({}/{})".format(*summary["named_targets"])
             rows.append(
-                f"| `{stem}` | {where}{key} >= {_pct(minimum)} | {_pct(value)} | "
+                f"| `{stem}` | {where}{key} >= {_pct(minimum)} | {measured} | "
                 f"{'met' if met else '**missed**'} |"
             )
 
@@ -147,10 +162,16 @@ def _target_rows(stem: str, r: dict[str, Any]) -> list[str]:
         check(f"{bg}: ", summary, targets.get("per_background", {}))
     for speed, minima in targets.get("per_speed", {}).items():
         check(f"{100 * float(speed):.0f} cm/s: ", (r.get("per_speed") or {}).get(speed, {}), minima)
+    median = (r.get("loop_ms") or {}).get("p50")
+    met = median is not None and median <= LATENCY_TARGET_MS
+    rows.append(
+        f"| `{stem}` | loop latency p50 <= {LATENCY_TARGET_MS:.0f} ms | "
+        f"{'-' if median is None else f'{median} ms'} | {'met' if met else '**missed**'} |"
+    )
     return rows
 
 
-def _targets(runs: dict[str, dict[str, Any]]) -> list[str]:
+def _targets(runs: dict[str, dict[str, Any]], baseline: dict[str, Any] | None) -> list[str]:
     """Each target of the project beside what the primary runs measured."""
     rows = [row for stem, r in runs.items() if _primary(r) for row in _target_rows(stem, r)]
     fastest = []
@@ -171,6 +192,17 @@ def _targets(runs: dict[str, dict[str, Any]]) -> list[str]:
         *rows,
         "",
         *fastest,
+        *_baseline_line(baseline),
+    ]
+
+
+def _baseline_line(baseline: dict[str, Any] | None) -> list[str]:
+    if baseline is None:
+        return []
+    level = 100 * baseline["config"]["level"]
+    return [
+        f"- end-to-end baseline, episodes to {level:.0f} % success, pixels over poses: "
+        f"{end_to_end_ratio(baseline)}"
     ]
 
 
@@ -249,40 +281,103 @@ def _per_condition(runs: dict[str, dict[str, Any]], key: str, label: str) -> lis
     return lines
 
 
-def _speed_plot(runs: dict[str, dict[str, Any]], out: Path) -> str | None:
-    moving = {k: r for k, r in runs.items() if r.get("per_speed")}
-    if not moving:
-        return None
+def _line_plot(
+    series: dict[str, tuple[list[float], list[float]]], xlabel: str, ylabel: str, path: Path
+) -> str:
+    """Success-rate lines, one per series, saved as ``path`` (returns its name)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5.5, 3.5))
-    for stem, r in moving.items():
-        speeds = sorted(r["per_speed"], key=float)
-        ax.plot(
-            [100 * float(v) for v in speeds],
-            [r["per_speed"][v]["success_rate"] for v in speeds],
-            "o-",
-            label=stem,
-        )
-    ax.set_xlabel("object speed (cm/s)")
-    ax.set_ylabel("success rate")
+    for label, (x, y) in series.items():
+        ax.plot(x, y, "o-", label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.set_ylim(0, 1.05)
     ax.legend()
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
-    atomic_write_bytes(out / "moving_success.png", buf.getvalue())
-    return "moving_success.png"
+    atomic_write_bytes(path, buf.getvalue())
+    return path.name
+
+
+def _speed_plot(runs: dict[str, dict[str, Any]], out: Path) -> str | None:
+    series = {}
+    for stem, r in runs.items():
+        if r.get("per_speed"):
+            speeds = sorted(r["per_speed"], key=float)
+            series[stem] = (
+                [100 * float(v) for v in speeds],
+                [r["per_speed"][v]["success_rate"] for v in speeds],
+            )
+    if not series:
+        return None
+    return _line_plot(series, "object speed (cm/s)", "success rate", out / "moving_success.png")
+
+
+def end_to_end_ratio(result: dict[str, Any]) -> str:
+    """Episodes to the success level, pixels over poses, as the report states it."""
+    if result["ratio"] is not None:
+        return f"{result['ratio']:.1f}x"
+    if result.get("ratio_lower_bound") is not None:
+        return f"> {result['ratio_lower_bound']:.1f}x (lower bound: pixels never got there)"
+    return "undefined (the pose agent did not reach the level)"
+
+
+def end_to_end_lines(result: dict[str, Any], figure: str | None) -> list[str]:
+    """The end-to-end baseline's section: the settings, a table per agent and the ratio."""
+    cfg, level = result["config"], result["config"]["level"]
+    lines = [
+        "",
+        "## End-to-end baseline: PPO from pixels vs from poses",
+        "",
+        f"The paper's data-efficiency claim, measured: the same env (`Grasp-v0`), PPO settings "
+        f"(the `fast` preset) and budget ({cfg['timesteps']} steps each, seed {cfg['seed']}); "
+        "pixels: SB3's NatureCNN on the 64 x 64 overhead image; poses: the paper's MLP. "
+        f"Evaluation every {cfg['eval_every']} steps on the same {cfg['eval_episodes']} "
+        "fixed episodes.",
+        "",
+        f"| observation | episodes to {100 * level:.0f} % | best success | final success "
+        "| training episodes | wall s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for obs, curve in result["curves"].items():
+        reached = result["episodes_to_level"][obs]
+        last = curve[-1] if curve else {}
+        best = max((e["success_rate"] for e in curve), default=None)
+        lines.append(
+            f"| {obs} | {reached if reached is not None else 'not reached'} | {_pct(best)} | "
+            f"{_pct(last.get('success_rate'))} | {last.get('episodes', '-')} | "
+            f"{last.get('wall_seconds', '-')} |"
+        )
+    lines += [
+        "",
+        f"Episodes to {100 * level:.0f} %, pixels over poses: **{end_to_end_ratio(result)}**.",
+    ]
+    if figure:
+        lines += ["", f"![success against training episodes]({figure})"]
+    return lines
+
+
+def end_to_end_plot(result: dict[str, Any], path: Path) -> str:
+    """Evaluation success against training episodes, both agents."""
+    series = {
+        obs: ([e["episodes"] for e in c], [e["success_rate"] for e in c])
+        for obs, c in result["curves"].items()
+    }
+    return _line_plot(series, "training episodes", "evaluation success", path)
 
 
 def build_report(folder: str | Path) -> Path:
     """Write ``folder/REPORT.md`` from the run JSONs in ``folder``."""
     folder = Path(folder)
     runs = load_runs(folder)
+    path = folder / END_TO_END
+    baseline = json.loads(path.read_text()) if path.is_file() else None
     lines = [
         "# decograsp experiment report",
         "",
@@ -294,7 +389,7 @@ def build_report(folder: str | Path) -> Path:
         "",
         *_headline(runs),
         *_table_i(runs),
-        *_targets(runs),
+        *_targets(runs, baseline),
         *_per_condition(runs, "per_background", "table"),
         *_per_condition(runs, "per_speed", "speed m/s"),
         *_outcomes(runs),
@@ -334,6 +429,8 @@ def build_report(folder: str | Path) -> Path:
     ):
         if (folder / picture).is_file():
             lines += ["", f"![{caption}]({picture})"]
+    if baseline is not None:
+        lines += end_to_end_lines(baseline, end_to_end_plot(baseline, folder / "end_to_end.png"))
     plot = _speed_plot(runs, folder)
     if plot:
         lines += ["", "## Moving objects", "", f"![success against speed]({plot})"]

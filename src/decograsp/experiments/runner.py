@@ -22,7 +22,7 @@ from tqdm import tqdm
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError, UnreachableError
 from decograsp.experiments import protocols
-from decograsp.experiments.protocols import MAX_FAILURES, Protocol
+from decograsp.experiments.protocols import MAX_FAILURES, Protocol, summarise
 from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
 from decograsp.perception.segmenter import Segmenter
 from decograsp.perception.tracking import largest_mask_ratio, named
@@ -328,45 +328,3 @@ def latency_report(times: StepTimes) -> dict[str, Any]:
             "policy": percentiles(times.policy),
         },
     }
-
-
-def summarise(trials: list[dict[str, Any]], p: Protocol) -> dict[str, Any]:
-    """The headline rates over trials (overall, per background and per speed)."""
-
-    def rates(rows: list[dict[str, Any]]) -> dict[str, Any]:
-        # Six decimals: the report rounds to 0.1 %, and rounding twice can differ from a
-        # count's own rate (119/121 is 98.3 %, but 0.9835 prints as 98.4 %).
-        attempts = sum(r["grasp_attempts"] for r in rows)
-        out = {
-            "n_trials": len(rows),
-            "success_rate": round(sum(r["success"] for r in rows) / len(rows), 6),
-            "grasp_success": round(sum(r["grasps_succeeded"] for r in rows) / attempts, 6)
-            if attempts
-            else 0.0,
-        }
-        if p.task == "clear":
-            out["remove_completion"] = round(
-                sum(r["objects_left"] == 0 for r in rows) / len(rows), 6
-            )
-        return out
-
-    summary = rates(trials)
-    if len(p.backgrounds) > 1:
-        summary["per_background"] = {
-            bg: rates([r for r in trials if r["background"] == bg])
-            for bg in p.backgrounds
-            if any(r["background"] == bg for r in trials)
-        }
-    if p.speeds:
-        summary["per_speed"] = {
-            f"{v:.2f}": rates([r for r in trials if r["speed"] == v])
-            for v in p.speeds
-            if any(r["speed"] == v for r in trials)
-        }
-    if p.disturb_at_step is not None:
-        disturbed = [r for r in trials if r["disturbed"]]
-        summary["recovery_rate"] = (
-            round(sum(r["success"] for r in disturbed) / len(disturbed), 6) if disturbed else None
-        )
-        summary["n_disturbed"] = len(disturbed)
-    return summary

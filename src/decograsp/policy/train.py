@@ -98,7 +98,8 @@ class PolicyTrainConfig:
     n_envs: int = 1  # environments (worker processes when > 1)
 
 
-def _lr(preset: dict[str, Any]) -> Any:
+def learning_rate(preset: dict[str, Any]) -> Any:
+    """The learning rate SB3 is given for ``preset``: the fast preset decays linearly."""
     base = preset["learning_rate"]
     if preset is PRESETS["fast"]:
         return lambda progress: base * max(progress, 0.05)  # linear decay to 5%
@@ -228,7 +229,7 @@ def train_policy(
         verbose=0,
         tensorboard_log=str(run / "tb"),
         device="cpu",
-        **{**preset, "learning_rate": _lr(preset)},
+        **{**preset, "learning_rate": learning_rate(preset)},
     )
     evals: list[dict[str, Any]] = []
     episodes, wall = 0, 0.0
