@@ -166,12 +166,11 @@ def run_all(
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the scenes.")] = 0,
 ) -> None:
-    """Run every experiment with the shipped models, then the end-to-end baseline, and
-    write OUT/REPORT.md.
+    """Run every experiment with the shipped models and the baseline; write OUT/REPORT.md.
 
-    Long: hours on a laptop CPU at the protocols' trial counts. Each run is resumable
-    (its JSON is kept trial by trial, the baseline at every evaluation), so interrupt and
-    rerun at will.
+    The end-to-end baseline (PPO from pixels vs from poses) runs last. Long: hours on a
+    laptop CPU at the protocols' trial counts. Each run is resumable (its JSON is kept
+    trial by trial, the baseline at every evaluation), so interrupt and rerun at will.
     """
     import torch
 

@@ -193,7 +193,23 @@ def _targets(runs: dict[str, dict[str, Any]], baseline: dict[str, Any] | None) -
         "",
         *fastest,
         *_baseline_line(baseline),
+        *(
+            [
+                "",
+                "Why each missed target was missed, traced by replaying trials: "
+                '`docs/experiments.md`, "What the misses are".',
+            ]
+            if any("**missed**" in row for row in rows)
+            else []
+        ),
     ]
+
+
+_WHY = [
+    "",
+    "Why each missed target was missed, traced by replaying trials: `docs/experiments.md`, "
+    '"What the misses are".',
+]
 
 
 def _baseline_line(baseline: dict[str, Any] | None) -> list[str]:
