@@ -1,4 +1,6 @@
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -91,3 +93,20 @@ def test_the_cli_refuses_bad_settings_with_a_clear_error(tmp_path) -> None:
     )
     assert result.exit_code != 0 and "timesteps must be at least 1" in result.output
     assert not any(tmp_path.iterdir())
+
+
+def test_training_after_rendering_does_not_crash_the_process() -> None:
+    # Mesa's llvmpipe and triton (torch's, loaded with the first optimizer) both bring an
+    # LLVM; triton loaded after a GL context used to segfault `experiments run --all` at
+    # the baseline, after the protocols' renders. In a child process: a crash is an exit.
+    code = (
+        "import decograsp, torch\n"
+        "from decograsp.cameras.sim import SimCamera\n"
+        "from decograsp.sim.scene import SceneConfig\n"
+        "from decograsp.sim.world import SimWorld\n"
+        "with SimCamera(SimWorld(SceneConfig())) as camera:\n"
+        "    camera.read()\n"
+        "torch.optim.Adam([torch.zeros(1, requires_grad=True)])\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=300)
+    assert result.returncode == 0, result.stderr.decode()[-2000:]
