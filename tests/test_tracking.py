@@ -87,12 +87,26 @@ def test_tracker_estimates_the_velocity_of_a_moving_target() -> None:
 
 
 def test_the_first_velocity_measurement_is_not_smoothed_in_from_zero() -> None:
-    # The arm often allows only a couple of clean views before the grasp.
+    # The arm often allows only a few clean views before the grasp.
     tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0)
     tr.update([det("toy_mouse", 0.008, 0.0)], 0.1)
+    tr.update([det("toy_mouse", 0.016, 0.0)], 0.2)  # the second agreeing one: it moves
     assert tr.velocity == pytest.approx((0.08, 0.0))
-    tr.update([det("toy_mouse", 0.012, 0.0)], 0.2)  # later ones are smoothed
+    tr.update([det("toy_mouse", 0.02, 0.0)], 0.3)  # later ones are smoothed
     assert tr.velocity == pytest.approx((0.06, 0.0))
+
+
+def test_one_jumpy_view_does_not_set_a_still_target_moving() -> None:
+    # A still remote control seen 8 mm off once (the arm close by) measured 1.1 cm/s;
+    # hidden for 4 s by a disturbance, its prediction drifted 5 cm and the grasp missed.
+    tr = TargetTracker(det("remote_control", 0.1, -0.15), 0.0)
+    tr.update([det("remote_control", 0.1, -0.158)], 0.4)
+    assert tr.velocity == (0.0, 0.0)
+    still = tr.predict(4.4)
+    assert (still.x, still.y) == (0.1, -0.158)
+    # Two fast measurements that disagree in direction are noise too.
+    tr.update([det("remote_control", 0.108, -0.158)], 0.8)
+    assert tr.velocity == (0.0, 0.0)
 
 
 def test_round_objects_keep_the_jaw_course_instead_of_an_arbitrary_angle() -> None:

@@ -23,7 +23,11 @@ falls below ``MIN_VISIBLE`` of the largest area seen is therefore treated as occ
 only the prediction is used. The prediction is the last good pose moved by a smoothed
 velocity estimate (zero for still objects, the belt speed for moving ones), measured
 only between two clean views (at least ``CLEAN_VIEW`` of the area: the centre of a mask
-the arm cuts is biased, and a still object would seem to move). A measurement is taken
+the arm cuts is biased, and a still object would seem to move). The estimate is used
+only once the target is known to move: two measurements in a row of at least
+``MOVING_SPEED`` within ``MOVING_AGREE`` of one direction (one jumpy view of a still
+remote control once read 1.1 cm/s, and while a disturbance hid it for 4 s its
+prediction drifted 5 cm off). A measurement is taken
 whole, not smoothed, when it is the first, or when the target turned up more than
 ``TURNED`` from where it was expected (a sliding object that bounced off an edge:
 smoothing the old course in would leave the gripper behind it for several steps). A
@@ -65,6 +69,8 @@ CLEAN_VIEW = 0.95  # fraction of it needed for a velocity measurement
 MAX_SPEED = 0.15  # m/s: faster "motion" is a measurement glitch (the belt tops at 0.1)
 VELOCITY_GAIN = 0.5  # weight of a new velocity measurement in the smoothed estimate
 TURNED = 0.02  # m off the prediction: the target changed course, its old velocity is void
+MOVING_SPEED = 0.01  # m/s: two measurements in a row this fast, and agreeing, mean it moves
+MOVING_AGREE = math.radians(45.0)  # ... agreeing: their directions this close
 MAX_RADIUS = 0.25  # m: the search radius of a hidden moving target grows to this at most
 DEFAULT_REACH = 0.05  # m: footprint half-length of a class the catalog does not know
 LONE_SCORE = 0.8  # a detection only the second look has must be this confident
@@ -169,6 +175,8 @@ class TargetTracker:
         self.last_clean = first.n_pixels >= CLEAN_VIEW * self.best_pixels
         self.vx, self.vy = velocity or (0.0, 0.0)
         self.measured = velocity is not None  # a velocity is known (measured, or handed on)
+        self.moving = math.hypot(self.vx, self.vy) >= MOVING_SPEED
+        self.last_raw: tuple[float, float] | None = None  # the last velocity measurement
         self.lost_frames = lost_frames
         self.missed = 0
         self.occluded = False
@@ -176,8 +184,8 @@ class TargetTracker:
 
     @property
     def velocity(self) -> tuple[float, float]:
-        """The smoothed planar velocity estimate, m/s (zero until two clean views)."""
-        return self.vx, self.vy
+        """The smoothed planar velocity estimate, m/s; zero until the target is moving."""
+        return (self.vx, self.vy) if self.moving else (0.0, 0.0)
 
     @property
     def lost(self) -> bool:
@@ -187,8 +195,8 @@ class TargetTracker:
     def predict(self, timestamp: float) -> ObjectPose:
         """Where the target is expected at ``timestamp``."""
         dt = max(0.0, timestamp - self.last_time)
-        p = self.last.pose
-        return ObjectPose(p.x + self.vx * dt, p.y + self.vy * dt, p.theta)
+        p, (vx, vy) = self.last.pose, self.velocity
+        return ObjectPose(p.x + vx * dt, p.y + vy * dt, p.theta)
 
     def update(
         self,
@@ -211,7 +219,7 @@ class TargetTracker:
         radius = MAX_JUMP if self.trusted else 2 * MAX_JUMP
         # A moving target may have turned since it was last seen well: as far again.
         hidden_for = max(0.0, timestamp - self.last_time)
-        radius = min(MAX_RADIUS, radius + 2 * math.hypot(self.vx, self.vy) * hidden_for)
+        radius = min(MAX_RADIUS, radius + 2 * math.hypot(*self.velocity) * hidden_for)
         candidates = [(dist, d) for dist, d in candidates if dist <= radius]
         match = min(candidates, key=lambda c: c[0])[1] if candidates else None
         self.occluded = match is not None and match.n_pixels < MIN_VISIBLE * self.best_pixels
@@ -236,6 +244,10 @@ class TargetTracker:
             vx = (match.pose.x - self.last.pose.x) / dt
             vy = (match.pose.y - self.last.pose.y) / dt
             if math.hypot(vx, vy) <= MAX_SPEED:
+                # One jumpy view of a still object gives one fast measurement; motion is
+                # two in a row that agree.
+                self.moving = self.moving or _agree(self.last_raw, (vx, vy))
+                self.last_raw = (vx, vy)
                 # Taken whole the first time (smoothing it in from zero would leave the
                 # estimate low for the few views the arm allows) and after a turn.
                 turned = math.hypot(match.pose.x - expected.x, match.pose.y - expected.y)
@@ -251,3 +263,11 @@ class TargetTracker:
         self.last_clean = clean
         self.best_pixels = max(self.best_pixels, match.n_pixels)
         return match.pose
+
+
+def _agree(a: tuple[float, float] | None, b: tuple[float, float]) -> bool:
+    """Two velocity measurements of a moving target: both fast, in about one direction."""
+    if a is None or min(math.hypot(*a), math.hypot(*b)) < MOVING_SPEED:
+        return False
+    cos = (a[0] * b[0] + a[1] * b[1]) / (math.hypot(*a) * math.hypot(*b))
+    return cos >= math.cos(MOVING_AGREE)
