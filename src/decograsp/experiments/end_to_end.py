@@ -164,7 +164,7 @@ def train_and_track(
         )
 
     def save(model: PPO, state: dict[str, Any]) -> None:
-        if checkpoint is not None and state_path is not None:
+        if state_path is not None and checkpoint is not None:
             buf = io.BytesIO()
             model.save(buf)
             atomic_write_bytes(checkpoint, buf.getvalue())  # before the state naming it
@@ -175,17 +175,24 @@ def train_and_track(
     if remaining > 0:
         model.learn(remaining, callback=callback, reset_num_timesteps=state["timesteps"] == 0)
     env.close()
+    if callback.env is not None:
+        callback.env.close()  # the evaluation env (a renderer, for pixels)
     state["done"] = True
-    if state_path is not None:
+    if state_path is not None and checkpoint is not None:
         atomic_write_json(state_path, state)
-        if checkpoint is not None:
-            checkpoint.unlink(missing_ok=True)
+        checkpoint.unlink(missing_ok=True)
     return state["curve"]
 
 
 def _resume(path: Path | None, cfg: EndToEndConfig) -> dict[str, Any]:
-    fresh = {"config": asdict(cfg), "timesteps": 0, "episodes": 0, "wall_seconds": 0.0}
-    fresh.update(curve=[], done=False)
+    fresh = {
+        "config": asdict(cfg),
+        "timesteps": 0,
+        "episodes": 0,
+        "wall_seconds": 0.0,
+        "curve": [],
+        "done": False,
+    }
     if path is None or not path.is_file():
         return fresh
     old = json.loads(path.read_text())
