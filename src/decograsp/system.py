@@ -131,7 +131,8 @@ class Attempt:
             for (semantic grasping) or "".
         outcome: ``"grasped"``, ``"missed"`` (grasp closed on nothing or on another
             object), ``"nothing to grasp"``, ``"lost"``, ``"step limit"``.
-        success: The chosen object was lifted (and then placed outside).
+        success: An object was lifted (of the class asked for, in semantic grasping) and
+            then placed outside; whether it was the chosen one, the loop cannot tell.
         steps: Control steps taken.
         compute_ms: Median compute time per step (perception + policy), milliseconds.
         held: Name of what the gripper lifted, when the robot can tell (simulation).
