@@ -17,8 +17,8 @@ import time
 import numpy as np
 
 from decograsp.experiments.grasp_trials import aligned_grasp
+from decograsp.objects.catalog import CATALOG
 from decograsp.robots.sim_ur5 import SimUR5
-from decograsp.sim.catalog import CATALOG
 from decograsp.sim.layouts import footprint_half_extents
 from decograsp.sim.world import SimWorld
 from report import write_section

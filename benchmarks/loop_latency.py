@@ -33,6 +33,7 @@ import torch
 
 import decograsp  # noqa: F401  (sets the GL backend before mujoco loads)
 from decograsp.cameras.sim import SimCamera
+from decograsp.geometry import wrap_half_turn
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.detect import detections_from_masks
 from decograsp.perception.tracking import TargetTracker, largest_mask_ratio
@@ -42,7 +43,6 @@ from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld
-from decograsp.types import wrap_half_turn
 from report import write_section
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -22,8 +22,8 @@ import torch
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.checkpoint import load_segmenter
+from decograsp.perception.data.synthetic import world_classes
 from decograsp.perception.segmenter import Segmenter, build_model, preset
-from decograsp.perception.synthetic import world_classes
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld

@@ -12,7 +12,8 @@ from typer.testing import CliRunner
 from decograsp.cameras.sim import SimCamera
 from decograsp.cli import app
 from decograsp.errors import CalibrationError, ConfigError
-from decograsp.perception.board import MarkerBoard, find_board
+from decograsp.objects.board import MarkerBoard
+from decograsp.perception.board import find_board
 from decograsp.perception.calibration import (
     calibrate_image,
     fit_camera,

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from decograsp.errors import ConfigError
-from decograsp.sim.catalog import _CLASSES, CATALOG, ObjectClass, Part, classes_in, get_class
+from decograsp.objects.catalog import _CLASSES, CATALOG, ObjectClass, Part, classes_in, get_class
 
 TRAIN_NAMES = {
     "detergent_bottle",

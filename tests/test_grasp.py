@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from decograsp.experiments.grasp_trials import aligned_grasp
+from decograsp.objects.catalog import CATALOG
 from decograsp.robots.base import GRASP_Z, grasp_descent
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.robots.sim_ur5 import CLOSED_WIDTH, SimUR5
-from decograsp.sim.catalog import CATALOG
 from decograsp.sim.layouts import footprint_half_extents
 from decograsp.sim.world import Placement, SimWorld
 from decograsp.types import ObjectPose

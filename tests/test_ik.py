@@ -5,14 +5,13 @@ import numpy as np
 import pytest
 
 from decograsp.errors import UnreachableError
+from decograsp.geometry import tool_yaw, wrap_half_turn
 from decograsp.robots.base import GRASP_Z
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import SimUR5
-from decograsp.sim.ik import tool_yaw
 from decograsp.sim.scene import CAMERA_NAME
 from decograsp.sim.ur5 import DH_A, DH_ALPHA, DH_D
 from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
-from decograsp.types import wrap_half_turn
 
 
 def dh_flange(q: np.ndarray) -> np.ndarray:

@@ -10,8 +10,8 @@ import pytest
 from PIL import Image
 
 from decograsp.errors import ConfigError
-from decograsp.perception.coco import decode_mask, load_dataset
-from decograsp.perception.labelme import REPORT, ImportReport, import_labelme, read_class_list
+from decograsp.perception.data.coco import decode_mask, load_dataset
+from decograsp.perception.data.labelme import REPORT, ImportReport, import_labelme, read_class_list
 
 CLASSES = ("cup", "box", "ball")
 W, H = 120, 100

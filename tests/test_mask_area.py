@@ -1,8 +1,9 @@
 import pytest
+from decograsp.perception.data.mask_areas import measure_full_mask_areas
 
 from decograsp.errors import ConfigError
-from decograsp.sim.catalog import CATALOG
-from decograsp.sim.mask_area import full_mask_area, measure_full_mask_areas
+from decograsp.objects.catalog import CATALOG
+from decograsp.objects.mask_area import full_mask_area
 
 
 def test_stored_full_mask_areas_match_a_fresh_render() -> None:

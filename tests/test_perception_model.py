@@ -10,9 +10,9 @@ from typer.testing import CliRunner
 from decograsp.cli import app
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.perception.checkpoint import CONFIG, WEIGHTS, load_segmenter, save_segmenter
+from decograsp.perception.data.synthetic import generate, world_classes
 from decograsp.perception.segmenter import build_model, preset
-from decograsp.perception.synthetic import generate, world_classes
-from decograsp.perception.train import TrainConfig, train
+from decograsp.perception.training.train import TrainConfig, train
 from decograsp.splits import job_seed
 
 runner = CliRunner()

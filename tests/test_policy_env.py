@@ -7,18 +7,12 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
+from decograsp.geometry import wrap_half_turn
 from decograsp.policy import ENV_ID
-from decograsp.policy.env import (
-    EPSILON,
-    JAW_LEVER,
-    MAX_STEP_XY,
-    MAX_STEPS,
-    TRIGGER_STEPS,
-    GraspEnv,
-)
+from decograsp.policy.env import EPSILON, JAW_LEVER, MAX_STEP_XY, MAX_STEPS, TRIGGER_STEPS, GraspEnv
 from decograsp.policy.observation import POSITION_SCALE, build_observation
 from decograsp.policy.scripted import ScriptedController
-from decograsp.types import ObjectPose, wrap_half_turn
+from decograsp.types import ObjectPose
 
 
 @pytest.fixture(scope="module")

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from decograsp.cameras.sim import SimCamera
+from decograsp.geometry import wrap_half_turn
 from decograsp.perception.calibration import mid_height, table_pose
 from decograsp.perception.pose import MIN_PIXELS, pca_pose
 from decograsp.sim.world import Placement, SimWorld
-from decograsp.types import wrap_half_turn
 
 
 def raster(
@@ -103,8 +103,9 @@ def test_table_pose_from_the_rendered_mask_matches_ground_truth(clean_world: Sim
 
 
 def test_mask_ratio_is_one_alone_and_drops_under_occlusion(clean_world: SimWorld) -> None:
+    from decograsp.perception.data.mask_areas import OUT_OF_VIEW_Q
+
     from decograsp.perception.pose import mask_ratio
-    from decograsp.sim.mask_area import OUT_OF_VIEW_Q
 
     cam = SimCamera(clean_world)
     k = clean_world.object_names.index("corn")

@@ -18,14 +18,15 @@ from decograsp.cli import app
 from decograsp.errors import CalibrationError, ConfigError, RobotError
 from decograsp.experiments import protocols
 from decograsp.experiments.real import CellConfig, Drivers, RealRunSettings, run_real
-from decograsp.perception.board import MarkerBoard
+from decograsp.geometry import wrap_half_turn
+from decograsp.objects.board import MarkerBoard
 from decograsp.perception.calibration import calibrate_image, save_calibration
 from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.units import BaseFromTable
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld
-from decograsp.types import ObjectPose, wrap_half_turn
+from decograsp.types import ObjectPose
 from fakes.compute_box import FakeComputeBox
 from fakes.realsense import FakeRealSense
 from fakes.ur_rtde import FakeUR

@@ -35,7 +35,7 @@ def test_scattered_layouts_hold_10_to_13_objects_without_overlap(world: SimWorld
         rects = []
         for p in layout.placements:
             hx, hy = layouts.footprint_half_extents(
-                __import__("decograsp.sim.catalog", fromlist=["get_class"]).get_class(
+                __import__("decograsp.objects.catalog", fromlist=["get_class"]).get_class(
                     world.class_of(p.name)
                 )
             )

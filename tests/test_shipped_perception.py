@@ -3,8 +3,8 @@
 from pathlib import Path
 
 from decograsp.perception.checkpoint import WEIGHTS, load_segmenter
-from decograsp.perception.evaluate import evaluate
-from decograsp.perception.synthetic import world_classes
+from decograsp.perception.data.synthetic import world_classes
+from decograsp.perception.training.evaluate import evaluate
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "perception"
 

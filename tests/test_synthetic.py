@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from decograsp.errors import ConfigError
-from decograsp.perception.coco import decode_mask, load_dataset
-from decograsp.perception.synthetic import PARTS, generate, world_classes
+from decograsp.perception.data.coco import decode_mask, load_dataset
+from decograsp.perception.data.synthetic import PARTS, generate, world_classes
 from decograsp.sim.randomize import is_test_colour
 
 SIZE = 160
@@ -44,7 +44,7 @@ def test_generation_killed_midway_resumes_to_identical_bytes(tmp_path) -> None:
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     generate(ref, 6, seed=7, width=SIZE, height=SIZE, progress=False)
     code = (
-        f"from decograsp.perception.synthetic import generate; "
+        f"from decograsp.perception.data.synthetic import generate; "
         f"generate({str(cut)!r}, 6, 7, {SIZE}, {SIZE}, progress=False)"
     )
     proc = subprocess.Popen([sys.executable, "-c", code])

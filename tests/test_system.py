@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from decograsp.cameras.sim import SimCamera
+from decograsp.loop.system import GraspingSystem, LoopSettings
 from decograsp.perception.detect import OracleDetector
 from decograsp.perception.tracking import MIN_VISIBLE, named
 from decograsp.policy.env import MAX_STEP_XY, MAX_STEP_YAW
@@ -14,7 +15,6 @@ from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.world import Placement
-from decograsp.system import GraspingSystem, LoopSettings
 from decograsp.types import Detection, ObjectPose, RobotState
 
 

@@ -3,14 +3,13 @@ import math
 import numpy as np
 import pytest
 
+from decograsp.geometry import matrix_to_rotvec, rotvec_to_matrix
 from decograsp.robots.units import (
     BaseFromTable,
-    matrix_to_rotvec,
     metres_to_rg2,
     newtons_to_rg2,
     rg2_to_metres,
     rg2_to_newtons,
-    rotvec_to_matrix,
 )
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from decograsp.errors import MissingDependency
-from decograsp.perception.board import MarkerBoard
+from decograsp.objects.board import MarkerBoard
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable
 from decograsp.robots.ur5_rtde import UR5Robot

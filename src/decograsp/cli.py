@@ -102,9 +102,9 @@ def scene(
         raise typer.BadParameter("--viewer needs a display (DISPLAY is not set)")
     import numpy as np
 
+    from decograsp.cameras.snapshot import render_scene_png
     from decograsp.sim import layouts
     from decograsp.sim.scene import SceneConfig
-    from decograsp.sim.snapshot import render_scene_png
     from decograsp.sim.world import SimWorld
 
     world = SimWorld(SceneConfig(background=background, width=width, height=height))
@@ -145,8 +145,8 @@ def catalog(
     from rich.console import Console
     from rich.table import Table
 
-    from decograsp.sim.catalog import CATALOG
-    from decograsp.sim.mask_area import full_mask_area
+    from decograsp.objects.catalog import CATALOG
+    from decograsp.objects.mask_area import full_mask_area
 
     header = (
         "class",
@@ -276,7 +276,7 @@ def calibrate(
 
     from PIL import Image
 
-    from decograsp.perception.board import MarkerBoard
+    from decograsp.objects.board import MarkerBoard
     from decograsp.perception.calibration import (
         calibrate_image,
         mapping_difference_mm,
@@ -369,7 +369,7 @@ def data_generate(
     camera pose, object colours and sizes, clutter density and the arm's pose are drawn
     per image. Interrupt at any time: rerunning the same command resumes.
     """
-    from decograsp.perception.synthetic import generate
+    from decograsp.perception.data.synthetic import generate
 
     path = generate(out, images, check_training_seed(seed), width, height)
     typer.echo(f"wrote {path}")
@@ -386,7 +386,7 @@ def data_import_labelme(
 
     Malformed files and unknown labels are skipped with a reason in import_report.json.
     """
-    from decograsp.perception.labelme import import_labelme, read_class_list
+    from decograsp.perception.data.labelme import import_labelme, read_class_list
 
     report = import_labelme(src, read_class_list(classes), out)
     typer.echo(report.summary())
@@ -421,7 +421,7 @@ def perception_train(
     """
     import torch
 
-    from decograsp.perception.train import TrainConfig, train
+    from decograsp.perception.training.train import TrainConfig, train
 
     if threads:
         torch.set_num_threads(threads)
@@ -472,7 +472,7 @@ def perception_eval(
     import torch
 
     from decograsp.perception.checkpoint import load_segmenter
-    from decograsp.perception.evaluate import evaluate, write_report
+    from decograsp.perception.training.evaluate import evaluate, write_report
 
     if threads:
         torch.set_num_threads(threads)
@@ -534,7 +534,7 @@ def perception_ship(
     ] = None,
 ) -> None:
     """Copy a run's model into a model folder with its metrics and a model card."""
-    from decograsp.perception.model_card import ship
+    from decograsp.perception.training.model_card import ship
 
     path = ship(run, eval_json, out, machine, time_budget)
     typer.echo(f"shipped {path}")
@@ -553,7 +553,7 @@ def perception_card(
     The weights and the training record are kept; evaluate the same weights first
     (`perception eval --model DIR --split test --json E.json`).
     """
-    from decograsp.perception.model_card import recard
+    from decograsp.perception.training.model_card import recard
 
     typer.echo(f"rewrote {recard(model, eval_json)}")
 

@@ -1,7 +1,7 @@
 """``decograsp demo``: the whole system clears a simulated table with the shipped models.
 
 Camera -> Mask R-CNN -> PCA -> calibration -> PPO policy -> UR5 + RG2, exactly the loop of
-:mod:`decograsp.system`, with a live table of attempts, a GIF and a JSON summary.
+:mod:`decograsp.loop.system`, with a live table of attempts, a GIF and a JSON summary.
 """
 
 from __future__ import annotations
@@ -29,12 +29,12 @@ from decograsp.experiments.runner import (
     make_detector,
 )
 from decograsp.experiments.scoring import REMOVED, in_image, object_fates, rates
+from decograsp.loop.system import GraspingSystem
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld
 from decograsp.storage import atomic_write_gif, atomic_write_json
-from decograsp.system import GraspingSystem
 from decograsp.types import Attempt
 
 

@@ -11,21 +11,10 @@ and are wrapped to [-pi/2, pi/2] with :func:`wrap_half_turn`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-
-
-def wrap_half_turn(theta: float) -> float:
-    """Wrap an angle to [-pi/2, pi/2): orientations of lines and parallel jaws."""
-    return (theta + math.pi / 2) % math.pi - math.pi / 2
-
-
-def wrap_full_turn(theta: float) -> float:
-    """Wrap an angle to [-pi, pi)."""
-    return (theta + math.pi) % (2 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -225,7 +214,7 @@ class StepTimes:
     ``frame`` is the camera read (a render in simulation), ``perception`` the detector and
     tracker, ``policy`` the observation and the policy's forward pass. The loop latency
     of the targets (docs/experiments.md) is perception + policy; the time a simulated
-    world lets pass per step (``LoopSettings(latency=None)``, :mod:`decograsp.system`) is
+    world lets pass per step (``LoopSettings(latency=None)``, :mod:`decograsp.loop.system`) is
     all three.
     """
 

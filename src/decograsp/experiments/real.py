@@ -1,6 +1,6 @@
 """Run an experiment protocol on a real UR5 + RG2 + RealSense cell (``decograsp run-real``).
 
-The loop is :class:`~decograsp.system.GraspingSystem`, unchanged; only its parts differ
+The loop is :class:`~decograsp.loop.system.GraspingSystem`, unchanged; only its parts differ
 from the simulated runner's: a :class:`~decograsp.cameras.realsense.RealSenseCamera`
 placed by the table calibration, Mask R-CNN detections, and a
 :class:`~decograsp.robots.ur5_rtde.UR5Robot` with its RG2, which is a **dry run** unless
@@ -39,13 +39,13 @@ from decograsp.experiments.runner import (
     run_task,
 )
 from decograsp.experiments.scoring import GRASPS, summarise, trial_goal
+from decograsp.loop.system import GraspingSystem
 from decograsp.perception.calibration import load_calibration
 from decograsp.perception.detect import SegmenterDetector
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable
 from decograsp.robots.ur5_rtde import UR5Robot
 from decograsp.storage import atomic_write_json
-from decograsp.system import GraspingSystem
 from decograsp.types import StepTimes
 
 

@@ -36,6 +36,7 @@ from decograsp.experiments.scoring import (
     target_lifted,
     trial_goal,
 )
+from decograsp.loop.system import GraspingSystem, LoopSettings
 from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
 from decograsp.perception.segmenter import Segmenter
 from decograsp.perception.tracking import largest_mask_ratio, named
@@ -47,7 +48,6 @@ from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, SimWorld
 from decograsp.splits import Split, job_seed
 from decograsp.storage import atomic_write_gif, atomic_write_json
-from decograsp.system import GraspingSystem, LoopSettings
 from decograsp.types import Attempt, Detection, Frame, StepTimes
 
 PerceptionKind = Literal["maskrcnn", "oracle"]
@@ -89,7 +89,7 @@ def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
     if kind == "oracle":
         return None
     from decograsp.perception.checkpoint import load_segmenter
-    from decograsp.perception.synthetic import world_classes
+    from decograsp.perception.data.synthetic import world_classes
 
     return load_segmenter(folder, classes=world_classes())
 

@@ -27,11 +27,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from decograsp.cameras.model import PinholeCamera
 from decograsp.errors import CalibrationError
-from decograsp.perception.board import BoardObservation, MarkerBoard, find_board, import_cv2
+from decograsp.geometry import wrap_half_turn
+from decograsp.objects.board import MarkerBoard, import_cv2
+from decograsp.objects.catalog import CATALOG
+from decograsp.perception.board import BoardObservation, find_board
 from decograsp.perception.pose import PixelPose
-from decograsp.sim.catalog import CATALOG
 from decograsp.storage import atomic_write_json
-from decograsp.types import CameraIntrinsics, ObjectPose, wrap_half_turn
+from decograsp.types import CameraIntrinsics, ObjectPose
 
 AXIS_PROBE_PX = 10.0
 DEFAULT_HEIGHT = 0.04  # m, for classes the catalog does not know

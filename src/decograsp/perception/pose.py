@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.types import wrap_half_turn
+from decograsp.geometry import wrap_half_turn
 
 MIN_PIXELS = 20
 AMBIGUOUS_RATIO = 0.8  # lambda2 / lambda1 above this: orientation ambiguous
@@ -162,7 +162,7 @@ def mask_ratio(mask: NDArray[np.bool_], class_name: str) -> float:
     objects near the image edge (perspective) or mis-sized masks. M is scaled to the
     mask's own size, so a mask at the segmenter's working resolution gives the same r.
     """
-    from decograsp.sim.mask_area import full_mask_area
+    from decograsp.objects.mask_area import full_mask_area
 
     h, w = mask.shape
     return float(np.count_nonzero(mask)) / full_mask_area(class_name, w, h)

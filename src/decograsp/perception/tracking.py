@@ -57,8 +57,9 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
-from decograsp.sim.catalog import CATALOG
-from decograsp.types import Detection, ObjectPose, wrap_half_turn
+from decograsp.geometry import wrap_half_turn
+from decograsp.objects.catalog import CATALOG
+from decograsp.types import Detection, ObjectPose
 
 RATIO_TIE = 0.05
 SCORE_TIE = 0.05

@@ -58,15 +58,16 @@ from numpy.typing import NDArray
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import SimulationError, UnreachableError
+from decograsp.geometry import wrap_half_turn
+from decograsp.objects.catalog import ObjectSet, classes_in
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW, build_observation
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
 from decograsp.sim import layouts
-from decograsp.sim.catalog import ObjectSet, classes_in
 from decograsp.sim.gripper import STROKE
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, SimWorld
-from decograsp.types import GraspResult, ObjectPose, wrap_half_turn
+from decograsp.types import GraspResult, ObjectPose
 
 MAX_STEP_XY = 0.03  # m per control step at |action| = 1
 MAX_STEP_YAW = math.radians(20.0)  # rad per control step at |action| = 1 (the safety cap)

@@ -21,9 +21,9 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from decograsp.objects.catalog import ObjectSet
 from decograsp.policy.env import TRIGGER_STEPS, GraspEnv
 from decograsp.policy.scripted import optimal_steps
-from decograsp.sim.catalog import ObjectSet
 from decograsp.splits import Split, job_seed
 
 

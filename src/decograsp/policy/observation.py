@@ -17,7 +17,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.types import ObjectPose, wrap_half_turn
+from decograsp.geometry import wrap_half_turn
+from decograsp.types import ObjectPose
 
 POSITION_SCALE = 0.3  # m
 ANGLE_SCALE = math.pi / 2  # rad

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from decograsp.geometry import wrap_half_turn
 from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEP_YAW
 from decograsp.policy.observation import ANGLE_SCALE, POSITION_SCALE
-from decograsp.types import wrap_half_turn
 
 
 def relative_action(obs: NDArray[np.float32]) -> NDArray[np.float64]:

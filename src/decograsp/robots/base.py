@@ -14,9 +14,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.closing import Closing
+from decograsp.geometry import wrap_half_turn
 from decograsp.robots.motion import GRASP_SPEED
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
-from decograsp.types import GraspResult, ObjectPose, RobotState, wrap_half_turn
+from decograsp.types import GraspResult, ObjectPose, RobotState
 
 # The heights of the paper's 3-DOF grasp, shared by every robot (sim and real).
 HOVER_Z = 0.18  # TCP height while the policy moves: pads clear the tallest object

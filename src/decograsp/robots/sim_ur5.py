@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.errors import ConfigError, SafetyViolation, UnreachableError
+from decograsp.geometry import tool_yaw, wrap_half_turn
 from decograsp.robots.base import HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
 from decograsp.robots.motion import (
     GRASP_SPEED,
@@ -27,10 +28,10 @@ from decograsp.robots.motion import (
 )
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.sim.gripper import STROKE
-from decograsp.sim.ik import DLSSolver, down_quat, tool_yaw
+from decograsp.sim.ik import DLSSolver, down_quat
 from decograsp.sim.ur5 import JOINT_NAMES
 from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
-from decograsp.types import GraspResult, ObjectPose, RobotState, wrap_half_turn
+from decograsp.types import GraspResult, ObjectPose, RobotState
 
 LIFT_CLEAR = 0.05  # an object counts as lifted when it rose at least this much (m)
 CLOSED_WIDTH = 0.004  # below this opening the gripper closed on nothing (m)

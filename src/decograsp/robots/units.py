@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.types import wrap_half_turn
+from decograsp.geometry import down_rotation, matrix_to_rotvec, rotvec_to_matrix, wrap_half_turn
 
 
 def metres_to_rg2(width: float) -> int:
@@ -37,46 +37,6 @@ def newtons_to_rg2(force: float) -> int:
 def rg2_to_newtons(value: int) -> float:
     """Force in newtons of an RG2 force register value (0.1 N)."""
     return value / 10
-
-
-def rotvec_to_matrix(rv: Sequence[float]) -> NDArray[np.float64]:
-    """Rotation matrix of an axis-angle vector (Rodrigues' formula)."""
-    v = np.asarray(rv, dtype=np.float64)
-    angle = float(np.linalg.norm(v))
-    if angle < 1e-12:
-        return np.eye(3)
-    k = v / angle
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
-
-
-def matrix_to_rotvec(r: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Axis-angle vector of a rotation matrix (angle in [0, pi])."""
-    r = np.asarray(r, dtype=np.float64)
-    cos = max(-1.0, min(1.0, (np.trace(r) - 1) / 2))
-    angle = math.acos(cos)
-    if angle < 1e-9:
-        return np.zeros(3)
-    if math.pi - angle < 1e-6:  # near a half turn: take the axis from the symmetric part
-        axis = np.sqrt(np.maximum((np.diag(r) + 1) / 2, 0.0))
-        # Signs: fix the largest component positive, the others from the off-diagonals.
-        i = int(np.argmax(axis))
-        for j in range(3):
-            if j != i:
-                axis[j] = math.copysign(axis[j], r[i, j] + r[j, i])
-        return axis / np.linalg.norm(axis) * angle
-    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    return w / (2 * math.sin(angle)) * angle
-
-
-def down_rotation(yaw: float) -> NDArray[np.float64]:
-    """Tool orientation pointing straight down with its jaw faces at ``yaw`` (table frame).
-
-    Columns: x = y cross z (the closing direction), y along the jaw faces at ``yaw``
-    (theta_r), z along the approach (table -z). The simulator uses the same convention.
-    """
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.column_stack([(-s, c, 0.0), (c, s, 0.0), (0.0, 0.0, -1.0)])
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.errors import GripperError, MissingDependency, RobotError
+from decograsp.geometry import wrap_half_turn
 from decograsp.robots.base import HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
 from decograsp.robots.motion import (
     GRASP_SPEED,
@@ -43,7 +44,7 @@ from decograsp.robots.motion import TCP_ACCELERATION as ACCELERATION
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.robots.units import BaseFromTable
-from decograsp.types import GraspResult, ObjectPose, RobotState, wrap_half_turn
+from decograsp.types import GraspResult, ObjectPose, RobotState
 
 log = logging.getLogger(__name__)
 

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.robots.units import down_rotation
+from decograsp.geometry import down_rotation
 
 
 @dataclass(frozen=True)
@@ -163,9 +163,3 @@ def down_quat(yaw: float) -> NDArray[np.float64]:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, down_rotation(yaw).reshape(-1))
     return quat
-
-
-def tool_yaw(xmat: NDArray[np.float64]) -> float:
-    """Yaw of the jaw faces (the tool y axis) in the table plane, radians in [-pi, pi)."""
-    rot = np.asarray(xmat).reshape(3, 3)
-    return math.atan2(rot[1, 1], rot[0, 1])

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.errors import ConfigError, LayoutError
-from decograsp.sim.catalog import ObjectClass, ObjectSet, get_class
+from decograsp.objects.catalog import ObjectClass, ObjectSet, get_class
 from decograsp.sim.world import MotionPath, Placement, SimWorld
 from decograsp.types import ObjectPose
 

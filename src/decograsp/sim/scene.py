@@ -21,12 +21,12 @@ import mujoco
 import numpy as np
 
 from decograsp.errors import ConfigError
-from decograsp.sim.catalog import CATALOG, ObjectClass, Part, get_class
+from decograsp.objects.catalog import CATALOG, ObjectClass, Part, get_class
 from decograsp.sim.gripper import add_rg2
 from decograsp.sim.ur5 import add_ur5
 
 if TYPE_CHECKING:
-    from decograsp.perception.board import MarkerBoard
+    from decograsp.objects.board import MarkerBoard
 
 TABLE_COLOURS: dict[str, tuple[float, float, float]] = {
     "white": (0.92, 0.92, 0.90),

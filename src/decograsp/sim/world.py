@@ -19,10 +19,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.errors import ConfigError, SimulationError
+from decograsp.geometry import wrap_half_turn
 from decograsp.sim.gripper import STROKE, GripperHandles
 from decograsp.sim.scene import TABLE_HALF_SIZE, SceneConfig, build_spec, park_position
 from decograsp.sim.ur5 import JOINT_NAMES
-from decograsp.types import ObjectPose, ObjectState, wrap_half_turn
+from decograsp.types import ObjectPose, ObjectState
 
 _WATCHED_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,

@@ -43,6 +43,7 @@ import numpy as np
 
 from decograsp.cameras.base import Camera
 from decograsp.errors import UnreachableError
+from decograsp.geometry import wrap_half_turn
 from decograsp.perception.detect import Detector
 from decograsp.perception.tracking import (
     MIN_VISIBLE,
@@ -55,7 +56,7 @@ from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEP_YAW, TRIGGER_STE
 from decograsp.policy.evaluate import Controller
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, HOVER_Z, Robot
-from decograsp.types import Attempt, Detection, Frame, ObjectPose, StepTimes, wrap_half_turn
+from decograsp.types import Attempt, Detection, Frame, ObjectPose, StepTimes
 
 DESCENT_STEP = 0.02  # m per control step (descend variant)
 DESCENT_FLOOR = GRASP_Z + 0.05  # m: the rest of the way is the grasp's own descent

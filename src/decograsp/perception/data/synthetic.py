@@ -1,6 +1,6 @@
 """Synthetic perception data: domain-randomised renders labelled by the segmentation render.
 
-``generate`` writes a dataset folder in the format of :mod:`decograsp.perception.coco`.
+``generate`` writes a dataset folder in the format of :mod:`decograsp.perception.data.coco`.
 Image ``i`` depends only on ``(seed, i)``, so an interrupted run resumes exactly where it
 stopped and produces the same bytes as an uninterrupted one. Each image is written
 atomically, then its annotations as ``parts/<i>.json``; ``annotations.json`` is assembled
@@ -22,12 +22,12 @@ from tqdm import tqdm
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError, LayoutError, UnreachableError
-from decograsp.perception.coco import ANNOTATIONS, IMAGES, annotation, write_dataset
+from decograsp.objects.catalog import classes_in
+from decograsp.objects.mask_area import full_mask_area
+from decograsp.perception.data.coco import ANNOTATIONS, IMAGES, annotation, write_dataset
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
-from decograsp.sim.catalog import classes_in
-from decograsp.sim.mask_area import full_mask_area
 from decograsp.sim.randomize import DomainRandomizer
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld

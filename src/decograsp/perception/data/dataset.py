@@ -19,7 +19,7 @@ from torchvision import tv_tensors
 from torchvision.transforms import v2
 
 from decograsp.errors import ConfigError
-from decograsp.perception.coco import CocoDataset, decode_mask
+from decograsp.perception.data.coco import CocoDataset, decode_mask
 
 
 class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]]):

@@ -1,4 +1,4 @@
-"""Import LabelMe annotations into a decograsp dataset (see :mod:`decograsp.perception.coco`).
+"""Import LabelMe annotations into a decograsp dataset (see :mod:`decograsp.perception.data.coco`).
 
 A LabelMe folder holds one JSON file per image (in any depth of subfolders). Each file names
 its image by ``imagePath`` (relative to the JSON file) and may embed it as base64
@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw, ImageOps
 
 from decograsp.errors import ConfigError
-from decograsp.perception import coco
+from decograsp.perception.data import coco
 from decograsp.storage import atomic_write_image, atomic_write_json
 
 REPORT = "import_report.json"

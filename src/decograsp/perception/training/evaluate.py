@@ -29,19 +29,20 @@ from tqdm import tqdm
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import LayoutError
+from decograsp.geometry import wrap_half_turn
+from decograsp.objects.catalog import get_class
+from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.calibration import mid_height, table_pose
-from decograsp.perception.coco import categories, encode_mask
+from decograsp.perception.data.coco import categories, encode_mask
+from decograsp.perception.data.synthetic import MIN_VISIBLE_PIXELS_600, MIN_VISIBLE_RATIO
 from decograsp.perception.pose import pca_pose
 from decograsp.perception.segmenter import Segmenter
-from decograsp.perception.synthetic import MIN_VISIBLE_PIXELS_600, MIN_VISIBLE_RATIO
 from decograsp.sim import layouts
-from decograsp.sim.catalog import get_class
-from decograsp.sim.mask_area import full_mask_area
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld
 from decograsp.splits import Split, job_seed
 from decograsp.storage import atomic_write_json
-from decograsp.types import Instance, wrap_half_turn
+from decograsp.types import Instance
 
 ELONGATED_RATIO = 2.0
 MATCH_IOU = 0.5

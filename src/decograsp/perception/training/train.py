@@ -26,8 +26,8 @@ from tqdm import tqdm
 
 from decograsp.errors import ConfigError
 from decograsp.perception.checkpoint import save_segmenter
-from decograsp.perception.coco import load_dataset
-from decograsp.perception.dataset import SegmentationDataset, collate
+from decograsp.perception.data.coco import load_dataset
+from decograsp.perception.data.dataset import SegmentationDataset, collate
 from decograsp.perception.segmenter import build_model, load_init_weights, preset
 from decograsp.runs import load_torch, open_run, save_torch
 

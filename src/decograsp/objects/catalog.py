@@ -1,0 +1,51 @@
+"""Object catalog: the household classes of the simulated world, built from primitives.
+
+Each class is a rigid composition of MuJoCo primitives in its *resting pose* on the table,
+expressed in the object frame:
+
+- origin on the table top, below the centre of the object's top-view footprint
+  (so the lowest point of the object is at z = 0);
+- local x along the object's main (longest) top-view axis, which is what PCA on its mask
+  recovers; local y across it, the direction the gripper closes on;
+- sizes are MuJoCo half-sizes: box ``(hx, hy, hz)``, cylinder and capsule ``(radius,
+  half_length)`` along the part's local z, ellipsoid ``(rx, ry, rz)``, sphere ``(r,)``.
+
+Dimensions and masses follow the real objects (YCB object set where the paper used YCB;
+typical retail items otherwise). The ``train`` set is the paper's 7 policy-training classes;
+the ``world`` set is the 21 classes the policy never sees, used for perception and the
+evaluation experiments (it contains the paper's test objects: corn, red pepper, toy mouse).
+"""
+
+from __future__ import annotations
+
+from decograsp.errors import ConfigError
+from decograsp.objects.parts import ObjectClass, ObjectSet, Part, Shape
+from decograsp.objects.train_classes import TRAIN_CLASSES
+from decograsp.objects.world_classes import WORLD_CLASSES
+
+__all__ = ["CATALOG", "ObjectClass", "ObjectSet", "Part", "Shape", "classes_in", "get_class"]
+
+_CLASSES: tuple[ObjectClass, ...] = TRAIN_CLASSES + WORLD_CLASSES
+
+CATALOG: dict[str, ObjectClass] = {c.name: c for c in _CLASSES}
+
+
+def get_class(name: str) -> ObjectClass:
+    """Return the catalog class called ``name``.
+
+    Raises:
+        ConfigError: if there is no such class; the message lists the known ones.
+
+    """
+    try:
+        return CATALOG[name]
+    except KeyError:
+        known = ", ".join(sorted(CATALOG))
+        raise ConfigError(f"unknown object class {name!r}; known classes: {known}") from None
+
+
+def classes_in(object_set: ObjectSet) -> tuple[ObjectClass, ...]:
+    """All classes of one set, in catalog order."""
+    if object_set not in ("train", "world"):
+        raise ConfigError(f"unknown object set {object_set!r}; use 'train' or 'world'")
+    return tuple(c for c in _CLASSES if c.set == object_set)

@@ -1,0 +1,43 @@
+"""Full top-view mask areas M of the catalog classes at the working camera.
+
+The paper orders clutter by the mask ratio r = m / M, where m is the visible mask of an
+instance and M the mask of the whole object seen alone. M is measured once, by rendering
+each class alone at the table centre with the default 600x600 overhead camera, and stored
+in ``full_mask_areas.json`` beside this file. Regenerate after changing the catalog or the
+camera::
+
+    python -m decograsp.perception.data.mask_areas
+"""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+from pathlib import Path
+
+from decograsp.errors import ConfigError
+
+AREAS_FILE = Path(__file__).with_name("full_mask_areas.json")
+REFERENCE_SIZE = (600, 600)
+
+
+@cache
+def _stored() -> dict[str, int]:
+    return json.loads(AREAS_FILE.read_text())["pixels_at_600x600"]
+
+
+def full_mask_area(class_name: str, width: int = 600, height: int = 600) -> float:
+    """M of ``class_name`` in pixels for a ``width`` x ``height`` image of the working camera.
+
+    Raises:
+        ConfigError: for a class without a stored area (regenerate the file).
+
+    """
+    try:
+        pixels = _stored()[class_name]
+    except KeyError:
+        raise ConfigError(
+            f"no full mask area stored for {class_name!r}; "
+            "run python -m decograsp.perception.data.mask_areas"
+        ) from None
+    return pixels * (width * height) / (REFERENCE_SIZE[0] * REFERENCE_SIZE[1])
