@@ -21,8 +21,8 @@ import numpy as np
 import torch
 
 from decograsp.cameras.sim import SimCamera
+from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.checkpoint import load_segmenter
-from decograsp.perception.data.synthetic import world_classes
 from decograsp.perception.segmenter import Segmenter, build_model, preset
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
@@ -38,7 +38,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    classes = world_classes()
+    classes = class_names(ObjectSet.world)
     shipped = (args.model / "config.json").exists()
     lite = (
         load_segmenter(args.model)

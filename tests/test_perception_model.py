@@ -9,8 +9,9 @@ from typer.testing import CliRunner
 
 from decograsp.cli import app
 from decograsp.errors import CheckpointError, ConfigError
+from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.checkpoint import CONFIG, WEIGHTS, load_segmenter, save_segmenter
-from decograsp.perception.data.synthetic import generate, world_classes
+from decograsp.perception.data.synthetic import generate
 from decograsp.perception.segmenter import build_model, preset
 from decograsp.perception.training.train import TrainConfig, train
 from decograsp.splits import job_seed
@@ -28,7 +29,7 @@ def tiny_data(tmp_path_factory):
 @pytest.fixture(scope="module")
 def tiny_model(tmp_path_factory):
     folder = tmp_path_factory.mktemp("model")
-    config = preset("lite", world_classes())
+    config = preset("lite", class_names(ObjectSet.world))
     torch.manual_seed(0)
     save_segmenter(build_model(config), config, folder)
     return folder
@@ -65,7 +66,7 @@ def test_training_smoke_run_through_the_cli_changes_the_weights(tiny_data, tmp_p
     assert result.exit_code == 0, result.output
     trained = load_file(run / "model" / WEIGHTS)
     torch.manual_seed(0)  # the same init as the run
-    init = build_model(preset("lite", world_classes())).state_dict()
+    init = build_model(preset("lite", class_names(ObjectSet.world))).state_dict()
     changed = [k for k in trained if not torch.equal(trained[k], init[k])]
     assert len(changed) > len(trained) // 2
     manifest = json.loads((run / "model" / CONFIG).read_text())
@@ -117,7 +118,9 @@ def test_segmenter_predicts_instances_at_input_resolution(tiny_model) -> None:
     seg.score_threshold = 0.0
     rgb = np.random.default_rng(0).integers(0, 255, (240, 200, 3), dtype=np.uint8)
     found = seg.predict(rgb)
-    assert all(p.mask.shape == (240, 200) and p.class_name in world_classes() for p in found)
+    assert all(
+        p.mask.shape == (240, 200) and p.class_name in class_names(ObjectSet.world) for p in found
+    )
     with pytest.raises(ConfigError):
         seg.predict(rgb[..., 0])
 

@@ -2,15 +2,15 @@
 
 from pathlib import Path
 
+from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.checkpoint import WEIGHTS, load_segmenter
-from decograsp.perception.data.synthetic import world_classes
 from decograsp.perception.training.evaluate import evaluate
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "perception"
 
 
 def test_shipped_model_loads_with_the_world_classes_and_stays_small() -> None:
-    seg = load_segmenter(MODEL, classes=world_classes())
+    seg = load_segmenter(MODEL, classes=class_names(ObjectSet.world))
     assert seg.config.name == "lite"
     assert (MODEL / WEIGHTS).stat().st_size < 25e6
     assert (MODEL / "MODEL_CARD.md").read_text().count("|") > 20

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from decograsp.errors import ConfigError
+from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.data.coco import decode_mask, load_dataset
-from decograsp.perception.data.synthetic import PARTS, generate, world_classes
+from decograsp.perception.data.synthetic import PARTS, generate
 from decograsp.sim.randomize import is_test_colour
 
 SIZE = 160
@@ -17,7 +18,7 @@ SIZE = 160
 def test_generated_dataset_is_valid_coco_with_world_classes(tmp_path) -> None:
     generate(tmp_path, 4, seed=3, width=SIZE, height=SIZE, progress=False)
     ds = load_dataset(tmp_path)
-    assert ds.classes == world_classes() and len(ds.classes) == 21
+    assert ds.classes == class_names(ObjectSet.world) and len(ds.classes) == 21
     assert len(ds.images) == 4
     anns = [a for v in ds.annotations.values() for a in v]
     assert anns

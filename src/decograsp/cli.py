@@ -16,7 +16,7 @@ from typing import Annotated, ParamSpec, TypeVar
 import typer
 
 from decograsp.errors import DecograspError
-from decograsp.splits import SplitChoice, check_split, check_training_seed
+from decograsp.splits import Split, check_split, check_training_seed
 
 app = typer.Typer(
     help="decograsp: robotic grasping with perception (Mask R-CNN + PCA) and control (PPO) "
@@ -455,9 +455,9 @@ def perception_eval(
     scenes: Annotated[int, typer.Option(help="Held-out scenes to render.")] = 20,
     seed: Annotated[int, typer.Option(help="Seed of the held-out scenes, 0-999.")] = 0,
     split: Annotated[
-        SplitChoice,
+        Split,
         typer.Option(help="dev (choosing between models) or test (model cards): disjoint scenes."),
-    ] = SplitChoice.dev,
+    ] = Split.dev,
     background: Annotated[str, typer.Option(help="Test table: white, brown or green.")] = ("white"),
     layout: Annotated[LayoutChoice, typer.Option(help="Scene layout.")] = LayoutChoice.scattered,
     json_out: Annotated[Path | None, typer.Option("--json", help="Write the metrics here.")] = (
@@ -621,9 +621,9 @@ def policy_eval(
     episodes: Annotated[int, typer.Option(help="Episodes.")] = 200,
     seed: Annotated[int, typer.Option(help="Seed of the episodes, 0-999.")] = 0,
     split: Annotated[
-        SplitChoice,
+        Split,
         typer.Option(help="dev (choosing) or test (model cards): disjoint episodes."),
-    ] = SplitChoice.dev,
+    ] = Split.dev,
     objects: Annotated[
         ObjectsChoice, typer.Option(help="train (7 YCB) or world (21 unseen).")
     ] = ObjectsChoice.train,

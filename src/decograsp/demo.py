@@ -20,21 +20,26 @@ from rich.table import Table
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.experiments import protocols
-from decograsp.experiments.runner import (
+from decograsp.experiments.runner import ground_truth_identity
+from decograsp.experiments.scoring import REMOVED, in_image, object_fates, rates
+from decograsp.loop.build import (
     ControllerKind,
     PerceptionKind,
-    ground_truth_identity,
     load_controller,
     load_perception,
     make_detector,
 )
-from decograsp.experiments.scoring import REMOVED, in_image, object_fates, rates
 from decograsp.loop.system import GraspingSystem
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld
-from decograsp.storage import atomic_write_gif, atomic_write_json
+from decograsp.storage import (
+    SHIPPED_PERCEPTION,
+    SHIPPED_POLICY,
+    atomic_write_gif,
+    atomic_write_json,
+)
 from decograsp.types import Attempt
 
 
@@ -45,10 +50,10 @@ class DemoSettings:
     objects: int = 10
     seed: int = 0
     background: str = "white"
-    perception: PerceptionKind = "maskrcnn"
-    controller: ControllerKind = "policy"
-    perception_model: str = "models/perception"
-    policy_model: str = "models/policy"
+    perception: PerceptionKind = PerceptionKind.maskrcnn
+    controller: ControllerKind = ControllerKind.policy
+    perception_model: str = SHIPPED_PERCEPTION
+    policy_model: str = SHIPPED_POLICY
     gif_size: int = 240
     viewer: bool = False
 

@@ -19,27 +19,27 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from enum import StrEnum
 from pathlib import Path
-from typing import Any, Literal, get_args
+from typing import Any
 
 from decograsp.errors import ConfigError
 
-Split = Literal["dev", "test"]
-SPLITS: tuple[Split, ...] = get_args(Split)
-JOBS_PER_SEED = 1000  # trials, scenes or episodes one --seed value can hold
-SEEDS_PER_SPLIT = 1000  # --seed values 0 .. 999
-_SPAN = JOBS_PER_SEED * SEEDS_PER_SPLIT
-_BASE: dict[Split, int] = {"dev": _SPAN, "test": 2 * _SPAN}
-TRAINING_SEEDS = range(0, _SPAN)  # --seed of data generation and policy training
 
-
-class SplitChoice(StrEnum):
-    """The splits as command-line choices."""
+class Split(StrEnum):
+    """The two disjoint scoring splits (the module docstring says what each is for)."""
 
     dev = "dev"
     test = "test"
 
 
-def split_seeds(split: Split) -> range:
+SPLITS: tuple[Split, ...] = tuple(Split)
+JOBS_PER_SEED = 1000  # trials, scenes or episodes one --seed value can hold
+SEEDS_PER_SPLIT = 1000  # --seed values 0 .. 999
+_SPAN = JOBS_PER_SEED * SEEDS_PER_SPLIT
+_BASE: dict[str, int] = {Split.dev: _SPAN, Split.test: 2 * _SPAN}
+TRAINING_SEEDS = range(0, _SPAN)  # --seed of data generation and policy training
+
+
+def split_seeds(split: str) -> range:
     """Every seed the jobs of ``split`` can draw."""
     return range(_BASE[split], _BASE[split] + _SPAN)
 
@@ -52,10 +52,10 @@ def check_split(split: str) -> Split:
     """
     if split not in SPLITS:
         raise ConfigError(f"unknown split {split!r}; use dev (tuning) or test (reporting)")
-    return split  # type: ignore[return-value]
+    return Split(split)
 
 
-def job_seed(split: Split, seed: int, index: int) -> int:
+def job_seed(split: str, seed: int, index: int) -> int:
     """The seed of job ``index`` of a run with ``seed`` on ``split``.
 
     Raises:

@@ -125,3 +125,30 @@ def read_manifest(path: str | os.PathLike[str], kind: str) -> dict[str, Any]:
     if not isinstance(manifest, dict) or manifest.get("kind") != kind:
         raise CheckpointError(f"{path} does not describe a {kind}")
     return manifest
+
+
+# The shipped models, by the names that run records keep (see :func:`model_folder`).
+SHIPPED_PERCEPTION = "models/perception"
+SHIPPED_POLICY = "models/policy"
+
+
+def model_folder(path: str | os.PathLike[str]) -> Path:
+    """Where a model folder named ``path`` is.
+
+    A path that exists as given (absolute, or relative to the working directory) is that
+    folder. A relative one that does not is looked up under the decograsp checkout (or
+    ``$DECOGRASP_HOME``), where ``models/`` holds the shipped models: so
+    :data:`SHIPPED_POLICY` is the shipped policy from any working directory.
+
+    Raises:
+        CheckpointError: neither place holds it.
+    """
+    from decograsp.errors import CheckpointError
+
+    given = Path(path)
+    if given.exists() or given.is_absolute():
+        return given
+    home = Path(os.environ.get("DECOGRASP_HOME") or Path(__file__).resolve().parents[2])
+    if (home / given).exists():
+        return home / given
+    raise CheckpointError(f"no model folder {given} (looked in {Path.cwd()} and {home})")

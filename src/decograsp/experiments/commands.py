@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from decograsp.splits import SplitChoice
+from decograsp.splits import Split
 
 if TYPE_CHECKING:
     from decograsp.experiments.protocols import Protocol
@@ -50,9 +50,9 @@ def experiment(
         int, typer.Option(help="Seed of the scenes, 0-999 (trial i: split base + seed*1000 + i).")
     ] = 0,
     split: Annotated[
-        SplitChoice,
+        Split,
         typer.Option(help="dev (tuning, replays) or test (reporting, once): disjoint scenes."),
-    ] = SplitChoice.dev,
+    ] = Split.dev,
     background: Annotated[
         str | None,
         typer.Option(
@@ -208,8 +208,9 @@ def run_all(
     from decograsp.experiments.breakdown import write_figures
     from decograsp.experiments.end_to_end import EndToEndConfig, compare
     from decograsp.experiments.report import build_report
-    from decograsp.experiments.runner import DEFAULT_PERCEPTION, DEFAULT_POLICY, Runner, RunSettings
+    from decograsp.experiments.runner import Runner, RunSettings
     from decograsp.splits import job_seed
+    from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
     if not all_runs:
         raise typer.BadParameter("pass --all (single experiments: `decograsp experiment NAME`)")
@@ -226,7 +227,7 @@ def run_all(
         Runner(protocol, settings, out / "videos").run(out / f"{stem}.json")
     typer.echo("== end-to-end (PPO from pixels vs from poses, the shipped policy's budget)")
     compare(EndToEndConfig(seed=seed), out, _echo_evaluation)
-    write_figures(out, str(DEFAULT_PERCEPTION), str(DEFAULT_POLICY), job_seed("test", seed, 0))
+    write_figures(out, SHIPPED_PERCEPTION, SHIPPED_POLICY, job_seed("test", seed, 0))
     typer.echo(f"wrote {build_report(out)}")
 
 

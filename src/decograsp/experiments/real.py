@@ -29,23 +29,16 @@ import numpy as np
 from decograsp.cameras.realsense import RealSenseCamera
 from decograsp.errors import ConfigError
 from decograsp.experiments.protocols import Protocol
-from decograsp.experiments.runner import (
-    DEFAULT_PERCEPTION,
-    DEFAULT_POLICY,
-    latency_report,
-    load_controller,
-    load_perception,
-    resume_report,
-    run_task,
-)
+from decograsp.experiments.runner import latency_report, resume_report, run_task
 from decograsp.experiments.scoring import GRASPS, summarise, trial_goal
+from decograsp.loop.build import ControllerKind, PerceptionKind, load_controller, load_perception
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.calibration import load_calibration
 from decograsp.perception.detect import SegmenterDetector
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable
 from decograsp.robots.ur5_rtde import UR5Robot
-from decograsp.storage import atomic_write_json
+from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY, atomic_write_json
 from decograsp.types import StepTimes
 
 
@@ -114,8 +107,8 @@ class RealRunSettings:
     gripper_ip: str
     calibration: str
     execute: bool = False
-    perception_model: str = str(DEFAULT_PERCEPTION)
-    policy_model: str = str(DEFAULT_POLICY)
+    perception_model: str = SHIPPED_PERCEPTION
+    policy_model: str = SHIPPED_POLICY
 
 
 @dataclass(frozen=True)
@@ -207,8 +200,8 @@ def run_real(
         )
     report = resume_report(out, protocol, settings)
     n = settings.trials * max(1, len(protocol.speeds))
-    segmenter = load_perception("maskrcnn", settings.perception_model)
-    controller = load_controller("policy", settings.policy_model)
+    segmenter = load_perception(PerceptionKind.maskrcnn, settings.perception_model)
+    controller = load_controller(ControllerKind.policy, settings.policy_model)
     times = StepTimes()
     camera, robot = open_cell(settings, cell, drivers)
     with camera, robot:

@@ -36,24 +36,28 @@ from decograsp.experiments.scoring import (
     target_lifted,
     trial_goal,
 )
+from decograsp.loop.build import (
+    ControllerKind,
+    PerceptionKind,
+    load_controller,
+    load_perception,
+    make_detector,
+)
 from decograsp.loop.system import GraspingSystem, LoopSettings
-from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
-from decograsp.perception.segmenter import Segmenter
 from decograsp.perception.tracking import largest_mask_ratio, named
-from decograsp.policy.evaluate import Controller
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, SimWorld
 from decograsp.splits import Split, job_seed
-from decograsp.storage import atomic_write_gif, atomic_write_json
+from decograsp.storage import (
+    SHIPPED_PERCEPTION,
+    SHIPPED_POLICY,
+    atomic_write_gif,
+    atomic_write_json,
+)
 from decograsp.types import Attempt, Detection, Frame, StepTimes
-
-PerceptionKind = Literal["maskrcnn", "oracle"]
-ControllerKind = Literal["policy", "scripted"]
-DEFAULT_PERCEPTION = Path("models/perception")
-DEFAULT_POLICY = Path("models/policy")
 
 
 @dataclass(frozen=True)
@@ -63,42 +67,14 @@ class RunSettings:
     trials: int
     seed: int
     split: Split = "dev"
-    perception: PerceptionKind = "maskrcnn"
-    controller: ControllerKind = "policy"
+    perception: PerceptionKind = PerceptionKind.maskrcnn
+    controller: ControllerKind = ControllerKind.policy
     ordering: Literal["mask_ratio", "none"] = "mask_ratio"
     latency_ms: float | None = None  # None: the loop's measured compute time (moving)
     descend: bool = False  # the paper's simultaneous z descent while tracking (moving)
     aim: bool = True  # aim the grasp at the target (system.py); False: the paper's rule
-    perception_model: str = str(DEFAULT_PERCEPTION)
-    policy_model: str = str(DEFAULT_POLICY)
-
-
-def load_controller(kind: ControllerKind, folder: str) -> Controller:
-    """The shipped PPO policy (or any policy folder), or the scripted controller."""
-    from decograsp.policy.scripted import ScriptedController
-
-    if kind == "scripted":
-        return ScriptedController()
-    from decograsp.policy.checkpoint import load_policy
-
-    return load_policy(folder)
-
-
-def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
-    """The segmenter a ``maskrcnn`` run needs (None for ``oracle``), loaded once per run."""
-    if kind == "oracle":
-        return None
-    from decograsp.perception.checkpoint import load_segmenter
-    from decograsp.perception.data.synthetic import world_classes
-
-    return load_segmenter(folder, classes=world_classes())
-
-
-def make_detector(segmenter: Segmenter | None, world: SimWorld, camera: SimCamera) -> Detector:
-    """Mask R-CNN detections with ``segmenter``, or ground-truth masks when it is None."""
-    if segmenter is None:
-        return OracleDetector(world.class_of, camera.model)
-    return SegmenterDetector(segmenter, camera.model)
+    perception_model: str = SHIPPED_PERCEPTION
+    policy_model: str = SHIPPED_POLICY
 
 
 def ground_truth_identity(camera: SimCamera) -> Callable[[Detection, Frame], str | None]:

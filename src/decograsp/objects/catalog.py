@@ -23,7 +23,16 @@ from decograsp.objects.parts import ObjectClass, ObjectSet, Part, Shape
 from decograsp.objects.train_classes import TRAIN_CLASSES
 from decograsp.objects.world_classes import WORLD_CLASSES
 
-__all__ = ["CATALOG", "ObjectClass", "ObjectSet", "Part", "Shape", "classes_in", "get_class"]
+__all__ = [
+    "CATALOG",
+    "ObjectClass",
+    "ObjectSet",
+    "Part",
+    "Shape",
+    "class_names",
+    "classes_in",
+    "get_class",
+]
 
 _CLASSES: tuple[ObjectClass, ...] = TRAIN_CLASSES + WORLD_CLASSES
 
@@ -46,6 +55,11 @@ def get_class(name: str) -> ObjectClass:
 
 def classes_in(object_set: ObjectSet) -> tuple[ObjectClass, ...]:
     """All classes of one set, in catalog order."""
-    if object_set not in ("train", "world"):
+    if object_set not in tuple(ObjectSet):
         raise ConfigError(f"unknown object set {object_set!r}; use 'train' or 'world'")
     return tuple(c for c in _CLASSES if c.set == object_set)
+
+
+def class_names(object_set: ObjectSet) -> tuple[str, ...]:
+    """The names of one set's classes, in catalog order (the segmenter's label order)."""
+    return tuple(c.name for c in classes_in(object_set))

@@ -7,13 +7,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 Shape = Literal["box", "cylinder", "capsule", "ellipsoid", "sphere"]
-ObjectSet = Literal["train", "world"]
+
+
+class ObjectSet(StrEnum):
+    """The two disjoint sets of classes."""
+
+    train = "train"  # the paper's 7 policy-training classes (YCB)
+    world = "world"  # the 21 classes perception learns and the policy never sees
+
 
 HALF_PI = math.pi / 2
 

@@ -93,7 +93,7 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def __init__(
         self,
-        objects: ObjectSet = "train",
+        objects: ObjectSet = ObjectSet.train,
         render_mode: str | None = None,
         jaw_lever: float = JAW_LEVER,
     ) -> None:

@@ -41,7 +41,7 @@ def evaluate(
     controller: Controller,
     episodes: int,
     seed: int,
-    objects: ObjectSet = "train",
+    objects: ObjectSet = ObjectSet.train,
     env: GraspEnv | gym.Env[Any, Any] | None = None,
     progress: bool = True,
     split: Split = "dev",

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,11 +24,25 @@ from decograsp.objects.catalog import ObjectClass, ObjectSet, get_class
 from decograsp.sim.world import MotionPath, Placement, SimWorld
 from decograsp.types import ObjectPose
 
-LayoutKind = Literal["single", "scattered", "cluster", "moving"]
-PathKind = Literal["straight", "circular", "random"]
-LAYOUT_KINDS: tuple[str, ...] = ("single", "scattered", "cluster", "moving")
 MAX_SLIDE_SPEED = 0.5  # m/s: the fastest a moving layout slides its object
-PATH_KINDS: tuple[str, ...] = ("straight", "circular", "random")
+
+
+class LayoutKind(StrEnum):
+    """The layout families (one sampler each)."""
+
+    single = "single"
+    scattered = "scattered"
+    cluster = "cluster"
+    moving = "moving"
+
+
+class PathKind(StrEnum):
+    """Paths of a moving object."""
+
+    straight = "straight"
+    circular = "circular"
+    random = "random"
+
 
 # Object footprints must lie inside this square (table frame, metres): the camera sees it
 # whole and the arm reaches all of it.
@@ -205,7 +219,7 @@ def single(
     *,
     class_name: str | None = None,
     pose: ObjectPose | None = None,
-    object_set: ObjectSet | None = "world",
+    object_set: ObjectSet | None = ObjectSet.world,
 ) -> Layout:
     """One object at ``pose`` (or a random pose), of ``class_name`` (or a random class)."""
     cands = _candidates(world, object_set, (class_name,) if class_name else None)
@@ -225,7 +239,7 @@ def scattered(
     rng: np.random.Generator,
     *,
     n_objects: int | None = None,
-    object_set: ObjectSet | None = "world",
+    object_set: ObjectSet | None = ObjectSet.world,
     classes: tuple[str, ...] | None = None,
 ) -> Layout:
     """``n_objects`` (default 10 to 13) objects at random poses, footprints not touching."""
@@ -272,7 +286,7 @@ def cluster(
     rng: np.random.Generator,
     *,
     n_objects: int | None = None,
-    object_set: ObjectSet | None = "world",
+    object_set: ObjectSet | None = ObjectSet.world,
     classes: tuple[str, ...] | None = None,
     spread: float = 0.05,
     stack_fraction: float = 0.3,
@@ -354,7 +368,7 @@ def moving(
     *,
     class_name: str = "toy_mouse",
     speed: float = 0.05,
-    path: PathKind = "straight",
+    path: PathKind = PathKind.straight,
 ) -> Layout:
     """One object sliding on the table at ``speed`` m/s along a ``path``."""
     if not (math.isfinite(speed) and 0.0 <= speed <= MAX_SLIDE_SPEED):
@@ -383,15 +397,15 @@ def moving(
     elif path == "random":
         motion = RandomPath(speed, tuple(float(h) for h in rng.uniform(-math.pi, math.pi, 120)))
     else:
-        raise ConfigError(f"unknown path {path!r}; use one of {', '.join(PATH_KINDS)}")
+        raise ConfigError(f"unknown path {path!r}; use one of {', '.join(PathKind)}")
     return Layout("moving", (p,), moving=(p.name, motion))
 
 
 def make_layout(kind: str, world: SimWorld, rng: np.random.Generator, **kwargs: object) -> Layout:
-    """Sample a layout of ``kind`` (one of :data:`LAYOUT_KINDS`); see each function."""
+    """Sample a layout of ``kind`` (one of :class:`LayoutKind`); see each function."""
     factories = {"single": single, "scattered": scattered, "cluster": cluster, "moving": moving}
     if kind not in factories:
-        raise ConfigError(f"unknown layout {kind!r}; use one of {', '.join(LAYOUT_KINDS)}")
+        raise ConfigError(f"unknown layout {kind!r}; use one of {', '.join(LayoutKind)}")
     return factories[kind](world, rng, **kwargs)  # type: ignore[operator]
 
 

@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError, LayoutError, UnreachableError
-from decograsp.objects.catalog import classes_in
+from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.data.coco import ANNOTATIONS, IMAGES, annotation, write_dataset
 from decograsp.robots.safety import CartesianTarget
@@ -58,11 +58,6 @@ class GeneratorSettings:
         d = asdict(self)
         d["classes"] = list(self.classes)
         return d
-
-
-def world_classes() -> tuple[str, ...]:
-    """The perception classes: the 21 evaluation-world classes, in catalog order."""
-    return tuple(c.name for c in classes_in("world"))
 
 
 def _check_settings(out: Path, settings: GeneratorSettings) -> None:
@@ -181,7 +176,7 @@ def generate(
     if images < 1:
         raise ConfigError(f"--images must be at least 1, got {images}")
     out = Path(out)
-    settings = GeneratorSettings(images, seed, width, height, world_classes())
+    settings = GeneratorSettings(images, seed, width, height, class_names(ObjectSet.world))
     out.mkdir(parents=True, exist_ok=True)
     _check_settings(out, settings)
     (out / IMAGES).mkdir(exist_ok=True)

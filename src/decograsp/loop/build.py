@@ -1,0 +1,61 @@
+"""Building the loop's parts from model folders: one place for sim, real and the demo.
+
+The kinds are the command line's choices too: ``--perception maskrcnn|oracle`` and
+``--controller policy|scripted``.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import TYPE_CHECKING
+
+from decograsp.objects.catalog import ObjectSet, class_names
+from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
+from decograsp.policy.evaluate import Controller
+from decograsp.storage import model_folder
+
+if TYPE_CHECKING:
+    from decograsp.cameras.sim import SimCamera
+    from decograsp.perception.segmenter import Segmenter
+    from decograsp.sim.world import SimWorld
+
+
+class PerceptionKind(StrEnum):
+    """Where the loop's detections come from."""
+
+    maskrcnn = "maskrcnn"  # the shipped (or a given) Mask R-CNN: the paper's perception
+    oracle = "oracle"  # the simulator's true masks, through the same PCA and calibration
+
+
+class ControllerKind(StrEnum):
+    """What turns observations into actions."""
+
+    policy = "policy"  # the shipped (or a given) PPO policy
+    scripted = "scripted"  # the straight-line controller of decograsp.policy.scripted
+
+
+def load_controller(kind: ControllerKind, folder: str) -> Controller:
+    """The PPO policy in ``folder`` (see :func:`~decograsp.storage.model_folder`), or scripted."""
+    from decograsp.policy.scripted import ScriptedController
+
+    if kind == ControllerKind.scripted:
+        return ScriptedController()
+    from decograsp.policy.checkpoint import load_policy
+
+    return load_policy(model_folder(folder))
+
+
+def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
+    """The segmenter a ``maskrcnn`` loop needs (None for ``oracle``), loaded once per run."""
+    if kind == PerceptionKind.oracle:
+        return None
+    from decograsp.perception.checkpoint import load_segmenter
+
+    return load_segmenter(model_folder(folder), classes=class_names(ObjectSet.world))
+
+
+def make_detector(segmenter: Segmenter | None, world: SimWorld, camera: SimCamera) -> Detector:
+    """Mask R-CNN detections with ``segmenter``, or ground-truth masks when it is None."""
+    if segmenter is None:
+        return OracleDetector(world.class_of, camera.model)
+    return SegmenterDetector(segmenter, camera.model)
