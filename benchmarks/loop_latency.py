@@ -35,8 +35,9 @@ import decograsp  # noqa: F401  (sets the GL backend before mujoco loads)
 from decograsp.cameras.sim import SimCamera
 from decograsp.geometry import wrap_half_turn
 from decograsp.perception.checkpoint import load_segmenter
+from decograsp.perception.choose import largest_mask_ratio
 from decograsp.perception.detect import detections_from_masks
-from decograsp.perception.tracking import TargetTracker, largest_mask_ratio
+from decograsp.perception.tracking import TargetTracker
 from decograsp.policy.checkpoint import load_policy
 from decograsp.policy.observation import build_observation
 from decograsp.robots.sim_ur5 import SimUR5

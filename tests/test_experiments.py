@@ -6,15 +6,18 @@ the protocol machinery: scenes, disturbance, ordering, records, summaries and re
 
 import json
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 from decograsp.cli import app
-from decograsp.experiments.protocols import PROTOCOLS
+from decograsp.experiments.records import TrialRecord
 from decograsp.experiments.scoring import FATES, REMOVED, summarise
+from decograsp.experiments.specs import SPECS
 from decograsp.splits import job_seed
+from decograsp.types import Attempt
 
 runner = CliRunner()
 
@@ -28,10 +31,10 @@ def run(name: str, out, *extra: str):
     return json.loads(out.read_text())
 
 
-@pytest.mark.parametrize("name", sorted(PROTOCOLS))
+@pytest.mark.parametrize("name", sorted(SPECS))
 def test_each_protocol_runs_one_trial_and_records_it(name, tmp_path) -> None:
     report = run(name, tmp_path / f"{name}.json")
-    protocol = PROTOCOLS[name]
+    protocol = SPECS[name]
     expected = len(protocol.backgrounds) * max(1, len(protocol.speeds))
     assert report["n_trials"] == len(report["trials"]) == expected
     for key in ("success_rate", "grasp_success", "settings", "paper", "loop_ms"):
@@ -119,14 +122,13 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
 def test_summary_rates_print_like_the_counts_they_come_from() -> None:
     from decograsp.experiments.breakdown import pct as _pct
 
-    hit = {"outcome": "grasped", "success": True, "target_instance": "a", "lifted": ["a"]}
-    miss = {**hit, "outcome": "missed", "success": False, "lifted": []}
-    trial = {"success": False, "background": "brown", "objects_left": 1}
-    trial["attempts"] = [hit] * 119 + [miss] * 2
-    summary = summarise([trial], PROTOCOLS["clutter"])
+    hit = Attempt("a", "grasped", True, 3, 1.0, "a", "a", ("a",), ("a",))
+    miss = replace(hit, outcome="missed", success=False, lifted=(), removed=())
+    trial = TrialRecord(0, "brown", None, 121, 1, False, (hit,) * 119 + (miss,) * 2)
+    summary = summarise([trial], SPECS["clutter"])
     # 119/121 = 98.35 %: four decimals (0.9835) would print as 98.4 % beside a 98.3 % count.
-    assert _pct(summary["grasp_success"]) == _pct(119 / 121) == "98.3 %"
-    assert summary["grasps"] == [119, 121]
+    assert _pct(summary.grasp_success) == _pct(119 / 121) == "98.3 %"
+    assert summary.grasps == (119, 121)
 
 
 def test_the_split_and_the_table_colour_are_chosen_and_recorded(tmp_path) -> None:
@@ -171,16 +173,14 @@ def test_bad_speeds_are_refused_before_anything_runs(name, speeds, message, tmp_
 
 
 def test_semantic_success_counts_named_targets_never_found_as_missed() -> None:
-    def attempt(outcome: str) -> dict:
-        return {"outcome": outcome, "success": outcome == "grasped"}
+    def attempt(outcome: str) -> Attempt:  # a real cell's record: no ground truth
+        return Attempt("lemon", outcome, outcome == "grasped", 3, 1.0)
 
     outcomes = ["grasped"] * 9 + ["missed", "nothing to grasp", "nothing to grasp"]
-    trial = {"success": False, "background": "white"}
-    summary = summarise(
-        [{**trial, "attempts": [attempt(o) for o in outcomes]}], PROTOCOLS["semantic"]
-    )
-    assert summary["grasp_success"] == 0.9  # 9 of the 10 grasps made
-    assert summary["named_targets"] == [9, 12] and summary["named_success"] == 0.75
+    attempts = tuple(attempt(o) for o in outcomes)
+    summary = summarise([TrialRecord(0, "white", None, 12, 3, False, attempts)], SPECS["semantic"])
+    assert summary.grasp_success == 0.9  # 9 of the 10 grasps made
+    assert summary.named_targets == (9, 12) and summary.named_success == 0.75
 
 
 def test_the_committed_report_is_rebuilt_exactly_from_its_jsons(tmp_path) -> None:

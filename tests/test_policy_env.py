@@ -9,7 +9,8 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from decograsp.geometry import wrap_half_turn
 from decograsp.policy import ENV_ID
-from decograsp.policy.env import EPSILON, JAW_LEVER, MAX_STEP_XY, MAX_STEPS, TRIGGER_STEPS, GraspEnv
+from decograsp.policy.action import EPSILON, MAX_STEP_XY, TRIGGER_STEPS
+from decograsp.policy.env import JAW_LEVER, MAX_STEPS, GraspEnv
 from decograsp.policy.observation import POSITION_SCALE, build_observation
 from decograsp.policy.scripted import ScriptedController
 from decograsp.types import ObjectPose

@@ -16,8 +16,9 @@ from typer.testing import CliRunner
 from decograsp.cameras.sim import SimCamera
 from decograsp.cli import app
 from decograsp.errors import CalibrationError, ConfigError, RobotError
-from decograsp.experiments import protocols
-from decograsp.experiments.real import CellConfig, Drivers, RealRunSettings, run_real
+from decograsp.experiments import specs
+from decograsp.experiments.real import CellConfig, Drivers, run_real
+from decograsp.experiments.settings import RealRunSettings
 from decograsp.geometry import wrap_half_turn
 from decograsp.objects.board import MarkerBoard
 from decograsp.perception.calibration import calibrate_image, save_calibration
@@ -102,18 +103,18 @@ def test_dry_run_plans_a_grasp_on_the_object_and_sends_no_motion(cell: dict) -> 
     prompts: list[str] = []
     out = cell["folder"] / "transfer.json"
     report = run_real(
-        protocols.get("transfer"),
+        specs.get("transfer"),
         settings(cell),
         CellConfig.load(cell["cell"]),
         out,
         prompts.append,
         fakes,
     )
-    assert prompts == ["trial 1/1: " + protocols.get("transfer").title + " (object: corn)"]
-    trial = report["trials"][0]
-    attempt = trial["attempts"][0]
-    assert attempt["target_class"] == "corn" and attempt["outcome"] == "missed"  # no grip
-    motions = trial["planned_motions"]
+    assert prompts == ["trial 1/1: " + specs.get("transfer").title + " (object: corn)"]
+    trial = report.trials[0]
+    attempt = trial.attempts[0]
+    assert attempt.target_class == "corn" and attempt.outcome == "missed"  # no grip
+    motions = list(trial.planned_motions or ())
     grip = motions.index("gripper grip")
     descent = json.loads(motions[grip - 1].split(" v=")[0].removeprefix("moveL "))
     x, y, z, yaw = BaseFromTable.planar(*TABLE_IN_BASE).table_pose(descent)
@@ -132,7 +133,7 @@ def test_dry_run_plans_a_grasp_on_the_object_and_sends_no_motion(cell: dict) -> 
 def test_a_fault_stops_the_run_keeps_finished_trials_and_resumes(cell: dict) -> None:
     out = cell["folder"] / "resumed.json"
     cfg = CellConfig.load(cell["cell"])
-    protocol = protocols.get("transfer")
+    protocol = specs.get("transfer")
     fakes, fake_ur, _ = drivers(cell)
 
     def prompt(message: str) -> None:
@@ -146,24 +147,22 @@ def test_a_fault_stops_the_run_keeps_finished_trials_and_resumes(cell: dict) -> 
     prompts: list[str] = []
     report = run_real(protocol, settings(cell, trials=2), cfg, out, prompts.append, fakes)
     assert [p.split(":")[0] for p in prompts] == ["trial 2/2"]  # resumed, not restarted
-    assert [t["trial"] for t in report["trials"]] == [0, 1]
-    assert report["trials"][1]["objects"] == 1  # perception saw the corn
+    assert [t.trial for t in report.trials] == [0, 1]
+    assert report.trials[1].objects == 1  # perception saw the corn
 
 
 def test_refusals_before_any_motion(cell: dict, tmp_path: Path) -> None:
     cfg = CellConfig.load(cell["cell"])
     fakes, fake_ur, _ = drivers(cell)
     with pytest.raises(ConfigError, match="disturbance_q_deg"):
-        run_real(
-            protocols.get("disturbance"), settings(cell), cfg, tmp_path / "d.json", print, fakes
-        )
+        run_real(specs.get("disturbance"), settings(cell), cfg, tmp_path / "d.json", print, fakes)
     fakes = Drivers(
         rtde=fakes.rtde,
         modbus=fakes.modbus,
         realsense=FakeRealSense(width=1280, height=720, intrinsics=(900, 900, 640, 360)),
     )
     with pytest.raises(CalibrationError, match="calibrate again in this mode"):
-        run_real(protocols.get("transfer"), settings(cell), cfg, tmp_path / "t.json", print, fakes)
+        run_real(specs.get("transfer"), settings(cell), cfg, tmp_path / "t.json", print, fakes)
     assert "moveL" not in fake_ur.calls
     bad = tmp_path / "cell.json"
     bad.write_text('{"table_in_base": {"x": 0}}')

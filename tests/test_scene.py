@@ -6,7 +6,7 @@ import pytest
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError, LayoutError, SimulationError
-from decograsp.sim import layouts
+from decograsp.sim import layouts, paths
 from decograsp.sim.scene import TABLE_COLOURS, SceneConfig, build_spec, parse_colour
 from decograsp.sim.world import Placement, SimWorld
 
@@ -135,7 +135,7 @@ def test_moving_object_bounces_off_the_edges_and_keeps_its_speed(world: SimWorld
         s = world.object_state(layout.moving[0]).pose
         assert abs(s.x) < layouts.REGION and abs(s.y) < layouts.REGION
         dist += math.hypot(s.x - prev.x, s.y - prev.y)
-        hits += max(abs(s.x), abs(s.y)) > layouts.EDGE
+        hits += max(abs(s.x), abs(s.y)) > paths.EDGE
         prev = s
     # An object pinned at the wall (jittering there) would fall far short of 0.6 m.
     assert hits > 0
@@ -232,7 +232,7 @@ def test_moving_object_stops_being_driven_once_grasped(world: SimWorld) -> None:
     name = layout.moving[0]
     robot = SimUR5(world)
     robot.move_to_hover(world.object_state(name).pose)
-    world.drive(name, layouts.StraightPath(0.02, 0.0))
+    world.drive(name, paths.StraightPath(0.02, 0.0))
     result = robot.grasp()
     assert result.success and result.object_name == name
     assert world.driven_object is None  # released to the physics when the pads touched it

@@ -1,12 +1,15 @@
 """Honest measurement: the simulator removes only what the robot placed, every grasp is
 scored on its target, every object has a fate, and the seed splits are disjoint."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from decograsp.errors import ConfigError
-from decograsp.experiments.protocols import PROTOCOLS
+from decograsp.experiments.records import TrialRecord
 from decograsp.experiments.scoring import instance_of, object_fates, rates, summarise
+from decograsp.experiments.specs import SPECS
 from decograsp.robots.sim_ur5 import DROP_ZONE_X, SimUR5
 from decograsp.sim.world import Placement, SimWorld
 from decograsp.splits import (
@@ -18,7 +21,7 @@ from decograsp.splits import (
     job_seed,
     split_seeds,
 )
-from decograsp.types import Detection, ObjectPose
+from decograsp.types import Attempt, Detection, ObjectPose
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +61,7 @@ def test_only_what_the_robot_released_in_the_drop_zone_is_removed(stacked) -> No
     assert sponge.pose.x > DROP_ZONE_X and sponge.z < -0.05 and not sponge.on_table
     fates = object_fates(
         ["potato", "soap_bar", "sponge"],
-        [{"target_instance": "potato", "removed": list(removed)}],
+        [Attempt("potato", "grasped", True, 3, 1.0, target_instance="potato", removed=removed)],
         world.object_state,
         lambda s: True,
     )
@@ -72,47 +75,46 @@ def test_a_double_lift_lists_both_objects_and_both_are_removed(stacked) -> None:
     assert result.object_name == "milk_carton"  # the one the jaws held
     for name in removed:
         assert not world.object_state(name).on_table
-    record = {"target_instance": "milk_carton", "removed": list(removed)}
+    record = Attempt(
+        "milk", "grasped", True, 3, 1.0, target_instance="milk_carton", removed=removed
+    )
     fates = object_fates(["milk_carton", "soap_bar"], [record], world.object_state, bool)
     assert fates == {"milk_carton": "grasped", "soap_bar": "lifted_with_other"}
 
 
-def grasp(target: str | None, lifted: list[str], outcome: str = "grasped") -> dict:
+def grasp(target: str | None, lifted: tuple[str, ...]) -> Attempt:
     held = bool(lifted)
-    return {
-        "outcome": outcome if held else "missed",
-        "success": held,
-        "target_instance": target,
-        "lifted": lifted,
-        "removed": lifted,
-    }
+    outcome = "grasped" if held else "missed"
+    return Attempt("x", outcome, held, 3, 1.0, None, target, lifted, lifted)
+
+
+def trial(attempts=(), **fields) -> TrialRecord:
+    return TrialRecord(0, fields.pop("background", "white"), None, 1, 0, False, attempts, **fields)
 
 
 def test_a_lifted_neighbour_is_a_miss_of_its_attempt_but_counts_as_lifted_any() -> None:
     attempts = [
-        grasp("apple", ["apple"]),
-        grasp("apple_1", ["banana"]),  # the neighbour came up instead
-        grasp(None, ["lemon"]),  # a phantom target; something else was lifted
-        grasp("carrot", []),
-        {"outcome": "lost", "success": False, "target_instance": "corn", "lifted": []},
+        grasp("apple", ("apple",)),
+        grasp("apple_1", ("banana",)),  # the neighbour came up instead
+        grasp(None, ("lemon",)),  # a phantom target; something else was lifted
+        grasp("carrot", ()),
+        Attempt("corn", "lost", False, 9, 1.0, None, "corn", (), ()),
     ]
-    trial = {"success": False, "attempts": attempts, "background": "white", "fates": {}}
-    r = rates([trial], PROTOCOLS["multi-object"])
-    assert r["grasps"] == [1, 4] and r["grasp_success"] == 0.25
-    assert r["lifted_any"] == 0.75
-    assert r["no_grasps"] == [1, 5] and r["no_grasp_rate"] == 0.2
+    r = rates([trial(tuple(attempts), fates={})], SPECS["multi-object"])
+    assert r.grasps == (1, 4) and r.grasp_success == 0.25
+    assert r.lifted_any == 0.75
+    assert r.no_grasps == (1, 5) and r.no_grasp_rate == 0.2
 
 
 def test_remove_completion_agrees_with_the_fates() -> None:
-    def trial(*fates: str) -> dict:
-        names = {f"o{i}": f for i, f in enumerate(fates)}
-        return {"success": False, "attempts": [], "background": "brown", "fates": names}
+    def ended(*fates: str) -> TrialRecord:
+        return trial(background="brown", fates={f"o{i}": f for i, f in enumerate(fates)})
 
-    trials = [trial("grasped", "lifted_with_other"), trial("grasped", "out_of_view")]
-    trials.append(trial("grasped", "fell_off"))
-    r = summarise(trials, PROTOCOLS["clutter"])
-    assert r["cleared"] == [1, 3]
-    assert r["fates"] == {
+    trials = [ended("grasped", "lifted_with_other"), ended("grasped", "out_of_view")]
+    trials.append(ended("grasped", "fell_off"))
+    r = summarise(trials, SPECS["clutter"])
+    assert r.cleared == (1, 3)
+    assert r.fates == {
         "grasped": 3,
         "lifted_with_other": 1,
         "fell_off": 1,
@@ -122,13 +124,13 @@ def test_remove_completion_agrees_with_the_fates() -> None:
 
 
 def test_disturbance_recovery_counts_disturbed_trials_and_shows_undisturbed_failures() -> None:
-    def trial(disturbed: bool, success: bool) -> dict:
-        return {"success": success, "disturbed": disturbed, "attempts": [], "background": "w"}
+    def run(disturbed: bool, success: bool) -> TrialRecord:
+        return replace(trial(background="w", success=success), disturbed=disturbed)
 
-    trials = [trial(True, True), trial(True, False), trial(False, False), trial(False, True)]
-    r = summarise(trials, PROTOCOLS["disturbance"])
-    assert r["recovery_rate"] == 0.5 and r["n_disturbed"] == 2
-    assert r["undisturbed_failures"] == [1, 2]
+    trials = [run(True, True), run(True, False), run(False, False), run(False, True)]
+    r = summarise(trials, SPECS["disturbance"])
+    assert r.recovery_rate == 0.5 and r.n_disturbed == 2
+    assert r.undisturbed_failures == (1, 2)
 
 
 def detection(mask: np.ndarray, scale: tuple[float, float] = (1.0, 1.0)) -> Detection:

@@ -1,10 +1,11 @@
 """The whole system with the shipped models: Mask R-CNN perception and the PPO policy."""
 
-from decograsp.experiments.protocols import get
-from decograsp.experiments.runner import Runner, RunSettings
+from decograsp.experiments.settings import RunSettings
+from decograsp.experiments.sim_cell import run_sim
+from decograsp.experiments.specs import get
 
 
 def test_shipped_models_grasp_the_unseen_corn_from_random_arm_configurations() -> None:
-    report = Runner(get("transfer"), RunSettings(trials=3, seed=11)).run(progress=False)
-    assert report["success_rate"] == 1.0, report["trials"]
-    assert report["loop_ms"]["p50"] > 0
+    report = run_sim(get("transfer"), RunSettings(trials=3, seed=11), progress=False)
+    assert report.summary is not None and report.summary.success_rate == 1.0, report.trials
+    assert report.latency.loop_ms["p50"] > 0

@@ -6,10 +6,13 @@ import numpy as np
 import pytest
 
 from decograsp.cameras.sim import SimCamera
+from decograsp.loop.aiming import aim_point
+from decograsp.loop.clock import SimulatedClock
 from decograsp.loop.system import GraspingSystem, LoopSettings
+from decograsp.perception.choose import named
 from decograsp.perception.detect import OracleDetector
-from decograsp.perception.tracking import MIN_VISIBLE, named
-from decograsp.policy.env import MAX_STEP_XY, MAX_STEP_YAW
+from decograsp.perception.tracking import MIN_VISIBLE
+from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW
 from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.sim_ur5 import SimUR5
@@ -18,7 +21,7 @@ from decograsp.sim.world import Placement
 from decograsp.types import Detection, ObjectPose, RobotState
 
 
-def make_system(world, **settings) -> tuple[GraspingSystem, SimCamera]:
+def make_system(world, latency: float = 0.0, **settings) -> tuple[GraspingSystem, SimCamera]:
     camera = SimCamera(world)
     robot = SimUR5(world)
     system = GraspingSystem(
@@ -26,7 +29,7 @@ def make_system(world, **settings) -> tuple[GraspingSystem, SimCamera]:
         OracleDetector(world.class_of, camera.model),
         ScriptedController(),
         robot,
-        wait=world.settle,
+        clock=SimulatedClock(world.settle, latency),
         settings=LoopSettings(**settings),
     )
     return system, camera
@@ -144,7 +147,7 @@ def test_a_phantom_only_the_clear_view_sees_is_not_chosen(clean_world) -> None:
 
 
 class _ArmAt:
-    """Just enough robot for :meth:`GraspingSystem._aim`: a TCP pose and a grasp speed."""
+    """Just enough robot to aim a grasp: a TCP pose and a grasp speed."""
 
     grasp_speed = 0.1
 
@@ -156,8 +159,7 @@ class _ArmAt:
 
 
 def _aim(robot: _ArmAt, pose: ObjectPose, velocity=(0.0, 0.0), age: float = 0.0) -> ObjectPose:
-    system = GraspingSystem(None, None, None, robot)  # type: ignore[arg-type]
-    return system._aim(pose, velocity, age)
+    return aim_point(pose, velocity, age, robot.state(), robot.grasp_speed)
 
 
 def test_the_grasp_is_aimed_at_the_target_within_one_action_step() -> None:
@@ -183,13 +185,13 @@ def test_a_moving_target_is_led_by_its_motion_over_the_descent() -> None:
 
 
 def test_a_fixed_latency_passes_once_per_control_step(clean_world) -> None:
-    # LoopSettings.latency is the compute time between a frame and its motion: the world
-    # must move on by that much per step, not once for perception and again for the policy.
+    # A fixed latency is the compute time between a frame and its motion: the world must
+    # move on by that much per step, not once for perception and again for the policy.
     layout = layouts.scattered(clean_world, np.random.default_rng(3), n_objects=1)
     layouts.apply(clean_world, layout)
     system, camera = make_system(clean_world, latency=0.1)
     waited: list[float] = []
-    system.wait = lambda seconds: (waited.append(seconds), clean_world.settle(seconds))[1]
+    system.clock.wait = lambda seconds: (waited.append(seconds), clean_world.settle(seconds))[1]
     with camera:
         attempt = system.grasp()
     assert attempt.steps >= 3 and sum(waited) == pytest.approx(0.1 * attempt.steps)

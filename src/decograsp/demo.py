@@ -6,9 +6,10 @@ Camera -> Mask R-CNN -> PCA -> calibration -> PPO policy -> UR5 + RG2, exactly t
 
 from __future__ import annotations
 
+import json
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +20,11 @@ from rich.live import Live
 from rich.table import Table
 
 from decograsp.cameras.sim import SimCamera
-from decograsp.experiments import protocols
-from decograsp.experiments.runner import ground_truth_identity
+from decograsp.experiments import specs
+from decograsp.experiments.records import TrialRecord
 from decograsp.experiments.scoring import REMOVED, in_image, object_fates, rates
+from decograsp.experiments.sim_cell import ground_truth_identity
+from decograsp.experiments.specs import MAX_FAILURES
 from decograsp.loop.build import (
     ControllerKind,
     PerceptionKind,
@@ -111,35 +114,32 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
     names = [o.name for o in world.objects_on_table()]
     attempts: list[Attempt] = []
     t0 = time.perf_counter()
-    failures = 0
-    with Live(
-        _table(attempts, len(world.objects_on_table())), console=console, transient=False
-    ) as live:
-        while len(attempts) < 2 * settings.objects and failures < 3:
-            attempt = system.grasp()
-            if attempt.outcome == "nothing to grasp":
-                break
+    with Live(_table(attempts, len(names)), console=console, transient=False) as live:
+
+        def show(attempt: Attempt) -> None:
             attempts.append(attempt)
-            failures = 0 if attempt.success else failures + 1
             live.update(_table(attempts, len(world.objects_on_table())))
+
+        system.clear(max_failures=MAX_FAILURES, max_attempts=2 * settings.objects, on_attempt=show)
     wall = time.perf_counter() - t0
     world.observe(None)
     for c in (camera, gif_camera):
         c.close()
     if viewer is not None:
         viewer.close()
-    records = [a.as_dict() for a in attempts]
-    fates = object_fates(names, records, world.object_state, in_image(camera.model))
-    trial = {"attempts": records, "fates": fates, "success": False, "background": ""}
-    score = rates([trial], protocols.get("multi-object"))
-    ok, grasps = score["grasps"]
+    fates = object_fates(names, attempts, world.object_state, in_image(camera.model))
     left = sum(f not in REMOVED for f in fates.values())
+    trial = TrialRecord(
+        0, settings.background, None, len(names), left, False, tuple(attempts), fates=fates
+    )
+    score = rates([trial], specs.get("multi-object"))
+    ok, grasps = score.grasps
     ms = 1000 * np.asarray(system.times.loop) if system.times.loop else np.zeros(1)
     summary = {
-        "settings": settings.__dict__,
+        "settings": json.loads(json.dumps(asdict(settings))),
         "grasp_attempts": grasps,
-        "grasp_success": score["grasp_success"],
-        "lifted_any": score["lifted_any"],
+        "grasp_success": score.grasp_success,
+        "lifted_any": score.lifted_any,
         "objects_left": left,
         "remove_completion": left == 0,
         "fates": fates,

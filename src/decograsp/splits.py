@@ -55,18 +55,30 @@ def check_split(split: str) -> Split:
     return Split(split)
 
 
-def job_seed(split: str, seed: int, index: int) -> int:
-    """The seed of job ``index`` of a run with ``seed`` on ``split``.
+def trial_seed(seed: int, index: int) -> int:
+    """Job ``index`` of a run with ``seed``, within a split (``seed * JOBS_PER_SEED + index``).
+
+    A real cell's runs use it as is: their scenes are set by hand, the seed only draws
+    semantic targets and random orders.
 
     Raises:
         ConfigError: ``seed`` or ``index`` outside the range a split holds.
     """
-    check_split(split)
     if not 0 <= seed < SEEDS_PER_SPLIT:
         raise ConfigError(f"--seed {seed}: use 0 .. {SEEDS_PER_SPLIT - 1}")
     if not 0 <= index < JOBS_PER_SEED:
         raise ConfigError(f"job {index}: at most {JOBS_PER_SEED} trials, scenes or episodes")
-    return _BASE[split] + seed * JOBS_PER_SEED + index
+    return seed * JOBS_PER_SEED + index
+
+
+def job_seed(split: str, seed: int, index: int) -> int:
+    """The seed of job ``index`` of a run with ``seed`` on ``split``.
+
+    Raises:
+        ConfigError: an unknown split, or ``seed`` or ``index`` outside its range.
+    """
+    check_split(split)
+    return _BASE[split] + trial_seed(seed, index)
 
 
 def check_training_seed(seed: int) -> int:

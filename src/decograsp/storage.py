@@ -1,7 +1,12 @@
-"""Atomic file writes: a temp file in the same folder, fsync, then ``os.replace``.
+"""Atomic writes and model folders: what the program writes, and how it is read back.
 
-A reader (or a resumed job) therefore sees either the old file or the complete new one,
-never a half-written one, even if the process is killed mid-write.
+Every file is written to a temp file in the same folder, fsynced, then moved into place
+with ``os.replace``: a reader (or a resumed job) sees either the old file or the complete
+new one, never a half-written one, even if the process is killed mid-write.
+
+A model folder (a training run's ``model/``, a shipped ``models/...``) is described by a
+:class:`ModelFolder`: safetensors weights, a JSON manifest holding their SHA-256 and,
+once shipped, a model card. Each stage keeps only its network and its card text.
 """
 
 from __future__ import annotations
@@ -11,10 +16,15 @@ import io
 import json
 import os
 import tempfile
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from PIL import Image
+
+from decograsp.errors import CheckpointError, ConfigError
+from decograsp.splits import require_test
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
@@ -58,8 +68,6 @@ def read_rgb(path: str | os.PathLike[str]) -> Any:
         ConfigError: a missing, unreadable or truncated image.
     """
     import numpy as np
-
-    from decograsp.errors import ConfigError
 
     try:
         with Image.open(path) as im:
@@ -113,8 +121,6 @@ def read_manifest(path: str | os.PathLike[str], kind: str) -> dict[str, Any]:
     Raises:
         CheckpointError: missing file, invalid JSON, or another kind of model.
     """
-    from decograsp.errors import CheckpointError
-
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path} not found: not a {kind} folder")
@@ -143,8 +149,6 @@ def model_folder(path: str | os.PathLike[str]) -> Path:
     Raises:
         CheckpointError: neither place holds it.
     """
-    from decograsp.errors import CheckpointError
-
     given = Path(path)
     if given.exists() or given.is_absolute():
         return given
@@ -152,3 +156,181 @@ def model_folder(path: str | os.PathLike[str]) -> Path:
     if (home / given).exists():
         return home / given
     raise CheckpointError(f"no model folder {given} (looked in {Path.cwd()} and {home})")
+
+
+@dataclass(frozen=True)
+class ModelFolder:
+    """The files of one stage's model folders, and the steps that write, check and ship them.
+
+    A folder holds::
+
+        <weights>    the state dict as safetensors (no pickle: loading cannot run code)
+        <manifest>   JSON: {"kind": <kind>, "sha256": <the weights' hash>, ...the stage's}
+        <card>       the model card (Markdown), once shipped, and any extra files
+
+    Each file is written atomically and the manifest after the weights it names, so a
+    folder with a manifest is complete. A stage's loader calls :meth:`verify` and then
+    builds its network from the manifest; only that part is the stage's own.
+
+    Attributes:
+        kind: The manifest's ``kind`` (``segmenter``, ``policy``); another is refused.
+        weights: The weights' file name.
+        required: Manifest keys (besides ``kind``) the stage cannot load without.
+        manifest: The manifest's file name.
+        card: The model card's file name.
+    """
+
+    kind: str
+    weights: str
+    required: tuple[str, ...] = ()
+    manifest: str = "config.json"
+    card: str = "MODEL_CARD.md"
+
+    def read_manifest(self, folder: str | os.PathLike[str]) -> dict[str, Any]:
+        """The manifest of ``folder``, not yet checked against the weights.
+
+        Raises:
+            CheckpointError: missing or invalid JSON, another kind of model, or a
+                required key missing.
+        """
+        path = Path(folder) / self.manifest
+        manifest = read_manifest(path, self.kind)
+        for key in self.required:
+            if key not in manifest:
+                raise CheckpointError(f"{path} has no {key} config")
+        return manifest
+
+    def write(
+        self, folder: str | os.PathLike[str], weights: bytes, manifest: Mapping[str, Any]
+    ) -> Path:
+        """Write ``weights``, then the manifest naming their hash; return the folder.
+
+        ``manifest`` holds the stage's entries; ``kind`` and ``sha256`` are set here.
+        """
+        folder = Path(folder)
+        atomic_write_bytes(folder / self.weights, weights)
+        digest = hashlib.sha256(weights).hexdigest()
+        atomic_write_json(folder / self.manifest, {**manifest, "kind": self.kind, "sha256": digest})
+        return folder
+
+    def verify(self, folder: str | os.PathLike[str]) -> dict[str, Any]:
+        """The manifest of ``folder``, once the weights' SHA-256 matches it.
+
+        Raises:
+            CheckpointError: no manifest, an invalid or foreign one, no weights, or
+                weights that do not match their manifest (truncated or modified).
+        """
+        folder = Path(folder)
+        manifest = self.read_manifest(folder)
+        weights = folder / self.weights
+        if not weights.is_file():
+            raise CheckpointError(f"{weights} not found")
+        if sha256_file(weights) != manifest.get("sha256"):
+            raise CheckpointError(
+                f"{weights} does not match the sha256 in {folder / self.manifest} "
+                "(truncated or modified)"
+            )
+        return manifest
+
+    def write_card(
+        self, folder: str | os.PathLike[str], manifest: Mapping[str, Any], card: str
+    ) -> Path:
+        """Write ``manifest`` (the weights stay), then the model card; return the folder."""
+        folder = Path(folder)
+        atomic_write_json(folder / self.manifest, manifest)
+        atomic_write_bytes(folder / self.card, card.encode())
+        return folder
+
+    def ship(
+        self,
+        src: str | os.PathLike[str],
+        out: str | os.PathLike[str],
+        manifest: Mapping[str, Any],
+        card: str,
+        extra_files: Iterable[str | os.PathLike[str]] = (),
+    ) -> Path:
+        """Copy the weights of ``src`` and ``extra_files`` into ``out``, then manifest and card.
+
+        ``manifest`` is the shipped one (the stage builds it from the source's, adding
+        metrics and the training record); its ``sha256`` must be that of the copied
+        weights, so a shipped manifest cannot describe other weights. The bytes are
+        copied as they are; every file is written atomically, the card last.
+
+        Args:
+            src: The folder whose weights are shipped (the caller has loaded it).
+            out: The model folder to write (created if need be).
+            manifest: The manifest to write in ``out``.
+            card: The model card's text.
+            extra_files: Files copied into ``out`` under their own names.
+
+        Raises:
+            CheckpointError: the weights of ``src`` cannot be read or do not match
+                ``manifest``.
+        """
+        source = Path(src) / self.weights
+        try:
+            data = source.read_bytes()
+        except OSError as e:
+            raise CheckpointError(f"cannot read {source}: {e}") from None
+        if hashlib.sha256(data).hexdigest() != manifest.get("sha256"):
+            raise CheckpointError(f"{source} does not match the sha256 of the manifest to ship")
+        out = Path(out)
+        atomic_write_bytes(out / self.weights, data)
+        for extra in extra_files:
+            atomic_write_bytes(out / Path(extra).name, Path(extra).read_bytes())
+        return self.write_card(out, manifest, card)
+
+    def recard(
+        self,
+        folder: str | os.PathLike[str],
+        metrics: Mapping[str, Any],
+        card: Callable[[dict[str, Any]], str],
+    ) -> Path:
+        """Replace the metrics of a verified folder and rewrite its card.
+
+        The weights and the rest of the manifest (training record, lineage, curve) stay.
+
+        Args:
+            folder: The model folder.
+            metrics: The manifest's new ``metrics``.
+            card: The card's text from the updated manifest.
+
+        Raises:
+            CheckpointError: see :meth:`verify`.
+        """
+        manifest = self.verify(folder)
+        manifest["metrics"] = dict(metrics)
+        return self.write_card(folder, manifest, card(manifest))
+
+
+def read_card_reports(
+    paths: Sequence[str | Path],
+    command: str,
+    need: str = "at least one evaluation JSON",
+    counts: Callable[[Mapping[str, Any]], bool] | None = None,
+) -> list[dict[str, Any]]:
+    """The evaluation JSONs a model card reports, each scored on the test split.
+
+    Args:
+        paths: The JSON files (``--eval``), in the card's order.
+        command: The command that scores them, named when one is on another split.
+        need: What the card needs at least one of (for the error when there is none).
+        counts: Which reports are of that kind; every one when None.
+
+    Raises:
+        ConfigError: a file that is not a JSON object, no report that counts, or one
+            scored on another split (dev figures chose things).
+    """
+    reports: list[dict[str, Any]] = []
+    for path in paths:
+        try:
+            report = json.loads(Path(path).read_text())
+        except (OSError, ValueError) as e:
+            raise ConfigError(f"cannot read evaluation JSON {path}: {e}") from None
+        if not isinstance(report, dict):
+            raise ConfigError(f"{path} is not an evaluation report (a JSON object)")
+        reports.append(report)
+    if not any(counts is None or counts(r) for r in reports):
+        raise ConfigError(f"a model card needs {need} (--eval)")
+    require_test(paths, reports, command)
+    return reports

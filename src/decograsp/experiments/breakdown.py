@@ -14,6 +14,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from decograsp.experiments.records import Count, Rates, RunReport
 from decograsp.experiments.scoring import FATES
 from decograsp.storage import atomic_write_bytes
 
@@ -23,7 +24,7 @@ def pct(value: float | None) -> str:
     return "-" if value is None else f"{100 * value:.1f} %"
 
 
-def ratio(value: float | None, counts: list[int] | None) -> str:
+def ratio(value: float | None, counts: Count | None) -> str:
     """A rate with its counts: ``"83.3 % (100/120)"``."""
     if value is None:
         return "-"
@@ -54,15 +55,16 @@ def _line_plot(
     return path.name
 
 
-def speed_plot(runs: dict[str, dict[str, Any]], out: Path) -> str | None:
+def speed_plot(runs: dict[str, RunReport], out: Path) -> str | None:
     """Success against belt speed for every run that has speeds (None: no such run)."""
     series = {}
     for stem, r in runs.items():
-        if r.get("per_speed"):
-            speeds = sorted(r["per_speed"], key=float)
+        per_speed = r.summary.per_speed if r.summary else None
+        if per_speed:
+            speeds = sorted(per_speed, key=float)
             series[stem] = (
                 [100 * float(v) for v in speeds],
-                [r["per_speed"][v]["success_rate"] for v in speeds],
+                [per_speed[v].success_rate for v in speeds],
             )
     if not series:
         return None
@@ -147,9 +149,9 @@ def write_figures(folder: Path, perception_model: str, policy_model: str, seed: 
         atomic_write_bytes(folder / "reward_curve.png", curve.read_bytes())
 
 
-def fates_table(runs: dict[str, dict[str, Any]]) -> list[str]:
+def fates_table(runs: dict[str, RunReport]) -> list[str]:
     """Where every object ended, per run, from the simulator's ground truth."""
-    rows = [(stem, r["fates"]) for stem, r in runs.items() if r.get("fates")]
+    rows = [(stem, r.summary.fates) for stem, r in runs.items() if r.summary and r.summary.fates]
     if not rows:
         return []
     lines = [
@@ -171,7 +173,7 @@ def fates_table(runs: dict[str, dict[str, Any]]) -> list[str]:
 OUTCOMES = ("grasped", "missed", "lost", "step limit", "nothing to grasp")
 
 
-def outcomes_table(runs: dict[str, dict[str, Any]]) -> list[str]:
+def outcomes_table(runs: dict[str, RunReport]) -> list[str]:
     """How every attempt ended, per run: where the failures come from."""
     lines = [
         "",
@@ -188,14 +190,14 @@ def outcomes_table(runs: dict[str, dict[str, Any]]) -> list[str]:
     ]
     for stem, r in runs.items():
         counts = dict.fromkeys(OUTCOMES, 0)
-        for t in r["trials"]:
-            for a in t["attempts"]:
-                counts[a["outcome"]] = counts.get(a["outcome"], 0) + 1
+        for t in r.trials:
+            for a in t.attempts:
+                counts[a.outcome] = counts.get(a.outcome, 0) + 1
         lines.append(f"| {stem} | " + " | ".join(str(counts[o]) for o in OUTCOMES) + " |")
     return lines
 
 
-def failed_classes(runs: dict[str, dict[str, Any]]) -> list[str]:
+def failed_classes(runs: dict[str, RunReport]) -> list[str]:
     """Which classes the failures involve: failed attempts' targets, and what was left."""
     lines = [
         "",
@@ -215,20 +217,20 @@ def failed_classes(runs: dict[str, dict[str, Any]]) -> list[str]:
     for stem, r in runs.items():
         failed: Counter[str] = Counter()
         left: Counter[str] = Counter()
-        for t in r["trials"]:
-            failed.update(a["target_class"] for a in t["attempts"] if not a["success"])
-            left.update(t.get("left_classes", []))
+        for t in r.trials:
+            failed.update(a.target_class for a in t.attempts if not a.success)
+            left.update(t.left_classes or ())
         failed.pop("", None)
         if failed or left:
             lines.append(f"| {stem} | {top(failed)} | {top(left)} |")
     return lines
 
 
-def per_condition(runs: dict[str, dict[str, Any]], key: str, label: str) -> list[str]:
+def per_condition(runs: dict[str, RunReport], key: str, label: str) -> list[str]:
     """One table per run of its rates by ``key`` (``per_background``, ``per_speed``)."""
     lines: list[str] = []
     for stem, r in runs.items():
-        table = r.get(key)
+        table: dict[str, Rates] | None = getattr(r.summary, key, None)
         if not table:
             continue
         lines += [
@@ -240,8 +242,8 @@ def per_condition(runs: dict[str, dict[str, Any]], key: str, label: str) -> list
         ]
         for cond, v in table.items():
             lines.append(
-                f"| {cond} | {v['n_trials']} | {pct(v['success_rate'])} | "
-                f"{ratio(v['grasp_success'], v.get('grasps'))} | "
-                f"{ratio(v.get('remove_completion'), v.get('cleared'))} |"
+                f"| {cond} | {v.n_trials} | {pct(v.success_rate)} | "
+                f"{ratio(v.grasp_success, v.grasps)} | "
+                f"{ratio(v.remove_completion, v.cleared)} |"
             )
     return lines

@@ -3,39 +3,18 @@
 from __future__ import annotations
 
 import json
-import math
-from dataclasses import replace
-from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from decograsp.experiments.records import headline
+from decograsp.experiments.specs import Ordering
+from decograsp.loop.build import ControllerKind, PerceptionKind
 from decograsp.splits import Split
 
 if TYPE_CHECKING:
-    from decograsp.experiments.protocols import Protocol
-
-
-class PerceptionChoice(StrEnum):
-    """Where the loop's detections come from."""
-
-    maskrcnn = "maskrcnn"
-    oracle = "oracle"
-
-
-class ControllerChoice(StrEnum):
-    """What turns observations into actions."""
-
-    policy = "policy"
-    scripted = "scripted"
-
-
-class OrderingChoice(StrEnum):
-    """Target order of clearing tasks."""
-
-    mask_ratio = "mask_ratio"
-    none = "none"
+    pass
 
 
 def experiment(
@@ -65,14 +44,14 @@ def experiment(
     ] = None,
     video: Annotated[Path | None, typer.Option(help="Folder for a GIF of the first trial.")] = None,
     perception: Annotated[
-        PerceptionChoice, typer.Option(help="maskrcnn (shipped model) or oracle (true masks).")
-    ] = PerceptionChoice.maskrcnn,
+        PerceptionKind, typer.Option(help="maskrcnn (shipped model) or oracle (true masks).")
+    ] = PerceptionKind.maskrcnn,
     controller: Annotated[
-        ControllerChoice, typer.Option(help="policy (shipped PPO) or scripted.")
-    ] = ControllerChoice.policy,
+        ControllerKind, typer.Option(help="policy (shipped PPO) or scripted.")
+    ] = ControllerKind.policy,
     ordering: Annotated[
-        OrderingChoice, typer.Option(help="Clearing order: mask_ratio (paper) or none (random).")
-    ] = OrderingChoice.mask_ratio,
+        Ordering, typer.Option(help="Clearing order: mask_ratio (paper) or none (random).")
+    ] = Ordering.mask_ratio,
     latency_ms: Annotated[
         float | None, typer.Option(help="Moving: fixed loop latency; default the measured one.")
     ] = None,
@@ -108,79 +87,28 @@ def experiment(
     """
     import torch
 
-    from decograsp.experiments import protocols
-    from decograsp.experiments.runner import Runner, RunSettings
-    from decograsp.sim.scene import parse_colour
-    from decograsp.splits import check_split, job_seed
+    from decograsp.experiments.settings import RunSettings
+    from decograsp.experiments.sim_cell import run_sim
+    from decograsp.experiments.suite import check_run, variant
 
-    protocol = protocols.get(name)
-    if speeds is not None:
-        protocol = replace(protocol, speeds=_parse_speeds(speeds, protocol))
-    if background is not None:
-        parse_colour(background)  # one clear line for a bad colour, before any work
-        protocol = replace(protocol, backgrounds=(background,))
-    torch.set_num_threads(2)
+    spec = variant(name, speeds, background)
     settings = RunSettings(
-        trials=protocol.trials if trials is None else trials,
+        trials=spec.trials if trials is None else trials,
         seed=seed,
-        split=check_split(split.value),
-        perception=perception.value,  # type: ignore[arg-type]
-        controller=controller.value,  # type: ignore[arg-type]
-        ordering=ordering.value,  # type: ignore[arg-type]
+        split=split,
+        perception=perception,
+        controller=controller,
+        ordering=ordering,
         latency_ms=latency_ms,
         descend=descend,
         aim=aim,
         perception_model=str(perception_model),
         policy_model=str(policy_model),
     )
-    if settings.trials < 1:
-        raise typer.BadParameter("--trials must be at least 1")
-    job_seed(settings.split, seed, settings.trials * max(1, len(protocol.speeds)) - 1)
-    report = Runner(protocol, settings, video).run(json_out)
-    typer.echo(
-        json.dumps({k: v for k, v in report.items() if k not in ("trials", "settings")}, indent=2)
-    )
-
-
-def _parse_speeds(text: str, protocol: Protocol) -> tuple[float, ...]:
-    """``--speeds`` as m/s values for the moving protocol (a clear error otherwise)."""
-    from decograsp.sim.layouts import MAX_SLIDE_SPEED
-
-    if protocol.task != "moving":
-        raise typer.BadParameter(f"--speeds applies to moving only, not {protocol.name}")
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise typer.BadParameter(f"--speeds {text!r}: give m/s values like 0.04,0.05") from None
-    bad = any(not (math.isfinite(v) and 0.0 <= v <= MAX_SLIDE_SPEED) for v in values)
-    if bad or len(set(values)) != len(values):
-        raise typer.BadParameter(
-            f"--speeds {text!r}: distinct values in [0, {MAX_SLIDE_SPEED}] m/s, e.g. 0.04,0.05"
-        )
-    return values
-
-
-# The runs of `experiments run --all`, on the test split: every protocol with the shipped
-# models, the paper's grasp rule (no aim) beside the aimed grasp, then the variants that
-# measure what a choice buys: clutter without the mask-ratio ordering, moving with the z
-# descent, oracle masks (perception errors apart from control errors) and the scripted
-# controller in the vision loop.
-ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
-    ("transfer", "transfer", {}),
-    ("disturbance", "disturbance", {}),
-    ("multi-object", "multi-object", {}),
-    ("clutter", "clutter", {}),
-    ("semantic", "semantic", {}),
-    ("transfer_no_aim", "transfer", {"aim": False}),
-    ("multi-object_no_aim", "multi-object", {"aim": False}),
-    ("clutter_no_aim", "clutter", {"aim": False}),
-    ("moving", "moving", {}),
-    ("moving_descend", "moving", {"descend": True}),
-    ("clutter_no_order", "clutter", {"ordering": "none"}),
-    ("transfer_scripted", "transfer", {"controller": "scripted"}),
-    ("multi-object_oracle", "multi-object", {"perception": "oracle"}),
-    ("clutter_oracle", "clutter", {"perception": "oracle"}),
-)
+    check_run(spec, settings)
+    torch.set_num_threads(2)
+    report = run_sim(spec, settings, json_out, video)
+    typer.echo(json.dumps(headline(report), indent=2))
 
 
 def run_all(
@@ -204,31 +132,12 @@ def run_all(
     """
     import torch
 
-    from decograsp.experiments import protocols
-    from decograsp.experiments.breakdown import write_figures
-    from decograsp.experiments.end_to_end import EndToEndConfig, compare
-    from decograsp.experiments.report import build_report
-    from decograsp.experiments.runner import Runner, RunSettings
-    from decograsp.splits import job_seed
-    from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
+    from decograsp.experiments.suite import run_suite
 
     if not all_runs:
         raise typer.BadParameter("pass --all (single experiments: `decograsp experiment NAME`)")
     torch.set_num_threads(2)
-    for stem, name, extra in ALL_RUNS:
-        protocol = protocols.get(name)
-        settings = RunSettings(
-            trials=trials or protocol.trials,
-            seed=seed,
-            split="test",
-            **extra,  # type: ignore[arg-type]
-        )
-        typer.echo(f"== {stem}")
-        Runner(protocol, settings, out / "videos").run(out / f"{stem}.json")
-    typer.echo("== end-to-end (PPO from pixels vs from poses, the shipped policy's budget)")
-    compare(EndToEndConfig(seed=seed), out, _echo_evaluation)
-    write_figures(out, SHIPPED_PERCEPTION, SHIPPED_POLICY, job_seed("test", seed, 0))
-    typer.echo(f"wrote {build_report(out)}")
+    typer.echo(f"wrote {run_suite(out, trials, seed, typer.echo, _echo_evaluation)}")
 
 
 def end_to_end(
@@ -285,7 +194,7 @@ def report(folder: Annotated[Path, typer.Argument(help="Folder holding the run J
 def run_real(
     task: Annotated[
         str,
-        typer.Argument(help="Protocol: transfer, disturbance, multi-object, clutter, ..."),
+        typer.Argument(help="Experiment: transfer, disturbance, multi-object, clutter, ..."),
     ],
     robot_ip: Annotated[str, typer.Option(help="UR controller address.")],
     gripper_ip: Annotated[str, typer.Option(help="OnRobot Compute Box address.")],
@@ -327,12 +236,13 @@ def run_real(
 
     import torch
 
-    from decograsp.experiments import protocols
-    from decograsp.experiments.real import CellConfig, RealRunSettings
+    from decograsp.experiments import specs
+    from decograsp.experiments.real import CellConfig
     from decograsp.experiments.real import run_real as run
+    from decograsp.experiments.settings import RealRunSettings
 
     torch.set_num_threads(2)
-    protocol = protocols.get(task)
+    protocol = specs.get(task)
     settings = RealRunSettings(
         trials=protocol.trials if trials is None else trials,
         seed=seed,
@@ -360,6 +270,4 @@ def run_real(
             typer.prompt("set the scene, then press Enter", default="", show_default=False)
 
     report = run(protocol, settings, CellConfig.load(cell), json_out, prompt)
-    typer.echo(
-        json.dumps({k: v for k, v in report.items() if k not in ("trials", "settings")}, indent=2)
-    )
+    typer.echo(json.dumps(headline(report), indent=2))

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,9 +28,10 @@ import numpy as np
 
 from decograsp.cameras.realsense import RealSenseCamera
 from decograsp.errors import ConfigError
-from decograsp.experiments.protocols import Protocol
-from decograsp.experiments.runner import latency_report, resume_report, run_task
-from decograsp.experiments.scoring import GRASPS, summarise, trial_goal
+from decograsp.experiments.records import RunReport
+from decograsp.experiments.runner import TrialEnd, TrialStart, resume_report, run_trials
+from decograsp.experiments.settings import RealRunSettings
+from decograsp.experiments.specs import ExperimentSpec
 from decograsp.loop.build import ControllerKind, PerceptionKind, load_controller, load_perception
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.calibration import load_calibration
@@ -38,8 +39,8 @@ from decograsp.perception.detect import SegmenterDetector
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable
 from decograsp.robots.ur5_rtde import UR5Robot
-from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY, atomic_write_json
-from decograsp.types import StepTimes
+from decograsp.splits import trial_seed
+from decograsp.types import Attempt, Detection
 
 
 @dataclass(frozen=True)
@@ -98,20 +99,6 @@ class CellConfig:
 
 
 @dataclass(frozen=True)
-class RealRunSettings:
-    """What a real run uses besides the protocol (all recorded in its JSON)."""
-
-    trials: int
-    seed: int
-    robot_ip: str
-    gripper_ip: str
-    calibration: str
-    execute: bool = False
-    perception_model: str = SHIPPED_PERCEPTION
-    policy_model: str = SHIPPED_POLICY
-
-
-@dataclass(frozen=True)
 class Drivers:
     """Vendor modules to use instead of the installed SDKs (tests pass fakes).
 
@@ -165,7 +152,7 @@ def open_cell(
     return camera, robot
 
 
-def instructions(protocol: Protocol, speed: float | None) -> str:
+def instructions(protocol: ExperimentSpec, speed: float | None) -> str:
     """What the operator sets up before a trial."""
     text = protocol.title
     if protocol.class_name:
@@ -175,15 +162,96 @@ def instructions(protocol: Protocol, speed: float | None) -> str:
     return text
 
 
+class RealCell:
+    """A real UR5 + RG2 + RealSense cell: the operator sets each scene.
+
+    Connects on ``with`` (:func:`open_cell`), not on construction.
+
+    Args:
+        spec: The experiment (what the operator is asked to set up).
+        settings: The run's settings (addresses, calibration, dry run or not).
+        cell: The robot side of the cell's set-up.
+        prompt: Shows a trial's set-up and returns once the operator has set the scene.
+        drivers: Vendor modules to use instead of the installed SDKs (tests).
+    """
+
+    backgrounds = ("real",)
+
+    def __init__(
+        self,
+        spec: ExperimentSpec,
+        settings: RealRunSettings,
+        cell: CellConfig,
+        prompt: Callable[[str], None],
+        drivers: Drivers | None = None,
+    ) -> None:
+        self.spec, self.settings, self.cell = spec, settings, cell
+        self.prompt, self.drivers = prompt, drivers
+        self.n_trials = settings.trials * max(1, len(spec.speeds))
+        self.segmenter = load_perception(PerceptionKind.maskrcnn, settings.perception_model)
+        self.controller = load_controller(ControllerKind.policy, settings.policy_model)
+
+    def __enter__(self) -> RealCell:
+        self.camera, self.robot = open_cell(self.settings, self.cell, self.drivers)
+        assert self.segmenter is not None  # Mask R-CNN perception always has one
+        self.detector = SegmenterDetector(self.segmenter, self.camera.model)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        try:
+            self.robot.close()
+        finally:
+            self.camera.close()
+
+    def _seen(self) -> list[Detection]:
+        return self.detector.detect(self.camera.read())
+
+    def start(self, trial: int, background: str, speed: float | None) -> TrialStart:
+        """Home the arm, have the operator set the scene, count what perception sees."""
+        rng = np.random.default_rng(trial_seed(self.settings.seed, trial))
+        self.robot.home()
+        self.prompt(f"trial {trial + 1}/{self.n_trials}: {instructions(self.spec, speed)}")
+        return TrialStart(rng, len(self._seen()))
+
+    def system(self, on_step: Callable[[], None]) -> GraspingSystem:
+        """The loop on the live camera and the arm (real time)."""
+        return GraspingSystem(
+            self.camera, self.detector, self.controller, self.robot, on_step=on_step
+        )
+
+    def present(self) -> list[str]:
+        """The classes perception sees now."""
+        return sorted({d.class_name for d in self._seen()})
+
+    def disturb(self, rng: np.random.Generator) -> None:
+        """Force the arm to one of the cell file's disturbance configurations."""
+        q = self.cell.disturbance_q[int(rng.integers(len(self.cell.disturbance_q)))]
+        self.robot.set_joints(np.array(q))
+
+    def stop(self) -> None:
+        """Nothing to release per trial; after a fault the arm must not be moved."""
+
+    def tally(self, attempts: Sequence[Attempt], system: GraspingSystem) -> TrialEnd:
+        """What the hardware knows: perception's count from home, the planned motions.
+
+        Targets, lifted objects and fates are the simulator's: null here.
+        """
+        self.robot.home()
+        left = len(self._seen())
+        planned = tuple(self.robot.planned_motions)
+        self.robot.planned_motions.clear()
+        return TrialEnd(objects_left=left, planned_motions=planned)
+
+
 def run_real(
-    protocol: Protocol,
+    spec: ExperimentSpec,
     settings: RealRunSettings,
     cell: CellConfig,
     out: Path,
     prompt: Callable[[str], None],
     drivers: Drivers | None = None,
-) -> dict[str, Any]:
-    """Run (or resume) ``protocol``'s trials on the cell; the JSON is saved after each.
+) -> RunReport:
+    """Run (or resume) ``spec``'s trials on the cell; the run file is saved after each.
 
     ``prompt`` is called with the set-up of each trial and returns when the operator has
     set the scene (the CLI waits for Enter).
@@ -193,67 +261,11 @@ def run_real(
             ``disturbance_q``), or ``out`` holding another run.
         RobotError: a fault; the trials finished before it are in ``out``.
     """
-    if protocol.disturb_at_step is not None and not cell.disturbance_q:
+    if spec.disturb_at_step is not None and not cell.disturbance_q:
         raise ConfigError(
             "the disturbance protocol forces the arm to another joint configuration "
             "mid-approach: list some in the cell file's disturbance_q_deg"
         )
-    report = resume_report(out, protocol, settings)
-    n = settings.trials * max(1, len(protocol.speeds))
-    segmenter = load_perception(PerceptionKind.maskrcnn, settings.perception_model)
-    controller = load_controller(ControllerKind.policy, settings.policy_model)
-    times = StepTimes()
-    camera, robot = open_cell(settings, cell, drivers)
-    with camera, robot:
-        detector = SegmenterDetector(segmenter, camera.model)  # type: ignore[arg-type]
-        for trial in range(len(report["trials"]), n):
-            rng = np.random.default_rng(settings.seed * 1000 + trial)
-            speed = protocol.speeds[trial // settings.trials] if protocol.speeds else None
-            robot.home()
-            prompt(f"trial {trial + 1}/{n}: {instructions(protocol, speed)}")
-            step = {"n": 0, "disturbed": False}
-
-            def on_step(rng: np.random.Generator = rng, step: dict[str, Any] = step) -> None:
-                step["n"] += 1
-                if step["n"] == protocol.disturb_at_step:
-                    q = cell.disturbance_q[int(rng.integers(len(cell.disturbance_q)))]
-                    robot.set_joints(np.array(q))
-                    step["disturbed"] = True
-
-            system = GraspingSystem(camera, detector, controller, robot, on_step=on_step)
-            n_objects = len(detector.detect(camera.read()))
-            attempts = run_task(
-                protocol,
-                system,
-                rng,
-                lambda: sorted({d.class_name for d in detector.detect(camera.read())}),
-                n_objects,
-            )
-            robot.home()
-            left = len(detector.detect(camera.read()))
-            grasps = [a for a in attempts if a.outcome in GRASPS]
-            times.extend(system.times)
-            # What the hardware knows: the gripper held something, perception sees what is
-            # left. Targets, lifted objects and fates are the simulator's: null here.
-            record: dict[str, Any] = {
-                "trial": trial,
-                "background": "real",
-                "layout_seed": None,
-                "speed": speed,
-                "objects": n_objects,
-                "objects_left": left,
-                "disturbed": step["disturbed"],
-                "fates": None,
-                "sim_seconds": None,
-                "attempts": [a.as_dict() for a in attempts],
-                "planned_motions": list(robot.planned_motions),
-            }
-            record["success"] = trial_goal(protocol, record)
-            record["grasp_attempts"] = len(grasps)
-            record["grasps_succeeded"] = sum(a.success for a in grasps)
-            report["trials"].append(record)
-            robot.planned_motions.clear()
-            report.update(summarise(report["trials"], protocol))
-            report.update(latency_report(times))
-            atomic_write_json(out, report)
-    return report
+    report = resume_report(out, spec, settings, RealCell.backgrounds)
+    with RealCell(spec, settings, cell, prompt, drivers) as real:
+        return run_trials(spec, settings, real, report, out, progress=False)

@@ -3,7 +3,7 @@
 ``build_report(folder)`` reads every ``NAME.json`` the runner wrote into ``folder`` and
 writes ``folder/REPORT.md`` plus its figures; rerunning it after more trials refreshes
 everything. Nothing in the report is typed in by hand except the paper's own figures,
-which live in the protocols (:mod:`decograsp.experiments.protocols`).
+which live in the protocols (:mod:`decograsp.experiments.specs`).
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from decograsp.errors import ConfigError
 from decograsp.experiments.breakdown import (
     end_to_end_lines,
     end_to_end_plot,
@@ -25,8 +26,10 @@ from decograsp.experiments.breakdown import (
     ratio,
     speed_plot,
 )
-from decograsp.experiments.protocols import LATENCY_TARGET_MS, PROTOCOLS
+from decograsp.experiments.records import Rates, RunReport, Summary, TrialRecord, read_run
 from decograsp.experiments.scoring import DEFINITIONS, FATE_MEANINGS, cleared, summarise
+from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
+from decograsp.experiments.specs import LATENCY_TARGET_MS, SPECS
 from decograsp.storage import atomic_write_bytes
 
 REPORT = "REPORT.md"
@@ -42,66 +45,78 @@ def _paper(p: dict[str, Any], key: str) -> str:
     return str(p.get("note", "-")) if value is None else str(value)
 
 
-def load_runs(folder: Path) -> dict[str, dict[str, Any]]:
-    """Every run JSON in ``folder`` keyed by file stem (e.g. ``clutter``, ``clutter_none``).
+def load_runs(folder: Path) -> dict[str, RunReport]:
+    """Every run file in ``folder`` keyed by file stem (e.g. ``clutter``, ``clutter_none``).
 
     The rates are summarised afresh from the trial records, so a run saved before a rate
     was defined (``named_success``) is reported like a new one.
     """
     runs = {}
     for path in sorted(folder.glob("*.json")):
-        data = json.loads(path.read_text())
-        if isinstance(data, dict) and data.get("experiment") in PROTOCOLS and data.get("trials"):
-            protocol = PROTOCOLS[data["experiment"]]
-            speeds = tuple(data.get("speeds", protocol.speeds))
-            data.update(summarise(data["trials"], replace(protocol, speeds=speeds)))
-            runs[path.stem] = data
+        try:
+            run = read_run(path)
+        except ConfigError:
+            continue  # another file (the end-to-end result)
+        if run.experiment in SPECS and run.trials:
+            spec = SPECS[run.experiment]
+            run.summary = summarise(run.trials, replace(spec, speeds=run.speeds or spec.speeds))
+            runs[path.stem] = run
     return runs
 
 
-def _rule(r: dict[str, Any]) -> str:
+def _summary(r: RunReport) -> Summary:
+    assert r.summary is not None  # load_runs summarises every run
+    return r.summary
+
+
+def _settings(r: RunReport) -> RunSettings | RealRunSettings:
+    return settings_from_json(r.settings)
+
+
+def _rule(r: RunReport) -> str:
     """Which grasp rule a run used: aimed (ours) or the paper's (straight down)."""
-    return "aimed" if r["settings"].get("aim", True) else "paper's"
+    return "aimed" if _settings(r).aim else "paper's"
 
 
-def _variant(r: dict[str, Any]) -> str:
-    s = r["settings"]
-    variant = f"{s['perception']} + {s['controller']}, {_rule(r)} grasp"
-    if r["experiment"] == "clutter":
-        variant += f", order {s['ordering']}"
-    if r["experiment"] == "moving" and s["descend"]:
+def _variant(r: RunReport) -> str:
+    s = _settings(r)
+    variant = f"{s.perception} + {s.controller}, {_rule(r)} grasp"
+    if r.experiment == "clutter":
+        variant += f", order {s.ordering}"
+    if r.experiment == "moving" and s.descend:
         variant += ", descend"
     return variant
 
 
-def _headline(runs: dict[str, dict[str, Any]]) -> list[str]:
+def _headline(runs: dict[str, RunReport]) -> list[str]:
     lines = [
         "| experiment | variant | split | trials | success rate | grasp success | lifted any "
         "| no grasp | remove completion | picks / h | paper |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for stem, r in runs.items():
-        paper = r.get("paper", {})
+        paper, s = r.paper, _summary(r)
         ref = paper.get("grasp_success", paper.get("success_rate", paper.get("note", "-")))
         ref_text = _paper({"x": ref}, "x") if not isinstance(ref, str) else ref
-        grasps = ratio(r["grasp_success"], r.get("grasps"))
-        if "named_targets" in r:  # the paper's figure counts named targets (60/60)
-            grasps += " (named: {}/{})".format(*r["named_targets"])
-        successes = sum(t["success"] for t in r["trials"])
+        grasps = ratio(s.grasp_success, s.grasps)
+        if s.named_targets is not None:  # the paper's figure counts named targets (60/60)
+            grasps += " (named: {}/{})".format(*s.named_targets)
+        successes = sum(t.success for t in r.trials)
+        picks = "-" if s.picks_per_hour is None else s.picks_per_hour
         lines.append(
-            f"| {r['experiment']} (`{stem}`) | {_variant(r)} | {r.get('split', '-')} | "
-            f"{r['n_trials']} | {ratio(r['success_rate'], [successes, r['n_trials']])} | "
-            f"{grasps} | {pct(r.get('lifted_any'))} | "
-            f"{ratio(r.get('no_grasp_rate'), r.get('no_grasps'))} | "
-            f"{ratio(r.get('remove_completion'), r.get('cleared'))} | "
-            f"{r.get('picks_per_hour', '-')} | {ref_text} |"
+            f"| {r.experiment} (`{stem}`) | {_variant(r)} | {r.split or '-'} | "
+            f"{s.n_trials} | {ratio(s.success_rate, (successes, s.n_trials))} | "
+            f"{grasps} | {pct(s.lifted_any)} | "
+            f"{ratio(s.no_grasp_rate, s.no_grasps)} | "
+            f"{ratio(s.remove_completion, s.cleared)} | "
+            f"{picks} | {ref_text} |"
         )
     return lines
 
 
-def _splits_line(runs: dict[str, dict[str, Any]]) -> list[str]:
+def _splits_line(runs: dict[str, RunReport]) -> list[str]:
     """Which seed splits the runs drew (the report should be the test split's, once)."""
-    splits = sorted({str(r.get("split", "none (before the seed splits)")) for r in runs.values()})
+    splits = sorted({r.split or "none (before the seed splits)" for r in runs.values()})
     if not splits:
         return []
     return ["", f"Scenes: the {' and '.join(splits)} split{'s' if len(splits) > 1 else ''}."]
@@ -121,25 +136,21 @@ def _definitions() -> list[str]:
     return lines
 
 
-def _shipped(r: dict[str, Any]) -> bool:
+def _shipped(r: RunReport) -> bool:
     """Mask R-CNN + PPO in the paper's order: the system the paper's figures describe."""
-    s = r["settings"]
-    return (
-        s.get("perception", "maskrcnn") == "maskrcnn"
-        and s.get("controller", "policy") == "policy"
-        and s.get("ordering", "mask_ratio") == "mask_ratio"
-    )
+    s = _settings(r)
+    return s.perception == "maskrcnn" and s.controller == "policy" and s.ordering == "mask_ratio"
 
 
-def _primary(r: dict[str, Any]) -> bool:
+def _primary(r: RunReport) -> bool:
     """The runs our targets refer to: the shipped system with the aimed grasp."""
-    return _shipped(r) and r["settings"].get("aim", True)
+    return _shipped(r) and _settings(r).aim
 
 
-def _count(rows: list[dict[str, Any]]) -> tuple[str, str]:
+def _count(rows: list[TrialRecord]) -> tuple[str, str]:
     """``"k/n"`` of grasps and of cleared tables over trial records."""
-    grasps = sum(r["grasps_succeeded"] for r in rows)
-    attempts = sum(r["grasp_attempts"] for r in rows)
+    grasps = sum(r.grasps_succeeded for r in rows)
+    attempts = sum(r.grasp_attempts for r in rows)
     done = sum(cleared(r) for r in rows)
     g = f"{pct(grasps / attempts) if attempts else '-'} ({grasps}/{attempts})"
     return g, f"{pct(done / len(rows))} ({done}/{len(rows)})"
@@ -152,22 +163,22 @@ PAPER_TABLE_I = {  # the paper's Table I: grasp success and remove completion, w
 }
 
 
-def _table_i(runs: dict[str, dict[str, Any]]) -> list[str]:
+def _table_i(runs: dict[str, RunReport]) -> list[str]:
     """The paper's Table I (multiple-object removal) with our counts beside it.
 
     Every row names its run and grasp rule. The paper's column is filled only for the
     shipped system (Mask R-CNN + PPO, the paper's order), with either rule; runs of other
     variants (oracle masks, the scripted controller, ordering off) have no paper figure.
     """
-    rows: list[tuple[str, str, str, list[dict[str, Any]]]] = []
+    rows: list[tuple[str, str, str, list[TrialRecord]]] = []
     for stem, r in runs.items():
-        if r["experiment"] == "multi-object":
+        if r.experiment == "multi-object":
             scenarios = [
-                (bg, [t for t in r["trials"] if t["background"] == bg])
-                for bg in dict.fromkeys(t["background"] for t in r["trials"])
+                (bg, [t for t in r.trials if t.background == bg])
+                for bg in dict.fromkeys(t.background for t in r.trials)
             ]
-        elif r["experiment"] == "clutter":
-            scenarios = [("dense", r["trials"])]
+        elif r.experiment == "clutter":
+            scenarios = [("dense", r.trials)]
         else:
             continue
         for name, trials in scenarios:
@@ -190,28 +201,28 @@ def _table_i(runs: dict[str, dict[str, Any]]) -> list[str]:
     return lines
 
 
-def _target_rows(stem: str, r: dict[str, Any]) -> list[str]:
+def _target_rows(stem: str, r: RunReport) -> list[str]:
     rows = []
 
-    def check(where: str, summary: dict[str, Any], minima: dict[str, float]) -> None:
+    def check(where: str, rates: Rates | None, minima: dict[str, float]) -> None:
         for key, minimum in minima.items():
-            value = summary.get(key)
+            value = getattr(rates, key, None)
             met = value is not None and value >= minimum - 1e-9
             measured = pct(value)
-            if key == "named_success" and "named_targets" in summary:
-                measured += " ({}/{})".format(*summary["named_targets"])
+            if key == "named_success" and rates is not None and rates.named_targets:
+                measured += " ({}/{})".format(*rates.named_targets)
             rows.append(
                 f"| `{stem}` | {where}{key} >= {pct(minimum)} | {measured} | "
                 f"{'met' if met else '**missed**'} |"
             )
 
-    targets = PROTOCOLS[r["experiment"]].targets
-    check("", r, {k: v for k, v in targets.items() if not isinstance(v, dict)})
-    for bg, summary in (r.get("per_background") or {}).items():
-        check(f"{bg}: ", summary, targets.get("per_background", {}))
+    targets, s = SPECS[r.experiment].targets, _summary(r)
+    check("", s, {k: v for k, v in targets.items() if not isinstance(v, dict)})
+    for bg, rates in (s.per_background or {}).items():
+        check(f"{bg}: ", rates, targets.get("per_background", {}))
     for speed, minima in targets.get("per_speed", {}).items():
-        check(f"{100 * float(speed):.0f} cm/s: ", (r.get("per_speed") or {}).get(speed, {}), minima)
-    median = (r.get("loop_ms") or {}).get("p50")
+        check(f"{100 * float(speed):.0f} cm/s: ", (s.per_speed or {}).get(speed), minima)
+    median = r.latency.loop_ms.get("p50")
     met = median is not None and median <= LATENCY_TARGET_MS
     rows.append(
         f"| `{stem}` | loop latency p50 <= {LATENCY_TARGET_MS:.0f} ms | "
@@ -220,12 +231,13 @@ def _target_rows(stem: str, r: dict[str, Any]) -> list[str]:
     return rows
 
 
-def _targets(runs: dict[str, dict[str, Any]], baseline: dict[str, Any] | None) -> list[str]:
+def _targets(runs: dict[str, RunReport], baseline: dict[str, Any] | None) -> list[str]:
     """Each target of the project beside what the primary runs measured."""
     rows = [row for stem, r in runs.items() if _primary(r) for row in _target_rows(stem, r)]
     fastest = []
     for stem, r in runs.items():
-        ok = [float(v) for v, x in (r.get("per_speed") or {}).items() if x["success_rate"] >= 0.8]
+        per_speed = _summary(r).per_speed or {}
+        ok = [float(v) for v, x in per_speed.items() if x.success_rate >= 0.8]
         if ok:
             fastest.append(
                 f"- `{stem}`: highest speed with >= 80 % success: {100 * max(ok):.0f} cm/s"
@@ -291,15 +303,16 @@ def build_report(folder: str | Path) -> Path:
         *outcomes_table(runs),
         *failed_classes(runs),
     ]
-    disturbed = [(k, r) for k, r in runs.items() if r.get("recovery_rate") is not None]
+    disturbed = [(k, r) for k, r in runs.items() if _summary(r).recovery_rate is not None]
     if disturbed:
         lines += ["", "## Disturbance", ""]
         for stem, r in disturbed:
-            got = sum(t["success"] for t in r["trials"] if t["disturbed"])
-            failed, calm = r.get("undisturbed_failures", [0, 0])
+            s = _summary(r)
+            got = sum(t.success for t in r.trials if t.disturbed)
+            failed, calm = s.undisturbed_failures or (0, 0)
             lines.append(
-                f"- `{stem}`: recovered and grasped in {pct(r['recovery_rate'])} of the "
-                f"disturbed trials ({got}/{r['n_disturbed']}); of the {calm} trials whose "
+                f"- `{stem}`: recovered and grasped in {pct(s.recovery_rate)} of the "
+                f"disturbed trials ({got}/{s.n_disturbed}); of the {calm} trials whose "
                 f"attempt ended before the disturbance (control step 3), {failed} failed"
             )
     lines += [
@@ -317,9 +330,9 @@ def build_report(folder: str | Path) -> Path:
         return " / ".join(str(ms.get(q, "-")) for q in ("p50", "p90", "p99")) if ms else "-"
 
     for stem, r in runs.items():
-        stages = r.get("stage_ms", {})
+        stages = r.latency.stage_ms
         lines.append(
-            f"| {stem} | {cell(r.get('loop_ms', {}))} | {cell(stages.get('perception', {}))} | "
+            f"| {stem} | {cell(r.latency.loop_ms)} | {cell(stages.get('perception', {}))} | "
             f"{cell(stages.get('policy', {}))} | {cell(stages.get('frame', {}))} |"
         )
     for picture, caption in (

@@ -10,15 +10,15 @@ report says so.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.cameras.model import PinholeCamera
-from decograsp.experiments.protocols import Protocol
-from decograsp.types import Detection, ObjectState
+from decograsp.experiments.records import Rates, Summary, TrialRecord
+from decograsp.experiments.specs import ExperimentSpec, Task
+from decograsp.types import Attempt, Detection, ObjectState
 
 GRASPS = ("grasped", "missed")  # attempt outcomes in which the gripper closed
 FATES = ("grasped", "lifted_with_other", "fell_off", "out_of_view", "left")
@@ -92,23 +92,23 @@ def instance_of(detection: Detection, ids: NDArray[np.int32], names: Sequence[st
 
 def object_fates(
     names: Sequence[str],
-    attempts: Sequence[Mapping[str, Any]],
+    attempts: Sequence[Attempt],
     state: Callable[[str], ObjectState],
     in_view: Callable[[ObjectState], bool],
 ) -> dict[str, str]:
-    """One fate per object of a trial, from the attempts' records and the world's state.
+    """One fate per object of a trial, from its attempts and the world's state.
 
     Args:
         names: The instances on the table when the trial began.
-        attempts: The trial's attempt records (``target_instance``, ``removed``).
+        attempts: The trial's attempts (``target_instance``, ``removed``).
         state: Ground truth of an instance now (``SimWorld.object_state``).
         in_view: Whether an object on the table is inside the camera's image.
     """
-    remover = {n: a for a in attempts for n in a.get("removed") or ()}
+    remover = {n: a for a in attempts for n in a.removed or ()}
     fates = {}
     for name in names:
         if name in remover:
-            own = remover[name].get("target_instance") == name
+            own = remover[name].target_instance == name
             fates[name] = "grasped" if own else "lifted_with_other"
             continue
         s = state(name)
@@ -127,39 +127,40 @@ def in_image(camera: PinholeCamera) -> Callable[[ObjectState], bool]:
     return inside
 
 
-def target_lifted(attempt: Mapping[str, Any]) -> bool:
+def target_lifted(attempt: Attempt) -> bool:
     """The grasp lifted its target (ground truth), or held something (a real cell's view)."""
-    lifted = attempt.get("lifted")
-    if lifted is None:
-        return bool(attempt["success"])
-    return attempt.get("target_instance") is not None and attempt["target_instance"] in lifted
+    if attempt.lifted is None:
+        return attempt.success
+    return attempt.target_instance is not None and attempt.target_instance in attempt.lifted
 
 
-def _lifted_any(attempt: Mapping[str, Any]) -> bool:
-    lifted = attempt.get("lifted")
-    return bool(attempt["success"]) if lifted is None else bool(lifted)
+def _lifted_any(attempt: Attempt) -> bool:
+    return attempt.success if attempt.lifted is None else bool(attempt.lifted)
 
 
-def _removed_any(attempt: Mapping[str, Any]) -> bool:
-    removed = attempt.get("removed")
-    return bool(attempt["success"]) if removed is None else bool(removed)
+def _removed_any(attempt: Attempt) -> bool:
+    return attempt.success if attempt.removed is None else bool(attempt.removed)
 
 
-def cleared(trial: Mapping[str, Any]) -> bool:
+def grasps(attempts: Sequence[Attempt]) -> list[Attempt]:
+    """The attempts in which the gripper closed."""
+    return [a for a in attempts if a.outcome in GRASPS]
+
+
+def cleared(trial: TrialRecord) -> bool:
     """Every object reached the drop zone (a real cell: perception sees none left)."""
-    fates = trial.get("fates")
-    if fates is None:
-        return trial["objects_left"] == 0
-    return all(f in REMOVED for f in fates.values())
+    if trial.fates is None:
+        return trial.objects_left == 0
+    return all(f in REMOVED for f in trial.fates.values())
 
 
-def trial_goal(protocol: Protocol, trial: Mapping[str, Any]) -> bool:
+def trial_goal(spec: ExperimentSpec, trial: TrialRecord) -> bool:
     """Whether a trial reached its goal (:data:`DEFINITIONS`, ``success_rate``)."""
-    attempts = trial["attempts"]
-    if protocol.task == "clear":
+    attempts = trial.attempts
+    if spec.task == Task.clear:
         return cleared(trial)
-    if protocol.task == "semantic":
-        return len(attempts) == protocol.targets_per_trial and all(a["success"] for a in attempts)
+    if spec.task == Task.semantic:
+        return len(attempts) == spec.targets_per_trial and all(a.success for a in attempts)
     return bool(attempts) and target_lifted(attempts[-1])
 
 
@@ -169,61 +170,65 @@ def _rate(k: int, n: int) -> float:
     return round(k / n, 6) if n else 0.0
 
 
-def rates(rows: Sequence[Mapping[str, Any]], p: Protocol) -> dict[str, Any]:
+def rates(rows: Sequence[TrialRecord], spec: ExperimentSpec) -> Rates:
     """The rates of :data:`DEFINITIONS` over trial records, each with its counts."""
-    attempts = [a for r in rows for a in r["attempts"]]
-    grasps = [a for a in attempts if a["outcome"] in GRASPS]
-    hits = sum(target_lifted(a) for a in grasps)
-    out: dict[str, Any] = {
-        "n_trials": len(rows),
-        "success_rate": _rate(sum(r["success"] for r in rows), len(rows)),
-        "grasp_success": _rate(hits, len(grasps)),
-        "grasps": [hits, len(grasps)],
-        "lifted_any": _rate(sum(_lifted_any(a) for a in grasps), len(grasps)),
-        "no_grasp_rate": _rate(len(attempts) - len(grasps), len(attempts)),
-        "no_grasps": [len(attempts) - len(grasps), len(attempts)],
-    }
-    if p.task == "clear":
-        done = sum(cleared(r) for r in rows)
-        out["remove_completion"] = _rate(done, len(rows))
-        out["cleared"] = [done, len(rows)]
-    if p.task == "semantic":
-        # The paper's 60/60 counts named targets, found or not: a class perception never
-        # finds ("nothing to grasp") is no grasp attempt, but it is a target missed.
-        got = sum(bool(a["success"]) for a in attempts)
-        out["named_success"] = _rate(got, len(attempts))
-        out["named_targets"] = [got, len(attempts)]
-    seconds = [r["sim_seconds"] for r in rows if r.get("sim_seconds") is not None]
-    if seconds and len(seconds) == len(rows):
-        picks = sum(_removed_any(a) for a in grasps)
-        out["sim_seconds"] = round(sum(seconds), 1)
-        out["picks_per_hour"] = round(3600 * picks / sum(seconds), 1) if sum(seconds) else 0.0
-    fates = [f for r in rows for f in (r.get("fates") or {}).values()]
-    if fates:
-        out["fates"] = {f: fates.count(f) for f in FATES}
-    return out
+    attempts = [a for r in rows for a in r.attempts]
+    closed = grasps(attempts)
+    hits = sum(target_lifted(a) for a in closed)
+    done = sum(cleared(r) for r in rows) if spec.task == Task.clear else None
+    # The paper's 60/60 counts named targets, found or not: a class perception never
+    # finds ("nothing to grasp") is no grasp attempt, but it is a target missed.
+    named = sum(a.success for a in attempts) if spec.task == Task.semantic else None
+    seconds = [r.sim_seconds for r in rows if r.sim_seconds is not None]
+    timed = bool(seconds) and len(seconds) == len(rows)
+    picks = sum(_removed_any(a) for a in closed)
+    fates = [f for r in rows for f in (r.fates or {}).values()]
+    return Rates(
+        n_trials=len(rows),
+        success_rate=_rate(sum(r.success for r in rows), len(rows)),
+        grasp_success=_rate(hits, len(closed)),
+        grasps=(hits, len(closed)),
+        lifted_any=_rate(sum(_lifted_any(a) for a in closed), len(closed)),
+        no_grasp_rate=_rate(len(attempts) - len(closed), len(attempts)),
+        no_grasps=(len(attempts) - len(closed), len(attempts)),
+        remove_completion=None if done is None else _rate(done, len(rows)),
+        cleared=None if done is None else (done, len(rows)),
+        named_success=None if named is None else _rate(named, len(attempts)),
+        named_targets=None if named is None else (named, len(attempts)),
+        sim_seconds=round(sum(seconds), 1) if timed else None,
+        picks_per_hour=(round(3600 * picks / sum(seconds), 1) if sum(seconds) else 0.0)
+        if timed
+        else None,
+        fates={f: fates.count(f) for f in FATES} if fates else None,
+    )
 
 
-def summarise(trials: Sequence[Mapping[str, Any]], p: Protocol) -> dict[str, Any]:
+def summarise(trials: Sequence[TrialRecord], spec: ExperimentSpec) -> Summary:
     """The headline rates over trials (overall, per background and per speed)."""
-    summary = rates(trials, p)
-    if len(p.backgrounds) > 1 or len({r["background"] for r in trials}) > 1:
-        backgrounds = dict.fromkeys(r["background"] for r in trials)
-        summary["per_background"] = {
-            bg: rates([r for r in trials if r["background"] == bg], p) for bg in backgrounds
+    per_background = per_speed = recovery = n_disturbed = undisturbed = None
+    if len(spec.backgrounds) > 1 or len({r.background for r in trials}) > 1:
+        backgrounds = dict.fromkeys(r.background for r in trials)
+        per_background = {
+            bg: rates([r for r in trials if r.background == bg], spec) for bg in backgrounds
         }
-    if p.speeds:
-        summary["per_speed"] = {
-            f"{v:.2f}": rates([r for r in trials if r["speed"] == v], p)
-            for v in p.speeds
-            if any(r["speed"] == v for r in trials)
+    if spec.speeds:
+        per_speed = {
+            f"{v:.2f}": rates([r for r in trials if r.speed == v], spec)
+            for v in spec.speeds
+            if any(r.speed == v for r in trials)
         }
-    if p.disturb_at_step is not None:
-        disturbed = [r for r in trials if r["disturbed"]]
-        calm = [r for r in trials if not r["disturbed"]]
-        summary["recovery_rate"] = (
-            _rate(sum(r["success"] for r in disturbed), len(disturbed)) if disturbed else None
-        )
-        summary["n_disturbed"] = len(disturbed)
-        summary["undisturbed_failures"] = [sum(not r["success"] for r in calm), len(calm)]
-    return summary
+    if spec.disturb_at_step is not None:
+        disturbed = [r for r in trials if r.disturbed]
+        calm = [r for r in trials if not r.disturbed]
+        if disturbed:
+            recovery = _rate(sum(r.success for r in disturbed), len(disturbed))
+        n_disturbed = len(disturbed)
+        undisturbed = (sum(not r.success for r in calm), len(calm))
+    return Summary(
+        **vars(rates(trials, spec)),
+        per_background=per_background,
+        per_speed=per_speed,
+        recovery_rate=recovery,
+        n_disturbed=n_disturbed,
+        undisturbed_failures=undisturbed,
+    )

@@ -10,12 +10,11 @@ from enum import StrEnum
 from typing import TYPE_CHECKING
 
 from decograsp.objects.catalog import ObjectSet, class_names
-from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
-from decograsp.policy.evaluate import Controller
-from decograsp.storage import model_folder
+from decograsp.policy.action import Controller
 
 if TYPE_CHECKING:
     from decograsp.cameras.sim import SimCamera
+    from decograsp.perception.detect import Detector
     from decograsp.perception.segmenter import Segmenter
     from decograsp.sim.world import SimWorld
 
@@ -42,7 +41,7 @@ def load_controller(kind: ControllerKind, folder: str) -> Controller:
         return ScriptedController()
     from decograsp.policy.checkpoint import load_policy
 
-    return load_policy(model_folder(folder))
+    return load_policy(folder)
 
 
 def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
@@ -51,11 +50,13 @@ def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
         return None
     from decograsp.perception.checkpoint import load_segmenter
 
-    return load_segmenter(model_folder(folder), classes=class_names(ObjectSet.world))
+    return load_segmenter(folder, classes=class_names(ObjectSet.world))
 
 
 def make_detector(segmenter: Segmenter | None, world: SimWorld, camera: SimCamera) -> Detector:
     """Mask R-CNN detections with ``segmenter``, or ground-truth masks when it is None."""
+    from decograsp.perception.detect import OracleDetector, SegmenterDetector
+
     if segmenter is None:
         return OracleDetector(world.class_of, camera.model)
     return SegmenterDetector(segmenter, camera.model)

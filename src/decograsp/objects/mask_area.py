@@ -4,9 +4,7 @@ The paper orders clutter by the mask ratio r = m / M, where m is the visible mas
 instance and M the mask of the whole object seen alone. M is measured once, by rendering
 each class alone at the table centre with the default 600x600 overhead camera, and stored
 in ``full_mask_areas.json`` beside this file. Regenerate after changing the catalog or the
-camera::
-
-    python -m decograsp.perception.data.mask_areas
+camera with ``scripts/measure_mask_areas.py``.
 """
 
 from __future__ import annotations
@@ -38,6 +36,6 @@ def full_mask_area(class_name: str, width: int = 600, height: int = 600) -> floa
     except KeyError:
         raise ConfigError(
             f"no full mask area stored for {class_name!r}; "
-            "run python -m decograsp.perception.data.mask_areas"
+            "run scripts/measure_mask_areas.py"
         ) from None
     return pixels * (width * height) / (REFERENCE_SIZE[0] * REFERENCE_SIZE[1])

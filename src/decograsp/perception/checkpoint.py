@@ -1,4 +1,4 @@
-"""Model folders: safetensors weights plus a JSON manifest, checked on every load.
+"""Segmenter model folders: safetensors weights plus a JSON manifest, checked on every load.
 
 A model folder (a training run's ``model/`` or the shipped ``models/perception/``) holds::
 
@@ -6,9 +6,11 @@ A model folder (a training run's ``model/`` or the shipped ``models/perception/`
     config.json           {"kind": "segmenter", "segmenter": SegmenterConfig, "sha256": ...,
                            "versions": {...}, "metrics": {...}, "training": {...}}
 
-Loading verifies the file hash, rebuilds the network from the config and requires the
-weights to match it exactly (every key, every shape); any mismatch is one clear
-:class:`~decograsp.errors.CheckpointError` and nothing is half-loaded.
+Writing, hashing and shipping are :data:`SEGMENTER`'s (a
+:class:`~decograsp.storage.ModelFolder`); this module adds the network: loading rebuilds
+it from the config and requires the weights to match it exactly (every key, every
+shape). Any mismatch is one clear :class:`~decograsp.errors.CheckpointError` and nothing
+is half-loaded.
 """
 
 from __future__ import annotations
@@ -23,11 +25,11 @@ from safetensors.torch import load_file, save
 
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.perception.segmenter import Segmenter, SegmenterConfig, build_model
-from decograsp.storage import atomic_write_bytes, atomic_write_json, sha256_file
-from decograsp.storage import read_manifest as read_json_manifest
+from decograsp.storage import ModelFolder, model_folder
 
 WEIGHTS = "weights.safetensors"
 CONFIG = "config.json"
+SEGMENTER = ModelFolder(kind="segmenter", weights=WEIGHTS, required=("segmenter",), manifest=CONFIG)
 
 
 def save_segmenter(
@@ -36,53 +38,42 @@ def save_segmenter(
     folder: str | Path,
     extra: dict[str, Any] | None = None,
 ) -> Path:
-    """Write ``weights.safetensors`` then ``config.json`` (the manifest, last) atomically."""
-    folder = Path(folder)
+    """Write ``weights.safetensors`` then ``config.json`` (the manifest, last) atomically.
+
+    ``extra`` adds manifest entries (the training record) to the config and versions.
+    """
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    atomic_write_bytes(folder / WEIGHTS, save(state))
     manifest = {
-        "kind": "segmenter",
         "segmenter": config.as_json(),
-        "sha256": sha256_file(folder / WEIGHTS),
         "versions": {
             "torch": torch.__version__.split("+")[0],
             "torchvision": torchvision.__version__.split("+")[0],
         },
         **(extra or {}),
     }
-    atomic_write_json(folder / CONFIG, manifest)
-    return folder
+    return SEGMENTER.write(folder, save(state), manifest)
 
 
 def read_manifest(folder: str | Path) -> dict[str, Any]:
     """The manifest of a model folder (not yet checked against the weights)."""
-    manifest = read_json_manifest(Path(folder) / CONFIG, "segmenter")
-    if "segmenter" not in manifest:
-        raise CheckpointError(f"{Path(folder) / CONFIG} has no segmenter config")
-    return manifest
+    return SEGMENTER.read_manifest(folder)
 
 
 def load_segmenter(folder: str | Path, classes: tuple[str, ...] | None = None) -> Segmenter:
     """Load and verify a model folder.
 
     Args:
-        folder: The model folder.
+        folder: The model folder, found by :func:`~decograsp.storage.model_folder` (so
+            ``models/perception`` is the shipped one from any working directory).
         classes: If given, the class list the caller expects; a different one is refused.
 
     Raises:
         CheckpointError: missing or truncated files, hash mismatch (tampered), weights
             that do not fit the configured architecture, or unexpected classes.
     """
-    folder = Path(folder)
-    manifest = read_manifest(folder)
+    folder = model_folder(folder)
+    manifest = SEGMENTER.verify(folder)
     weights = folder / WEIGHTS
-    if not weights.is_file():
-        raise CheckpointError(f"{weights} not found")
-    digest = sha256_file(weights)
-    if digest != manifest.get("sha256"):
-        raise CheckpointError(
-            f"{weights} does not match the sha256 in {folder / CONFIG} (truncated or modified)"
-        )
     try:
         config = SegmenterConfig.from_json(manifest["segmenter"])
     except (ConfigError, TypeError) as e:

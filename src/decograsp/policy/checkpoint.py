@@ -8,12 +8,14 @@ folder instead holds::
     config.json          {"kind": "policy", "env_id", "objects", "preset", "sha256",
                           "observation": ..., "action": ..., "training": ..., "metrics"}
 
-and :func:`load_policy` rebuilds the network from the config and loads the weights
-strictly after checking their hash.
+Writing, hashing and shipping are :data:`POLICY`'s (a
+:class:`~decograsp.storage.ModelFolder`); :func:`load_policy` rebuilds the network and
+loads the weights strictly once their hash is checked.
 """
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -29,10 +31,11 @@ from decograsp.errors import CheckpointError
 from decograsp.policy import ENV_ID
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW
-from decograsp.storage import atomic_write_json, read_manifest, sha256_file
+from decograsp.storage import ModelFolder, model_folder
 
 WEIGHTS = "policy.safetensors"
 CONFIG = "config.json"
+POLICY = ModelFolder(kind="policy", weights=WEIGHTS, manifest=CONFIG)
 
 
 def _spaces() -> tuple[spaces.Box, spaces.Box]:
@@ -42,29 +45,33 @@ def _spaces() -> tuple[spaces.Box, spaces.Box]:
     )
 
 
+def _weights_bytes(policy: ActorCriticPolicy) -> bytes:
+    """The policy as safetensors' ``save_model`` writes it (aliases stored once).
+
+    ``save_model`` only writes to a file name, so it writes to a private temp folder;
+    the bytes then go to the model folder atomically.
+    """
+    with tempfile.TemporaryDirectory(prefix="decograsp-policy-") as tmp:
+        path = Path(tmp) / WEIGHTS
+        save_model(policy, str(path))
+        return path.read_bytes()
+
+
 def save_policy(
     policy: ActorCriticPolicy, folder: str | Path, extra: dict[str, Any] | None = None
 ) -> Path:
-    """Write the weights, then the config (last, atomically)."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / f".{WEIGHTS}.tmp"
-    save_model(policy, str(tmp))
-    tmp.chmod(0o644)
-    tmp.replace(folder / WEIGHTS)
-    atomic_write_json(
-        folder / CONFIG,
-        {
-            "kind": "policy",
-            "env_id": ENV_ID,
-            "sha256": sha256_file(folder / WEIGHTS),
-            "observation": "decograsp.policy.observation.build_observation (6,)",
-            "action": "(dx, dy, dtheta) in [-1, 1]^3",
-            "torch": torch.__version__.split("+")[0],
-            **(extra or {}),
-        },
-    )
-    return folder
+    """Write the weights, then the config (last), both atomically.
+
+    ``extra`` adds config entries (the training record, the evaluation that chose it).
+    """
+    manifest = {
+        "env_id": ENV_ID,
+        "observation": "decograsp.policy.observation.build_observation (6,)",
+        "action": "(dx, dy, dtheta) in [-1, 1]^3",
+        "torch": torch.__version__.split("+")[0],
+        **(extra or {}),
+    }
+    return POLICY.write(folder, _weights_bytes(policy), manifest)
 
 
 class LoadedPolicy:
@@ -85,18 +92,16 @@ class LoadedPolicy:
 def load_policy(folder: str | Path) -> LoadedPolicy:
     """Load and verify a policy folder.
 
+    Args:
+        folder: The policy folder, found by :func:`~decograsp.storage.model_folder` (so
+            ``models/policy`` is the shipped one from any working directory).
+
     Raises:
         CheckpointError: missing, truncated, tampered or mismatched files.
     """
-    folder = Path(folder)
-    cfg_path, weights = folder / CONFIG, folder / WEIGHTS
-    config = read_manifest(cfg_path, "policy")
-    if not weights.is_file():
-        raise CheckpointError(f"{weights} not found")
-    if sha256_file(weights) != config.get("sha256"):
-        raise CheckpointError(
-            f"{weights} does not match the sha256 in {cfg_path} (truncated or modified)"
-        )
+    folder = model_folder(folder)
+    config = POLICY.verify(folder)
+    weights = folder / WEIGHTS
     obs_space, act_space = _spaces()
     policy = PaperPolicy(obs_space, act_space, lr_schedule=lambda _: 0.0)
     try:

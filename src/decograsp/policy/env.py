@@ -6,8 +6,9 @@
 angles / (pi/2).
 
 **Action** (``Box(3,)`` in [-1, 1]): ``(dx, dy, dtheta)`` scaled by ``MAX_STEP_XY`` =
-0.03 m and ``MAX_STEP_YAW`` = 20 deg per control step, executed at the hover height by the
-UR5 Cartesian controller (IK + joint servos under physics). Actions outside [-1, 1] are
+0.03 m and ``MAX_STEP_YAW`` = 20 deg per control step (:mod:`decograsp.policy.action`,
+shared with the vision loop), executed at the hover height by the UR5 Cartesian
+controller (IK + joint servos under physics). Actions outside [-1, 1] are
 clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raise ``ValueError`` before
 anything moves.
 
@@ -60,6 +61,7 @@ from decograsp.cameras.sim import SimCamera
 from decograsp.errors import SimulationError, UnreachableError
 from decograsp.geometry import wrap_half_turn
 from decograsp.objects.catalog import ObjectSet, classes_in
+from decograsp.policy.action import GraspTrigger, scale_action
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW, build_observation
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
@@ -69,13 +71,9 @@ from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, SimWorld
 from decograsp.types import GraspResult, ObjectPose
 
-MAX_STEP_XY = 0.03  # m per control step at |action| = 1
-MAX_STEP_YAW = math.radians(20.0)  # rad per control step at |action| = 1 (the safety cap)
 # |change of d_t| below this is neither approaching nor moving away (e.g. turning in place).
 PROGRESS_DEADBAND = 0.001  # m
 JAW_LEVER = STROKE / 2  # m per rad of yaw error in d_t (see the module docstring)
-EPSILON = 0.25  # action-norm threshold of the grasp trigger
-TRIGGER_STEPS = 2  # consecutive small actions that trigger the grasp
 MAX_STEPS = 40
 START_REGION = 0.25  # initial TCP x, y drawn in [-START_REGION, START_REGION] m
 
@@ -117,7 +115,7 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._camera: SimCamera | None = None
         self._target = ""
         self._distance = 0.0
-        self._small = 0
+        self._trigger = GraspTrigger()
         self._steps = 0
 
     # ------------------------------------------------------------------------ helpers
@@ -165,7 +163,7 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._target = layout.placements[0].name
         errors = self._errors()
         self._distance = errors["distance"]
-        self._small = 0
+        self._trigger.reset()
         self._steps = 0
         return self._obs(), {**errors, "object_class": self.world.class_of(self._target)}
 
@@ -190,16 +188,14 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             "success": False,
             "object_class": self.world.class_of(self._target),
         }
-        self._small = self._small + 1 if float(np.linalg.norm(a)) < EPSILON else 0
+        trigger = self._trigger.update(a)
         try:
             try:
-                report = self.robot.move_by(
-                    a[0] * MAX_STEP_XY, a[1] * MAX_STEP_XY, a[2] * MAX_STEP_YAW
-                )
+                report = self.robot.move_by(*scale_action(a))
                 info["clamped"] = report.clamped
             except UnreachableError:
                 info["unreachable"] = True  # refused before moving: the arm stays put
-            if self._small >= TRIGGER_STEPS:
+            if trigger:
                 return self._grasp(info)
             errors = self._errors()
         except SimulationError:

@@ -14,27 +14,16 @@ from __future__ import annotations
 
 import statistics
 import time
-from typing import Any, Protocol
+from typing import Any
 
 import gymnasium as gym
-import numpy as np
-from numpy.typing import NDArray
 from tqdm import tqdm
 
 from decograsp.objects.catalog import ObjectSet
-from decograsp.policy.env import TRIGGER_STEPS, GraspEnv
+from decograsp.policy.action import TRIGGER_STEPS, Controller
+from decograsp.policy.env import GraspEnv
 from decograsp.policy.scripted import optimal_steps
 from decograsp.splits import Split, job_seed
-
-
-class Controller(Protocol):
-    """Anything with SB3's ``predict`` signature."""
-
-    def predict(
-        self, observation: NDArray[np.float32], deterministic: bool = True
-    ) -> tuple[NDArray[np.float32], Any]:
-        """Action for one observation."""
-        ...
 
 
 def evaluate(

@@ -8,18 +8,15 @@ Everything in the card comes from files the pipeline wrote: the run's exported m
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from decograsp.errors import ConfigError
-from decograsp.policy.checkpoint import CONFIG, WEIGHTS, load_policy
+from decograsp.policy.checkpoint import POLICY, load_policy
 from decograsp.policy.train import BEST, EVALS, first_reaching
-from decograsp.splits import require_test
-from decograsp.storage import atomic_write_bytes, atomic_write_json, read_manifest
+from decograsp.storage import model_folder, read_card_reports
 
-CARD = "MODEL_CARD.md"
 CURVE = "reward_curve.png"
 
 
@@ -32,10 +29,11 @@ def _reached(evals: list[dict[str, Any]], level: float) -> str:
     return f"{episodes} episodes, {steps} steps, {wall:.0f} s"
 
 
-def _card(
-    manifest: dict[str, Any], reports: list[dict[str, Any]], curve: list[dict[str, Any]], run: Path
-) -> str:
+def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
+    """The card's Markdown, from a shipped manifest (run, training curve) and its reports."""
     t = manifest["training"]
+    curve = manifest.get("training_curve", [])
+    run = Path(manifest.get("run", "RUN"))
     policies = [r for r in reports if r["model"] != "scripted"]
     scripted = {
         (r["objects"], r["seed"], r.get("split")): r for r in reports if r["model"] == "scripted"
@@ -132,29 +130,25 @@ def ship(
         raise ConfigError(f"checkpoint must be {BEST!r} or 'model', got {checkpoint!r}")
     model = run / checkpoint
     load_policy(model)  # refuse to ship anything that does not load cleanly
-    manifest = read_manifest(run / "model" / CONFIG, "policy")  # the training record
+    manifest = POLICY.read_manifest(run / "model")  # the training record
+    chosen = POLICY.read_manifest(model)
     if checkpoint == BEST:
-        manifest["selected"] = read_manifest(model / CONFIG, "policy").get("evaluation")
-    manifest["sha256"] = read_manifest(model / CONFIG, "policy")["sha256"]
+        manifest["selected"] = chosen.get("evaluation")
+    manifest["sha256"] = chosen["sha256"]
     reports = card_reports(evals)
     curve = json.loads((run / EVALS).read_text()) if (run / EVALS).is_file() else []
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = out / f".{WEIGHTS}.tmp"
-    shutil.copyfile(model / WEIGHTS, tmp)
-    tmp.replace(out / WEIGHTS)
-    if (run / CURVE).is_file():
-        atomic_write_bytes(out / CURVE, (run / CURVE).read_bytes())
     manifest["machine"] = machine
     manifest["metrics"] = _metrics(reports)
     manifest["training_curve"] = curve
     manifest["run"] = str(run)
-    atomic_write_json(out / CONFIG, manifest)
-    atomic_write_bytes(out / CARD, _card(manifest, reports, curve, run).encode())
+    extra = [run / CURVE] if (run / CURVE).is_file() else []
+    POLICY.ship(model, out, manifest, _card(manifest, reports), extra_files=extra)
     load_policy(out)
     return out
 
 
 def _metrics(reports: list[dict[str, Any]]) -> dict[str, Any]:
+    """The manifest's ``metrics``: each report but its episodes, under model and objects."""
     return {
         f"{r['model'] if r['model'] == 'scripted' else 'policy'}_{r['objects']}": {
             k: v for k, v in r.items() if k != "episodes"
@@ -167,28 +161,24 @@ def card_reports(evals: Sequence[str | Path]) -> list[dict[str, Any]]:
     """The ``policy eval`` JSONs of a model card, each on the test split.
 
     Raises:
-        ConfigError: no evaluation of the policy itself (scripted references alone), or
-            one scored on another split.
+        ConfigError: no evaluation of the policy itself (scripted references alone), one
+            unreadable, or one scored on another split.
     """
-    reports = [json.loads(Path(e).read_text()) for e in evals]
-    if not any(r.get("model") != "scripted" for r in reports):
-        raise ConfigError("a model card needs an evaluation JSON of the policy (--eval)")
-    require_test(evals, reports, "decograsp policy eval")
-    return reports
+    return read_card_reports(
+        evals,
+        "decograsp policy eval",
+        need="an evaluation JSON of the policy",
+        counts=lambda r: r.get("model") != "scripted",
+    )
 
 
 def recard(folder: str | Path, evals: Sequence[str | Path]) -> Path:
     """Replace a shipped policy's metrics and card with new test-split evaluations.
 
-    The weights, the training record and the curve stay as they are.
+    The weights, the training record and the curve stay as they are. ``folder`` is
+    found by :func:`~decograsp.storage.model_folder`.
     """
-    folder = Path(folder)
-    load_policy(folder)
-    manifest = read_manifest(folder / CONFIG, "policy")
+    folder = model_folder(folder)
+    load_policy(folder)  # the weights must still fit the network
     reports = card_reports(evals)
-    manifest["metrics"] = _metrics(reports)
-    run = Path(manifest.get("run", "RUN"))
-    atomic_write_json(folder / CONFIG, manifest)
-    card = _card(manifest, reports, manifest.get("training_curve", []), run)
-    atomic_write_bytes(folder / CARD, card.encode())
-    return folder
+    return POLICY.recard(folder, _metrics(reports), lambda m: _card(m, reports))

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.geometry import wrap_half_turn
-from decograsp.policy.env import EPSILON, MAX_STEP_XY, MAX_STEP_YAW
+from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW, GraspTrigger
 from decograsp.policy.observation import ANGLE_SCALE, POSITION_SCALE
 
 
@@ -41,15 +41,16 @@ def optimal_steps(obs: NDArray[np.float32], trigger_steps: int) -> int:
 
     Each step moves by the whole remaining error clipped to the action bounds (a straight
     line at full speed); the count ends when the trigger fires, i.e. after
-    ``trigger_steps`` consecutive actions under ``EPSILON`` - the last moves of the
+    ``trigger_steps`` consecutive actions under ``EPSILON`` (the env's
+    :class:`~decograsp.policy.action.GraspTrigger`) - the last moves of the
     approach can already be among them.
     """
     remaining = relative_action(obs)
-    steps = small = 0
+    trigger = GraspTrigger(steps=trigger_steps)
+    steps = 0
     while True:
         action = np.clip(remaining, -1.0, 1.0)
         remaining = remaining - action
         steps += 1
-        small = small + 1 if float(np.linalg.norm(action)) < EPSILON else 0
-        if small >= trigger_steps:
+        if trigger.update(action):
             return steps

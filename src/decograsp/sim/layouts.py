@@ -21,6 +21,8 @@ from numpy.typing import NDArray
 
 from decograsp.errors import ConfigError, LayoutError
 from decograsp.objects.catalog import ObjectClass, ObjectSet, get_class
+from decograsp.sim.paths import CircularPath, PathKind, RandomPath, StraightPath
+from decograsp.sim.scene import REGION
 from decograsp.sim.world import MotionPath, Placement, SimWorld
 from decograsp.types import ObjectPose
 
@@ -36,17 +38,6 @@ class LayoutKind(StrEnum):
     moving = "moving"
 
 
-class PathKind(StrEnum):
-    """Paths of a moving object."""
-
-    straight = "straight"
-    circular = "circular"
-    random = "random"
-
-
-# Object footprints must lie inside this square (table frame, metres): the camera sees it
-# whole and the arm reaches all of it.
-REGION = 0.28
 GAP = 0.01  # clearance between scattered footprints, m
 MAX_TRIES_PER_OBJECT = 300
 MAX_RESTARTS = 30
@@ -97,79 +88,6 @@ def rectangles_overlap(a: NDArray[np.float64], b: NDArray[np.float64], gap: floa
 
 def _inside_region(corners: NDArray[np.float64]) -> bool:
     return bool(np.all(np.abs(corners) <= REGION))
-
-
-# ------------------------------------------------------------------------ motion paths
-EDGE = REGION - 0.06  # m: where a sliding object bounces back toward the middle
-
-
-@dataclass
-class StraightPath:
-    """Constant speed along a heading, bouncing off the region's edges.
-
-    Mutable: the path remembers the walls it bounced off (one path per trial).
-    """
-
-    speed: float
-    heading: float
-    mirror: list[float] = field(default_factory=lambda: [1.0, 1.0], repr=False)
-
-    def velocity(self, t: float, xy: NDArray[np.float64]) -> tuple[float, float]:
-        """See :class:`~decograsp.sim.world.MotionPath`."""
-        vx, vy = self.speed * math.cos(self.heading), self.speed * math.sin(self.heading)
-        return _bounce(self.mirror, xy, vx, vy)
-
-
-@dataclass(frozen=True)
-class CircularPath:
-    """Constant speed around a circle (counter-clockwise for positive speed)."""
-
-    speed: float
-    centre: tuple[float, float]
-    radius: float
-
-    def velocity(self, t: float, xy: NDArray[np.float64]) -> tuple[float, float]:
-        """Tangential velocity with a radial correction that holds the object on the circle."""
-        dx, dy = xy[0] - self.centre[0], xy[1] - self.centre[1]
-        r = math.hypot(dx, dy) or 1e-9
-        tx, ty = -dy / r, dx / r
-        radial = (self.radius - r) * 2.0  # pull back onto the circle (1/s)
-        return self.speed * tx + radial * dx / r, self.speed * ty + radial * dy / r
-
-
-@dataclass
-class RandomPath:
-    """Piecewise-straight wandering: a new seeded heading every ``segment`` seconds.
-
-    Bounces off the region's edges like :class:`StraightPath` (and is mutable like it).
-    """
-
-    speed: float
-    headings: tuple[float, ...]
-    segment: float = 1.0
-    mirror: list[float] = field(default_factory=lambda: [1.0, 1.0], repr=False)
-
-    def velocity(self, t: float, xy: NDArray[np.float64]) -> tuple[float, float]:
-        """See :class:`~decograsp.sim.world.MotionPath`."""
-        h = self.headings[min(int(t / self.segment), len(self.headings) - 1)]
-        return _bounce(self.mirror, xy, self.speed * math.cos(h), self.speed * math.sin(h))
-
-
-def _bounce(
-    mirror: list[float], xy: NDArray[np.float64], vx: float, vy: float
-) -> tuple[float, float]:
-    """``(vx, vy)`` mirrored at every wall hit so far; ``mirror`` is updated in place.
-
-    A wall flips its axis's sign for good - a real bounce. (Flipping the velocity only
-    while the object is beyond the wall would pin it there, jittering: an object that
-    reached the edge would stand still, which makes fast objects easy to grasp.)
-    """
-    vx, vy = mirror[0] * vx, mirror[1] * vy
-    if (xy[0] > EDGE and vx > 0) or (xy[0] < -EDGE and vx < 0):
-        mirror[0], vx = -mirror[0], -vx
-    if (xy[1] > EDGE and vy > 0) or (xy[1] < -EDGE and vy < 0):
-        mirror[1], vy = -mirror[1], -vy
-    return vx, vy
 
 
 # ---------------------------------------------------------------------------- sampling

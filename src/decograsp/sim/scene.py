@@ -34,6 +34,9 @@ TABLE_COLOURS: dict[str, tuple[float, float, float]] = {
     "green": (0.24, 0.50, 0.30),
 }
 TABLE_HALF_SIZE = (0.60, 0.55)  # half extents of the table top along x, y (m)
+# Object footprints must lie inside this square (table frame, metres): the camera sees it
+# whole and the arm reaches all of it.
+REGION = 0.28
 TABLE_THICKNESS = 0.04
 TABLE_HEIGHT = 0.75  # table top above the floor (m)
 ROBOT_BASE_POS = (0.0, -0.42, 0.0)

@@ -18,39 +18,29 @@ that cannot be used is *dropped* with a reason, and both lists are in the return
 
 from __future__ import annotations
 
-import base64
-import binascii
-import io
 import json
-import math
 import os
-import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path, PurePosixPath, PureWindowsPath
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from PIL import Image, ImageDraw, ImageOps
 
 from decograsp.errors import ConfigError
 from decograsp.perception.data import coco
+from decograsp.perception.data.labelme_shapes import (
+    Drop,
+    Skip,
+    load_image,
+    png_ready,
+    rasterise,
+)
 from decograsp.storage import atomic_write_image, atomic_write_json
 
 REPORT = "import_report.json"
 BACKGROUND_NAMES = ("__background__", "_background_")
-AREA_SHAPES = ("polygon", "rectangle", "circle", "mask")
-NO_AREA_SHAPES = ("line", "linestrip", "point", "points")
-_PNG_MODES = ("1", "L", "LA", "P", "RGB", "RGBA", "I", "I;16")
-_IMAGE_ERRORS = (
-    OSError,
-    SyntaxError,
-    ValueError,
-    EOFError,
-    struct.error,
-    Image.DecompressionBombError,
-)
 
 
 @dataclass(frozen=True)
@@ -89,14 +79,6 @@ class ImportReport:
             f"{self.images_written} images, {self.instances_written} instances; "
             f"{len(self.skipped)} files skipped, {len(self.dropped_shapes)} shapes dropped"
         )
-
-
-class _Skip(Exception):
-    """A whole LabelMe file cannot be used."""
-
-
-class _Drop(Exception):
-    """One shape cannot be used."""
 
 
 def read_class_list(path: Path) -> tuple[str, ...]:
@@ -188,181 +170,29 @@ def _load_json(path: Path) -> dict[str, Any]:
     try:
         raw = path.read_bytes()
     except OSError as e:
-        raise _Skip(f"cannot read file: {e.strerror or e}") from None
+        raise Skip(f"cannot read file: {e.strerror or e}") from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
-        raise _Skip(f"not UTF-8 text ({e.reason} at byte {e.start})") from None
+        raise Skip(f"not UTF-8 text ({e.reason} at byte {e.start})") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
-        raise _Skip(f"invalid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+        raise Skip(f"invalid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
     except RecursionError:
-        raise _Skip("invalid JSON: nested too deeply") from None
+        raise Skip("invalid JSON: nested too deeply") from None
     if not isinstance(data, dict):
-        raise _Skip(f"not a LabelMe file: top level is a {type(data).__name__}, not an object")
+        raise Skip(f"not a LabelMe file: top level is a {type(data).__name__}, not an object")
     missing = [k for k in ("shapes", "imagePath", "imageHeight", "imageWidth") if k not in data]
     if missing:
-        raise _Skip(f"not a LabelMe file: missing key(s) {', '.join(map(repr, missing))}")
+        raise Skip(f"not a LabelMe file: missing key(s) {', '.join(map(repr, missing))}")
     if not isinstance(data["shapes"], list):
-        raise _Skip("'shapes' is not a list")
+        raise Skip("'shapes' is not a list")
     for key in ("imageHeight", "imageWidth"):
         value = data[key]
         if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-            raise _Skip(f"{key!r} is {value!r}, not a positive integer")
+            raise Skip(f"{key!r} is {value!r}, not a positive integer")
     return data
-
-
-def _b64decode(text: str) -> bytes:
-    """Decode base64, tolerating whitespace and a ``data:...;base64,`` prefix."""
-    if text.startswith("data:") and "," in text:
-        text = text.split(",", 1)[1]
-    return base64.b64decode("".join(text.split()), validate=True)
-
-
-def _image_file(json_path: Path, image_path: str) -> Path:
-    """Where ``imagePath`` points, with Windows separators and absolute paths handled."""
-    norm = image_path.replace("\\", "/")
-    candidate = json_path.parent / norm
-    if candidate.is_file():
-        return candidate
-    if PureWindowsPath(image_path).is_absolute() or PurePosixPath(norm).is_absolute():
-        # Made on another machine: LabelMe keeps the image next to its JSON file.
-        beside = json_path.parent / PurePosixPath(norm).name
-        if beside.is_file():
-            return beside
-    return candidate
-
-
-def _load_image(data: dict[str, Any], json_path: Path) -> Image.Image:
-    image_data = data.get("imageData")
-    image_path = data["imagePath"]
-    if image_data is not None:
-        if not isinstance(image_data, str):
-            raise _Skip("'imageData' is neither base64 text nor null")
-        try:
-            blob = _b64decode(image_data)
-        except (binascii.Error, ValueError):
-            raise _Skip("'imageData' is not valid base64") from None
-        where = "embedded imageData"
-    else:
-        if not isinstance(image_path, str) or not image_path.strip():
-            raise _Skip("no imageData and no imagePath")
-        path = _image_file(json_path, image_path)
-        if not path.is_file():
-            raise _Skip(f"image not found: {image_path!r} (looked for {path})")
-        try:
-            blob = path.read_bytes()
-        except OSError as e:
-            raise _Skip(f"cannot read image {image_path!r}: {e.strerror or e}") from None
-        where = f"image {image_path!r}"
-    try:
-        opened = Image.open(io.BytesIO(blob))
-        opened.load()  # decodes the pixels: catches truncated and corrupt files
-        # LabelMe shows (and so annotates) images turned upright by their EXIF orientation.
-        return ImageOps.exif_transpose(opened)
-    except _IMAGE_ERRORS as e:
-        raise _Skip(f"{where} is unreadable or truncated: {e}") from None
-
-
-def _points(shape: dict[str, Any]) -> list[tuple[float, float]]:
-    pts = shape.get("points")
-    if not isinstance(pts, list):
-        raise _Drop("'points' is missing or not a list")
-    out: list[tuple[float, float]] = []
-    for p in pts:
-        if (
-            not isinstance(p, list | tuple)
-            or len(p) != 2
-            or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in p)
-        ):
-            raise _Drop(f"point {p!r} is not an [x, y] pair of numbers")
-        x, y = float(p[0]), float(p[1])
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise _Drop(f"non-finite coordinate in point {p!r}")
-        out.append((x, y))
-    return out
-
-
-def _polygon_area(pts: list[tuple[float, float]]) -> float:
-    xs = np.array([p[0] for p in pts])
-    ys = np.array([p[1] for p in pts])
-    return 0.5 * abs(float(np.dot(xs, np.roll(ys, -1)) - np.dot(ys, np.roll(xs, -1))))
-
-
-def _decode_mask_png(shape: dict[str, Any]) -> NDArray[np.bool_]:
-    text = shape.get("mask")
-    if not isinstance(text, str) or not text:
-        raise _Drop("mask shape has no base64 'mask'")
-    try:
-        with Image.open(io.BytesIO(_b64decode(text))) as im:
-            im.load()
-            if im.mode in ("RGBA", "LA", "PA") or (im.mode == "P" and "transparency" in im.info):
-                arr = np.asarray(im.convert("RGBA"))[..., 3] > 0
-            else:
-                arr = np.asarray(im.convert("L")) > 0
-    except (binascii.Error, *_IMAGE_ERRORS) as e:
-        raise _Drop(f"'mask' is not a readable base64 image: {e}") from None
-    return arr
-
-
-def _rasterise(shape: dict[str, Any], width: int, height: int) -> NDArray[np.bool_]:
-    """The (H, W) bool mask of one shape; raises :class:`_Drop` with the reason."""
-    kind = shape.get("shape_type")
-    kind = "polygon" if kind is None else kind  # LabelMe's default
-    if kind in NO_AREA_SHAPES:
-        raise _Drop(f"shape_type {kind!r} has no area")
-    if kind not in AREA_SHAPES:
-        raise _Drop(f"unsupported shape_type {kind!r}")
-    pts = _points(shape)
-    canvas = Image.new("L", (width, height), 0)
-    draw = ImageDraw.Draw(canvas)
-    if kind == "polygon":
-        if len(pts) < 3:
-            raise _Drop(f"polygon needs at least 3 points, got {len(pts)}")
-        if _polygon_area(pts) <= 0:
-            raise _Drop("polygon has zero area")
-        draw.polygon(pts, fill=1, outline=1)
-    elif kind == "rectangle":
-        if len(pts) != 2:
-            raise _Drop(f"rectangle needs 2 corner points, got {len(pts)}")
-        (xa, ya), (xb, yb) = pts
-        if xa == xb or ya == yb:
-            raise _Drop("rectangle has zero area")
-        draw.rectangle([min(xa, xb), min(ya, yb), max(xa, xb), max(ya, yb)], fill=1, outline=1)
-    elif kind == "circle":
-        if len(pts) != 2:
-            raise _Drop(f"circle needs a centre and a point on it, got {len(pts)} points")
-        (cx, cy), (px, py) = pts
-        r = math.hypot(px - cx, py - cy)
-        if r <= 0:
-            raise _Drop("circle has zero radius")
-        draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=1, outline=1)
-    else:  # mask
-        if len(pts) != 2:
-            raise _Drop(f"mask needs 2 bbox points, got {len(pts)}")
-        patch = _decode_mask_png(shape)
-        x0 = round(min(pts[0][0], pts[1][0]))
-        y0 = round(min(pts[0][1], pts[1][1]))
-        bw = round(max(pts[0][0], pts[1][0])) - x0 + 1
-        bh = round(max(pts[0][1], pts[1][1])) - y0 + 1
-        ph, pw = patch.shape
-        if abs(pw - bw) > 1 or abs(ph - bh) > 1:
-            raise _Drop(f"mask image is {pw}x{ph} px but its bbox is {bw}x{bh} px")
-        full = np.zeros((height, width), dtype=bool)
-        xs, ys = max(x0, 0), max(y0, 0)
-        xe, ye = min(x0 + pw, width), min(y0 + ph, height)
-        if xe > xs and ye > ys:
-            full[ys:ye, xs:xe] = patch[ys - y0 : ye - y0, xs - x0 : xe - x0]
-        return full
-    return np.asarray(canvas) > 0
-
-
-def _png_ready(image: Image.Image) -> Image.Image:
-    if image.mode in _PNG_MODES:
-        return image
-    has_alpha = "A" in image.getbands() or "transparency" in image.info
-    return image.convert("RGBA" if has_alpha else "RGB")
 
 
 def _unique_name(rel: str, used: set[str]) -> str:
@@ -406,8 +236,8 @@ def _instances(
             drop.append((label, f"group_id {gid!r} is not a number or string"))
             continue
         try:
-            mask = _rasterise(shape, width, height)
-        except _Drop as e:
+            mask = rasterise(shape, width, height)
+        except Drop as e:
             drop.append((label, str(e)))
             continue
         key: tuple[Any, ...] = (label, "group", gid) if gid is not None else (label, "shape", index)
@@ -477,14 +307,14 @@ def import_labelme(src: Path, classes: Sequence[str], out: Path) -> ImportReport
         rel = path.relative_to(src).as_posix()
         try:
             data = _load_json(path)
-            image = _load_image(data, path)
+            image = load_image(data, path)
             h, w = data["imageHeight"], data["imageWidth"]
             if image.size != (w, h):
-                raise _Skip(
+                raise Skip(
                     f"imageWidth x imageHeight {w}x{h} disagree with the image's "
                     f"{image.width}x{image.height}"
                 )
-        except _Skip as e:
+        except Skip as e:
             skipped.append((rel, str(e)))
             continue
         if isinstance(data.get("version"), str):
@@ -495,7 +325,7 @@ def import_labelme(src: Path, classes: Sequence[str], out: Path) -> ImportReport
 
         image_id = len(images) + 1
         file_name = f"{coco.IMAGES}/{_unique_name(rel, used_names)}.png"
-        atomic_write_image(out / file_name, _png_ready(image))
+        atomic_write_image(out / file_name, png_ready(image))
         images.append(
             {"id": image_id, "file_name": file_name, "width": w, "height": h, "labelme_file": rel}
         )

@@ -8,23 +8,25 @@ in by hand.
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from decograsp.errors import ConfigError
-from decograsp.perception.checkpoint import CONFIG, WEIGHTS, load_segmenter, read_manifest
-from decograsp.splits import require_test
-from decograsp.storage import atomic_write_bytes, atomic_write_json
+from decograsp.perception.checkpoint import (
+    CONFIG,
+    SEGMENTER,
+    WEIGHTS,
+    load_segmenter,
+    read_manifest,
+)
+from decograsp.storage import model_folder, read_card_reports
 
-CARD = "MODEL_CARD.md"
 
-
-def _card(
-    manifest: dict[str, Any], evals: list[dict[str, Any]], dataset: dict[str, Any], run: Path
-) -> str:
+def _card(manifest: dict[str, Any], evals: list[dict[str, Any]]) -> str:
+    """The card's Markdown, from a shipped manifest (run, dataset, lineage) and its reports."""
     t = manifest.get("training", {})
+    dataset = manifest.get("dataset", {})
+    run = Path(manifest.get("run", "RUN"))
     seg = manifest["segmenter"]
     size_mb = manifest.get("weights_mb", 0.0)
     lineage = manifest.get("lineage", [])
@@ -114,17 +116,19 @@ def _lineage(manifest: dict[str, Any]) -> list[dict[str, Any]]:
     return [*parent.get("lineage", []), stage]
 
 
+def _metrics(reports: list[dict[str, Any]]) -> dict[str, Any]:
+    """The manifest's ``metrics``: each report under its table and layout."""
+    return {f"{r['background']}_{r['layout']}": r for r in reports}
+
+
 def card_reports(evals: Sequence[str | Path]) -> list[dict[str, Any]]:
     """The ``perception eval`` JSONs of a model card, each on the test split.
 
     Raises:
-        ConfigError: none given, or one scored on another split (dev figures chose things).
+        ConfigError: none given, one unreadable, or one scored on another split (dev
+            figures chose things).
     """
-    reports = [json.loads(Path(e).read_text()) for e in evals]
-    if not reports:
-        raise ConfigError("a model card needs at least one evaluation JSON (--eval)")
-    require_test(evals, reports, "decograsp perception eval")
-    return reports
+    return read_card_reports(evals, "decograsp perception eval")
 
 
 def ship(
@@ -134,7 +138,12 @@ def ship(
     machine: str,
     time_budget_min: float | None = None,
 ) -> Path:
-    """Copy ``run/model`` to ``out`` with metrics in its manifest and a model card."""
+    """Copy ``run/model`` to ``out`` with metrics in its manifest and a model card.
+
+    Raises:
+        ConfigError: see :func:`card_reports`.
+        CheckpointError: ``run/model`` or the written folder does not load cleanly.
+    """
     run, out = Path(run), Path(out)
     model = run / "model"
     load_segmenter(model)  # refuse to ship anything that does not load cleanly
@@ -143,20 +152,15 @@ def ship(
     reports = card_reports(evals)
     data_dir = Path(manifest.get("training", {}).get("data", ""))
     gen = data_dir / "generator.json"
-    dataset = json.loads(gen.read_text()) if gen.is_file() else {}
-    manifest["dataset"] = dataset  # the card can be rewritten once the data are gone
+    # The card can be rewritten (recard) once the data are gone.
+    manifest["dataset"] = json.loads(gen.read_text()) if gen.is_file() else {}
     manifest["run"] = str(run)
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = out / f".{WEIGHTS}.tmp"
-    shutil.copyfile(model / WEIGHTS, tmp)
-    tmp.replace(out / WEIGHTS)
-    manifest["metrics"] = {f"{r['background']}_{r['layout']}": r for r in reports}
+    manifest["metrics"] = _metrics(reports)
     manifest["machine"] = machine
-    manifest["weights_mb"] = round((out / WEIGHTS).stat().st_size / 1e6, 2)
+    manifest["weights_mb"] = round((model / WEIGHTS).stat().st_size / 1e6, 2)  # copied as is
     if time_budget_min is not None:
         manifest["time_budget_flag"] = f" --time-budget {time_budget_min:g}"
-    atomic_write_json(out / CONFIG, manifest)
-    atomic_write_bytes(out / CARD, _card(manifest, reports, dataset, run).encode())
+    SEGMENTER.ship(model, out, manifest, _card(manifest, reports))
     load_segmenter(out)
     return out
 
@@ -165,15 +169,10 @@ def recard(folder: str | Path, evals: Sequence[str | Path]) -> Path:
     """Replace a shipped model's metrics and card with new test-split evaluations.
 
     The weights and the training record stay as they are; use it after evaluating the
-    same weights again (new scenes, new metrics).
+    same weights again (new scenes, new metrics). ``folder`` is found by
+    :func:`~decograsp.storage.model_folder`.
     """
-    folder = Path(folder)
-    load_segmenter(folder)
-    manifest = read_manifest(folder)
+    folder = model_folder(folder)
+    load_segmenter(folder)  # the weights must still fit the network
     reports = card_reports(evals)
-    manifest["metrics"] = {f"{r['background']}_{r['layout']}": r for r in reports}
-    run = Path(manifest.get("run", "RUN"))
-    atomic_write_json(folder / CONFIG, manifest)
-    card = _card(manifest, reports, manifest.get("dataset", {}), run)
-    atomic_write_bytes(folder / CARD, card.encode())
-    return folder
+    return SEGMENTER.recard(folder, _metrics(reports), lambda m: _card(m, reports))

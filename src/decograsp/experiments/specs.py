@@ -10,26 +10,42 @@ and every rate, is defined once in :mod:`decograsp.experiments.scoring`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from enum import StrEnum
+from typing import Any
 
 from decograsp.errors import ConfigError
+from decograsp.sim.layouts import LayoutKind
 
-Task = Literal["single", "clear", "semantic", "moving"]
+
+class Task(StrEnum):
+    """What a trial asks of the system."""
+
+    single = "single"  # one object, one grasp
+    clear = "clear"  # empty the table
+    semantic = "semantic"  # grasp named classes one after the other
+    moving = "moving"  # one sliding object
+
+
+class Ordering(StrEnum):
+    """The target order of clearing tasks."""
+
+    mask_ratio = "mask_ratio"  # the paper's: largest visible share of the object first
+    none = "none"  # any detection, drawn at random
+
+
 MAX_FAILURES = 3
 LATENCY_TARGET_MS = 150.0  # median loop latency (perception + policy) on 2 CPU cores
 BACKGROUNDS = ("white", "brown", "green")
 
 
 @dataclass(frozen=True)
-class Protocol:
+class ExperimentSpec:
     """One experiment.
 
     Attributes:
         name: Command-line name.
         title: One line for the report.
-        task: ``single`` (one object, one grasp), ``clear`` (empty the table),
-            ``semantic`` (grasp named classes one after the other), ``moving`` (one
-            sliding object).
+        task: What a trial asks (:class:`Task`).
         layout: Layout family of :mod:`decograsp.sim.layouts`.
         trials: Default trials per condition.
         backgrounds: Table colours; every trial runs on each.
@@ -48,7 +64,7 @@ class Protocol:
     name: str
     title: str
     task: Task
-    layout: str
+    layout: LayoutKind
     trials: int
     backgrounds: tuple[str, ...] = ("white",)
     class_name: str | None = None
@@ -61,35 +77,35 @@ class Protocol:
     targets: dict[str, Any] = field(default_factory=dict)
 
 
-PROTOCOLS: dict[str, Protocol] = {
+SPECS: dict[str, ExperimentSpec] = {
     p.name: p
     for p in (
-        Protocol(
+        ExperimentSpec(
             "transfer",
             "Corn (never trained on) at random poses, from random initial arm configurations",
-            "single",
-            "single",
+            Task.single,
+            LayoutKind.single,
             trials=20,
             class_name="corn",
             random_arm_start=True,
             paper={"success_rate": 1.0, "n_trials": 20},
             targets={"success_rate": 1.0},
         ),
-        Protocol(
+        ExperimentSpec(
             "disturbance",
             "Mid-approach the arm is forced to an unseen joint configuration",
-            "single",
-            "single",
+            Task.single,
+            LayoutKind.single,
             trials=20,
             disturb_at_step=3,
             paper={"note": "qualitative: the policy recovers"},
             targets={"success_rate": 0.95},
         ),
-        Protocol(
+        ExperimentSpec(
             "multi-object",
             "10-13 world objects scattered on the white, brown and green tables",
-            "clear",
-            "scattered",
+            Task.clear,
+            LayoutKind.scattered,
             trials=10,
             backgrounds=BACKGROUNDS,
             paper={
@@ -98,33 +114,33 @@ PROTOCOLS: dict[str, Protocol] = {
             },
             targets={"per_background": {"grasp_success": 1.0, "remove_completion": 1.0}},
         ),
-        Protocol(
+        ExperimentSpec(
             "clutter",
             "Dense clusters with occlusion, cleared in mask-ratio order",
-            "clear",
-            "cluster",
+            Task.clear,
+            LayoutKind.cluster,
             trials=10,
             backgrounds=("brown",),
             n_objects=(8, 10),
             paper={"grasp_success": 0.937, "remove_completion": 0.8},
             targets={"grasp_success": 0.95, "remove_completion": 0.9},
         ),
-        Protocol(
+        ExperimentSpec(
             "semantic",
             "12-13 objects; grasp a named class, 12 targets per scene",
-            "semantic",
-            "scattered",
+            Task.semantic,
+            LayoutKind.scattered,
             trials=5,
             n_objects=(12, 13),
             targets_per_trial=12,
             paper={"grasp_success": 1.0, "n_grasps": 60},
             targets={"named_success": 1.0},
         ),
-        Protocol(
+        ExperimentSpec(
             "moving",
             "A toy mouse sliding in a straight line at 0-10 cm/s",
-            "moving",
-            "moving",
+            Task.moving,
+            LayoutKind.moving,
             trials=10,
             class_name="toy_mouse",
             speeds=(0.0, 0.02, 0.04, 0.05, 0.06, 0.08, 0.10),
@@ -135,12 +151,12 @@ PROTOCOLS: dict[str, Protocol] = {
 }
 
 
-def get(name: str) -> Protocol:
+def get(name: str) -> ExperimentSpec:
     """The protocol called ``name``.
 
     Raises:
         ConfigError: unknown name (the message lists the known ones).
     """
-    if name not in PROTOCOLS:
-        raise ConfigError(f"unknown experiment {name!r}; use one of {', '.join(PROTOCOLS)}")
-    return PROTOCOLS[name]
+    if name not in SPECS:
+        raise ConfigError(f"unknown experiment {name!r}; use one of {', '.join(SPECS)}")
+    return SPECS[name]

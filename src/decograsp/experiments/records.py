@@ -1,0 +1,223 @@
+"""The typed records of an experiment run, and their JSON form (one function each way).
+
+A run file holds a :class:`RunReport`: the header (what ran, with which settings, on which
+scenes), every :class:`TrialRecord` with its attempts (:class:`~decograsp.types.Attempt`,
+the loop's own record), the :class:`Summary` of rates (:mod:`decograsp.experiments.scoring`
+defines each) and the loop's latency percentiles. The runners, the report and the demo all
+use these types; :func:`run_to_json` and :func:`run_from_json` are the only places that
+know the file layout: the header, summary and latency fields at the top level beside
+``trials``, every field written (null: unknown, or not applicable to the task).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, TypeVar
+
+from decograsp.errors import ConfigError
+from decograsp.storage import atomic_write_json
+from decograsp.types import Attempt
+
+# What JSON can hold: settings and the paper's figures are kept as such.
+JSON = str | int | float | bool | None | list["JSON"] | dict[str, "JSON"]
+Count = tuple[int, int]  # (k, n): a count and its denominator
+Percentiles = dict[str, float]  # "p50", "p90", "p99" -> milliseconds
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One trial: the scene, every attempt, and what ground truth says happened.
+
+    Attributes:
+        trial: Index within its condition's run (the seed plan's job index).
+        background: Table colour of the scene ("real" on a real cell).
+        speed: Belt speed of a moving trial, m/s.
+        objects: Objects on the table at the start.
+        objects_left: Objects still on the table at the end (a real cell: what
+            perception sees from home).
+        disturbed: The arm was forced to another configuration mid-approach.
+        attempts: Every grasp attempt, in order.
+        success: The trial reached its goal (:func:`~decograsp.experiments.scoring.trial_goal`).
+        grasp_attempts: Attempts in which the gripper closed.
+        grasps_succeeded: Of those, grasps that lifted their target.
+        split: The seed split the scene was drawn from (None on a real cell).
+        layout_seed: The scene's seed (None on a real cell).
+        left_classes: Classes of the objects left (simulation).
+        fates: Instance -> fate (:data:`~decograsp.experiments.scoring.FATES`; simulation).
+        sim_seconds: Simulated duration: arm motion plus the loop's compute (simulation).
+        planned_motions: Every motion sent or, in a dry run, planned (a real cell).
+    """
+
+    trial: int
+    background: str
+    speed: float | None
+    objects: int
+    objects_left: int
+    disturbed: bool
+    attempts: tuple[Attempt, ...]
+    success: bool = False
+    grasp_attempts: int = 0
+    grasps_succeeded: int = 0
+    split: str | None = None
+    layout_seed: int | None = None
+    left_classes: tuple[str, ...] | None = None
+    fates: dict[str, str] | None = None
+    sim_seconds: float | None = None
+    planned_motions: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Rates:
+    """The rates of :data:`~decograsp.experiments.scoring.DEFINITIONS` over some trials.
+
+    Every rate comes with its counts; a rate that does not apply to the task is None.
+    """
+
+    n_trials: int
+    success_rate: float
+    grasp_success: float
+    grasps: Count
+    lifted_any: float
+    no_grasp_rate: float
+    no_grasps: Count
+    remove_completion: float | None = None
+    cleared: Count | None = None
+    named_success: float | None = None
+    named_targets: Count | None = None
+    sim_seconds: float | None = None
+    picks_per_hour: float | None = None
+    fates: dict[str, int] | None = None
+
+
+@dataclass(frozen=True)
+class Summary(Rates):
+    """The rates over a whole run, and broken down by condition."""
+
+    per_background: dict[str, Rates] | None = None
+    per_speed: dict[str, Rates] | None = None  # "0.05" -> the rates at 5 cm/s
+    recovery_rate: float | None = None
+    n_disturbed: int | None = None
+    undisturbed_failures: Count | None = None
+
+
+@dataclass(frozen=True)
+class Latency:
+    """Percentiles of the loop's compute per control step, milliseconds."""
+
+    loop_ms: Percentiles = field(default_factory=dict)  # perception + policy
+    stage_ms: dict[str, Percentiles] = field(default_factory=dict)  # frame, perception, policy
+
+
+@dataclass
+class RunReport:
+    """One run of one experiment: header, trials (appended as they end), summary.
+
+    Attributes:
+        experiment: The spec's name.
+        title: The spec's title.
+        settings: The run's settings as recorded (what a resumed run must match).
+        paper: The paper's figures for this experiment.
+        backgrounds: The tables the trials ran on.
+        speeds: Belt speeds of a moving experiment.
+        split: The seed split of the scenes (None on a real cell).
+        layout_seeds: First and last scene seed.
+        trials: Every finished trial.
+        summary: The rates over ``trials`` (None before the first).
+        latency: Compute-time percentiles over every control step.
+    """
+
+    experiment: str
+    title: str
+    settings: dict[str, JSON]
+    paper: dict[str, JSON]
+    backgrounds: tuple[str, ...]
+    speeds: tuple[float, ...] | None = None
+    split: str | None = None
+    layout_seeds: Count | None = None
+    trials: list[TrialRecord] = field(default_factory=list)
+    summary: Summary | None = None
+    latency: Latency = field(default_factory=Latency)
+
+
+def _plain(value: Any) -> JSON:
+    """A record as JSON values: dataclasses as objects, tuples as lists."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    return value
+
+
+def run_to_json(report: RunReport) -> dict[str, JSON]:
+    """The run file's content (the layout the module docstring describes)."""
+    out = {f.name: _plain(getattr(report, f.name)) for f in fields(report)}
+    summary, latency = out.pop("summary") or {}, out.pop("latency")
+    return {**out, **summary, **latency}
+
+
+T = TypeVar("T")
+
+
+def _build(cls: type[T], d: Mapping[str, Any], **nested: Any) -> T:
+    """``cls`` from the JSON object ``d``: lists back to tuples, missing fields defaulted."""
+    kwargs: dict[str, Any] = {}
+    for f in fields(cls):
+        if f.name in nested:
+            kwargs[f.name] = nested[f.name]
+        elif f.name in d:
+            v = d[f.name]
+            kwargs[f.name] = tuple(v) if isinstance(v, list) and f.name != "trials" else v
+    return cls(**kwargs)
+
+
+def run_from_json(d: Mapping[str, Any]) -> RunReport:
+    """A run file's :class:`RunReport` (older files lack some fields: they read as None).
+
+    Raises:
+        ConfigError: not a run file.
+    """
+    if "experiment" not in d or "trials" not in d:
+        raise ConfigError("not an experiment run file (no experiment or trials)")
+    trials = [
+        _build(TrialRecord, t, attempts=tuple(_build(Attempt, a) for a in t["attempts"]))
+        for t in d["trials"]
+    ]
+    summary = None
+    if "n_trials" in d:
+        nested = {
+            k: {c: _build(Rates, r) for c, r in d[k].items()}
+            for k in ("per_background", "per_speed")
+            if d.get(k) is not None
+        }
+        summary = _build(Summary, d, **nested)
+    latency = _build(Latency, d)
+    return _build(RunReport, d, trials=trials, summary=summary, latency=latency)
+
+
+def headline(report: RunReport) -> dict[str, JSON]:
+    """The run file without its trials and settings: what the commands print."""
+    d = run_to_json(report)
+    return {k: v for k, v in d.items() if k not in ("trials", "settings")}
+
+
+def read_run(path: str | Path) -> RunReport:
+    """Load a run file.
+
+    Raises:
+        ConfigError: unreadable, or not a run file.
+    """
+    try:
+        return run_from_json(json.loads(Path(path).read_text()))
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ConfigError(f"{path}: not a readable run file ({e})") from None
+
+
+def write_run(path: str | Path, report: RunReport) -> Path:
+    """Write a run file atomically."""
+    return atomic_write_json(path, run_to_json(report))

@@ -1,0 +1,118 @@
+"""The experiment runs a command asks for: one spec with its variants, or the whole report.
+
+``experiments run --all`` runs :data:`ALL_RUNS` on the test split: every spec with the
+shipped models, the paper's grasp rule (no aim) beside the aimed grasp, then the variants
+that measure what a choice buys: clutter without the mask-ratio ordering, moving with the
+z descent, oracle masks (perception errors apart from control errors) and the scripted
+controller in the vision loop; then the end-to-end baseline and the report.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+from decograsp.errors import ConfigError
+from decograsp.experiments import specs
+from decograsp.experiments.end_to_end import EndToEndConfig, compare
+from decograsp.experiments.settings import RunSettings
+from decograsp.experiments.sim_cell import run_sim
+from decograsp.experiments.specs import ExperimentSpec, Ordering, Task
+from decograsp.loop.build import ControllerKind, PerceptionKind
+from decograsp.sim.layouts import MAX_SLIDE_SPEED
+from decograsp.sim.scene import parse_colour
+from decograsp.splits import Split, job_seed
+
+# (run file stem, spec, settings that differ from the shipped defaults)
+ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
+    ("transfer", "transfer", {}),
+    ("disturbance", "disturbance", {}),
+    ("multi-object", "multi-object", {}),
+    ("clutter", "clutter", {}),
+    ("semantic", "semantic", {}),
+    ("transfer_no_aim", "transfer", {"aim": False}),
+    ("multi-object_no_aim", "multi-object", {"aim": False}),
+    ("clutter_no_aim", "clutter", {"aim": False}),
+    ("moving", "moving", {}),
+    ("moving_descend", "moving", {"descend": True}),
+    ("clutter_no_order", "clutter", {"ordering": Ordering.none}),
+    ("transfer_scripted", "transfer", {"controller": ControllerKind.scripted}),
+    ("multi-object_oracle", "multi-object", {"perception": PerceptionKind.oracle}),
+    ("clutter_oracle", "clutter", {"perception": PerceptionKind.oracle}),
+)
+
+
+def parse_speeds(text: str, spec: ExperimentSpec) -> tuple[float, ...]:
+    """``--speeds`` as m/s values for the moving experiment.
+
+    Raises:
+        ConfigError: another experiment, or values that are not distinct speeds in range.
+    """
+    if spec.task != Task.moving:
+        raise ConfigError(f"--speeds applies to moving only, not {spec.name}")
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--speeds {text!r}: give m/s values like 0.04,0.05") from None
+    bad = any(not (math.isfinite(v) and 0.0 <= v <= MAX_SLIDE_SPEED) for v in values)
+    if bad or len(set(values)) != len(values):
+        raise ConfigError(
+            f"--speeds {text!r}: distinct values in [0, {MAX_SLIDE_SPEED}] m/s, e.g. 0.04,0.05"
+        )
+    return values
+
+
+def variant(name: str, speeds: str | None = None, background: str | None = None) -> ExperimentSpec:
+    """The spec ``name`` at other belt speeds or on one table colour.
+
+    Raises:
+        ConfigError: an unknown experiment, bad speeds or an unknown colour.
+    """
+    spec = specs.get(name)
+    if speeds is not None:
+        spec = replace(spec, speeds=parse_speeds(speeds, spec))
+    if background is not None:
+        parse_colour(background)  # one clear line for a bad colour, before any work
+        spec = replace(spec, backgrounds=(background,))
+    return spec
+
+
+def check_run(spec: ExperimentSpec, settings: RunSettings) -> None:
+    """Refuse a run the seed plan cannot hold, before anything is loaded.
+
+    Raises:
+        ConfigError: no trials, or more than a seed's jobs.
+    """
+    if settings.trials < 1:
+        raise ConfigError("--trials must be at least 1")
+    job_seed(settings.split, settings.seed, settings.trials * max(1, len(spec.speeds)) - 1)
+
+
+def run_suite(
+    out: Path,
+    trials: int | None,
+    seed: int,
+    echo: Callable[[str], None],
+    on_evaluation: Callable[[str, dict[str, object]], None],
+) -> Path:
+    """Every run of :data:`ALL_RUNS` on the test split, the baseline, figures and report.
+
+    Each run resumes from its file in ``out``; the end-to-end baseline from its own.
+    """
+    from decograsp.experiments.breakdown import write_figures
+    from decograsp.experiments.report import build_report
+    from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
+
+    for stem, name, extra in ALL_RUNS:
+        spec = specs.get(name)
+        base = RunSettings(trials=trials or spec.trials, seed=seed, split=Split.test)
+        settings = replace(base, **extra)
+        check_run(spec, settings)
+        echo(f"== {stem}")
+        run_sim(spec, settings, out / f"{stem}.json", out / "videos")
+    echo("== end-to-end (PPO from pixels vs from poses, the shipped policy's budget)")
+    compare(EndToEndConfig(seed=seed), out, on_evaluation)
+    write_figures(out, SHIPPED_PERCEPTION, SHIPPED_POLICY, job_seed(Split.test, seed, 0))
+    return build_report(out)

@@ -1,0 +1,75 @@
+"""Where to move and where to grasp, given a tracked target and its motion.
+
+The trigger tolerates ``|a| < EPSILON``, so the shipped policy leaves the TCP a median
+11 mm from the object even with perfect poses, and a moving object slides on during the
+1-2 s of the descent. The aimed grasp (``LoopSettings(aim=True)``) therefore descends, in
+one straight line, to where the target will be when the jaws arrive (:func:`aim_point`);
+while tracking, each step carries the TCP along with the target's motion
+(:func:`step_motion`), so that it keeps up and the trigger, trained on still objects,
+can fire. ``aim=False`` is the paper's rule: straight down from where the trigger left the
+TCP.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from decograsp.geometry import wrap_half_turn
+from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW, scale_action
+from decograsp.robots.base import GRASP_Z
+from decograsp.types import ObjectPose, RobotState
+
+FOLLOW_SPEED = 0.01  # m/s: slower tracked motion is taken for measurement noise
+DESCENT_STEP = 0.02  # m per control step (descend variant)
+DESCENT_FLOOR = GRASP_Z + 0.05  # m: the rest of the way is the grasp's own descent
+
+Velocity = tuple[float, float]
+STILL: Velocity = (0.0, 0.0)
+
+
+def followed(velocity: Velocity, aim: bool) -> Velocity:
+    """The tracked motion the loop compensates: none unless aiming, none below noise."""
+    return velocity if aim and math.hypot(*velocity) >= FOLLOW_SPEED else STILL
+
+
+def moved(pose: ObjectPose, velocity: Velocity, seconds: float) -> ObjectPose:
+    """``pose`` moved on by ``velocity`` for ``seconds``."""
+    return ObjectPose(pose.x + velocity[0] * seconds, pose.y + velocity[1] * seconds, pose.theta)
+
+
+def step_motion(
+    action: np.ndarray, velocity: Velocity, carry: float, z: float, descend: bool
+) -> tuple[float, float, float, float]:
+    """``(dx, dy, dyaw, dz)`` of one control step.
+
+    The scaled action, plus the target's motion over ``carry`` seconds (how long the last
+    step's motion took); in the descend variant the TCP (at height ``z``) is also lowered
+    by ``DESCENT_STEP``, down to ``DESCENT_FLOOR``.
+    """
+    dx, dy, dyaw = scale_action(action)
+    dz = -min(DESCENT_STEP, max(0.0, z - DESCENT_FLOOR)) if descend else 0.0
+    return dx + velocity[0] * carry, dy + velocity[1] * carry, dyaw, dz
+
+
+def aim_point(
+    pose: ObjectPose, velocity: Velocity, age: float, state: RobotState, grasp_speed: float
+) -> ObjectPose:
+    """Where the jaws should close on a target that was at ``pose`` ``age`` seconds ago.
+
+    The correction from the TCP to the pose is capped at one action step, so one bad frame
+    cannot send the grasp far; the target's motion is then added over ``age`` plus the
+    descent, whose duration depends on its own length (a fixed point).
+    """
+    tcp = state.tcp
+    dx, dy = pose.x - tcp.x, pose.y - tcp.y
+    scale = min(1.0, MAX_STEP_XY / max(math.hypot(dx, dy), 1e-9))
+    dyaw = float(np.clip(wrap_half_turn(pose.theta - tcp.theta), -MAX_STEP_YAW, MAX_STEP_YAW))
+    x, y = tcp.x + dx * scale, tcp.y + dy * scale
+    vx, vy = velocity
+    drop, lead = state.z - GRASP_Z, 0.0
+    for _ in range(10):  # converges by |v| / grasp_speed (< 1) per pass
+        ahead = math.hypot(x + vx * (age + lead) - tcp.x, y + vy * (age + lead) - tcp.y)
+        lead = math.hypot(ahead, drop) / grasp_speed
+    return ObjectPose(x + vx * (age + lead), y + vy * (age + lead), tcp.theta + dyaw)

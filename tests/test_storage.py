@@ -1,0 +1,118 @@
+"""Model folders (storage.ModelFolder) and the evaluation JSONs of model cards."""
+
+import hashlib
+import json
+from pathlib import Path
+
+import pytest
+
+from decograsp.errors import CheckpointError, ConfigError
+from decograsp.storage import (
+    SHIPPED_POLICY,
+    ModelFolder,
+    atomic_write_bytes,
+    model_folder,
+    read_card_reports,
+)
+
+TOY = ModelFolder(kind="toy", weights="toy.safetensors", required=("net",))
+WEIGHTS = b"not really safetensors, but bytes all the same"
+
+
+@pytest.fixture
+def folder(tmp_path: Path) -> Path:
+    return TOY.write(tmp_path / "model", WEIGHTS, {"net": {"width": 3}, "training": {"seed": 1}})
+
+
+def test_write_then_verify_gives_the_manifest_with_kind_and_hash(folder: Path) -> None:
+    manifest = TOY.verify(folder)
+    assert manifest["kind"] == "toy" and manifest["net"] == {"width": 3}
+    assert manifest["sha256"] == hashlib.sha256(WEIGHTS).hexdigest()
+    assert (folder / TOY.weights).read_bytes() == WEIGHTS
+    assert not [p for p in folder.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_missing_corrupt_foreign_or_incomplete_folders_are_refused(
+    folder: Path, tmp_path: Path
+) -> None:
+    with pytest.raises(CheckpointError, match="not found"):
+        TOY.verify(tmp_path / "nothing")
+    (folder / TOY.weights).write_bytes(WEIGHTS[:10])
+    with pytest.raises(CheckpointError, match=r"sha256.*\(truncated or modified\)"):
+        TOY.verify(folder)
+    (folder / TOY.weights).unlink()
+    with pytest.raises(CheckpointError, match=r"toy\.safetensors not found"):
+        TOY.verify(folder)
+    other = ModelFolder(kind="other", weights=TOY.weights)
+    with pytest.raises(CheckpointError, match="does not describe a other"):
+        other.verify(folder)
+    manifest = json.loads((folder / TOY.manifest).read_text())
+    del manifest["net"]
+    (folder / TOY.manifest).write_text(json.dumps(manifest))
+    with pytest.raises(CheckpointError, match="has no net config"):
+        TOY.read_manifest(folder)
+    (folder / TOY.manifest).write_text("{not json")
+    with pytest.raises(CheckpointError, match="not valid JSON"):
+        TOY.verify(folder)
+
+
+def test_ship_copies_the_bytes_and_extras_then_manifest_and_card(
+    folder: Path, tmp_path: Path
+) -> None:
+    curve = atomic_write_bytes(tmp_path / "run" / "curve.png", b"png")
+    manifest = {**TOY.verify(folder), "metrics": {"a": 1}}
+    out = TOY.ship(folder, tmp_path / "shipped", manifest, "# card\n", extra_files=[curve])
+    assert (out / TOY.weights).read_bytes() == WEIGHTS
+    assert (out / "curve.png").read_bytes() == b"png"
+    assert (out / TOY.card).read_text() == "# card\n"
+    assert TOY.verify(out)["metrics"] == {"a": 1}
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+    with pytest.raises(CheckpointError, match="does not match the sha256"):
+        TOY.ship(folder, tmp_path / "bad", {**manifest, "sha256": "0" * 64}, "# card\n")
+    assert not (tmp_path / "bad").exists()  # refused before anything is written
+
+
+def test_recard_replaces_metrics_and_card_and_keeps_the_rest(folder: Path) -> None:
+    TOY.recard(folder, {"b": 2}, lambda m: f"metrics {sorted(m['metrics'])}\n")
+    manifest = TOY.verify(folder)
+    assert manifest["metrics"] == {"b": 2} and manifest["training"] == {"seed": 1}
+    assert (folder / TOY.card).read_text() == "metrics ['b']\n"
+    (folder / TOY.weights).write_bytes(b"tampered")
+    with pytest.raises(CheckpointError, match="sha256"):
+        TOY.recard(folder, {}, lambda m: "")
+
+
+def test_card_reports_are_test_split_json_objects(tmp_path: Path) -> None:
+    def report(name: str, **fields: object) -> Path:
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps(fields))
+        return path
+
+    test = report("test", split="test", model="policy")
+    scripted = report("scripted", split="test", model="scripted")
+    assert read_card_reports([test, scripted], "cmd") == [
+        {"split": "test", "model": "policy"},
+        {"split": "test", "model": "scripted"},
+    ]
+    with pytest.raises(ConfigError, match="needs at least one evaluation JSON"):
+        read_card_reports([], "cmd")
+    with pytest.raises(ConfigError, match="needs an evaluation JSON of the policy"):
+        need = "an evaluation JSON of the policy"
+        read_card_reports([scripted], "cmd", need, lambda r: r["model"] != "scripted")
+    with pytest.raises(ConfigError, match=r"dev split.*`decograsp x eval --split test`"):
+        read_card_reports([test, report("dev", split="dev")], "decograsp x eval")
+    with pytest.raises(ConfigError, match="cannot read evaluation JSON"):
+        read_card_reports([tmp_path / "absent.json"], "cmd")
+    (tmp_path / "list.json").write_text("[]")
+    with pytest.raises(ConfigError, match="not an evaluation report"):
+        read_card_reports([tmp_path / "list.json"], "cmd")
+
+
+def test_loaders_find_shipped_models_by_name_from_any_directory(tmp_path, monkeypatch) -> None:
+    from decograsp.policy.checkpoint import load_policy
+
+    monkeypatch.chdir(tmp_path)
+    assert model_folder(SHIPPED_POLICY).is_dir()
+    assert load_policy(SHIPPED_POLICY).config["kind"] == "policy"
+    with pytest.raises(CheckpointError, match="no model folder"):
+        load_policy("models/absent")
