@@ -147,3 +147,121 @@ def test_data_commands_generate_and_import_labelme(tmp_path) -> None:
         app, ["data", "import-labelme", str(src), "--classes", str(classes), "--out", str(dst)]
     )
     assert again.exit_code == 2
+
+
+# ---------------------------------------------------------------- the CLI's own plumbing
+GROUPS = [[], ["data"], ["perception"], ["policy"], ["experiments"]]
+
+
+@pytest.mark.parametrize("group", GROUPS, ids=lambda g: " ".join(g) or "decograsp")
+def test_every_group_and_command_has_help(group: list[str]) -> None:
+    result = runner.invoke(app, [*group, "--help"])
+    assert result.exit_code == 0, result.output
+    for line in result.output.splitlines():
+        words = line.strip("│ ").split()
+        if words and words[0] in ("scene", "generate", "train", "eval", "report"):
+            sub = runner.invoke(app, [*group, words[0], "--help"])
+            assert sub.exit_code == 0, sub.output
+
+
+def test_commands_are_thin_and_modules_small() -> None:
+    import ast
+    from pathlib import Path
+
+    import decograsp.cli
+
+    for path in Path(decograsp.cli.__file__).parent.glob("*.py"):
+        text = path.read_text()
+        assert len(text.splitlines()) < 400, path
+        for node in ast.parse(text).body:
+            if isinstance(node, ast.FunctionDef):
+                body = node.body[1:] if isinstance(node.body[0], ast.Expr) else node.body
+                if body:
+                    assert body[-1].end_lineno - body[0].lineno < 30, (path.name, node.name)
+
+
+@pytest.fixture()
+def torch_threads():
+    torch = pytest.importorskip("torch")
+    before = torch.get_num_threads()
+    yield torch
+    torch.set_num_threads(before)
+
+
+def test_threads_option_sets_torch_threads_with_each_groups_default(torch_threads) -> None:
+    args = ["policy", "eval", "--model", "scripted", "--episodes", "1"]
+    torch_threads.set_num_threads(2)
+    assert runner.invoke(app, args).exit_code == 0
+    assert torch_threads.get_num_threads() == 1  # the policy group's default
+    assert runner.invoke(app, [*args, "--threads", "3"]).exit_code == 0
+    assert torch_threads.get_num_threads() == 3
+    assert runner.invoke(app, [*args, "--threads", "0"]).exit_code == 0
+    assert torch_threads.get_num_threads() == 3  # 0: torch's setting is left alone
+    assert runner.invoke(app, [*args, "--threads", "-1"]).exit_code == 2
+
+
+def test_shipped_models_are_found_from_any_working_directory(tmp_path, monkeypatch) -> None:
+    from pathlib import Path
+
+    from decograsp.cli.options import ship_path
+    from decograsp.storage import SHIPPED_POLICY, model_folder
+
+    monkeypatch.chdir(tmp_path)
+    result = runner.invoke(app, ["policy", "eval", "--episodes", "1"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output[result.output.index("{") :])["model"] == SHIPPED_POLICY
+    assert ship_path(Path(SHIPPED_POLICY)) == model_folder(SHIPPED_POLICY) != Path(SHIPPED_POLICY)
+    assert ship_path(Path("new/policy")) == Path("new/policy")
+
+
+def test_library_errors_of_group_commands_are_one_line(tmp_path) -> None:
+    result = runner.invoke(
+        app, ["policy", "eval", "--model", str(tmp_path / "nope"), "--episodes", "1"]
+    )
+    assert result.exit_code == 2
+    assert result.output.startswith("error: ") and len(result.output.splitlines()) == 1
+
+
+def test_catalog_sets(tmp_path) -> None:
+    def names(*args: str) -> list[str]:
+        result = runner.invoke(app, ["catalog", "--markdown", *args])
+        assert result.exit_code == 0, result.output
+        return [line.split(" | ")[0].strip("| ") for line in result.output.splitlines()[2:]]
+
+    from decograsp.objects.catalog import CATALOG, ObjectSet, class_names
+
+    assert names() == names("--set", "all") == list(CATALOG)
+    assert names("--set", "train") == list(class_names(ObjectSet.train))
+    assert names("--set", "world") == list(class_names(ObjectSet.world))
+    bad = runner.invoke(app, ["catalog", "--set", "kitchen"])
+    assert bad.exit_code == 2 and "'kitchen' is not one of 'all'" in bad.output
+
+
+def test_calibrate_from_a_photo_matches_the_simulator(tmp_path) -> None:
+    pytest.importorskip("cv2")
+    from decograsp.objects.board import MarkerBoard
+    from decograsp.perception.calibrate import ImageSource, SimSource, calibrate_from, capture
+    from decograsp.perception.calibration import load_calibration
+
+    board = MarkerBoard()
+    sim = calibrate_from(SimSource(), board, tmp_path / "sim.json")
+    assert sim.truth_mm is not None and max(sim.truth_mm) < 5.0
+    assert sim.seen.ids == board.ids and sim.path.is_file()
+    shot = capture(SimSource(), board)
+    photo = tmp_path / "board.png"
+    Image.fromarray(shot.rgb).save(photo)
+    real = calibrate_from(ImageSource(photo, shot.intrinsics), board, tmp_path / "photo.json")
+    assert real.truth_mm is None  # a photo knows no exact camera
+    assert real.report == sim.report
+    k = shot.intrinsics
+    (tmp_path / "k.json").write_text(
+        json.dumps({f: getattr(k, f) for f in ("width", "height", "fx", "fy", "cx", "cy")})
+    )
+    out = tmp_path / "cli.json"
+    args = ["calibrate", "--image", str(photo), "--out", str(out)]
+    missing = runner.invoke(app, args)
+    assert missing.exit_code == 2 and "--intrinsics" in missing.output
+    result = runner.invoke(app, [*args, "--intrinsics", str(tmp_path / "k.json")])
+    assert result.exit_code == 0, result.output
+    assert "against the simulator" not in result.output and f"wrote {out}" in result.output
+    assert load_calibration(out).T_table_camera.shape == (4, 4)

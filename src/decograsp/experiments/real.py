@@ -18,6 +18,7 @@ the arm.
 from __future__ import annotations
 
 import json
+import logging
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -241,6 +242,16 @@ class RealCell:
         planned = tuple(self.robot.planned_motions)
         self.robot.planned_motions.clear()
         return TrialEnd(objects_left=left, planned_motions=planned)
+
+
+def log_to(path: Path) -> None:
+    """Log every planned or sent motion (and the run's events) to ``path`` and stderr."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    logging.basicConfig(
+        level=logging.INFO,
+        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+        handlers=[logging.StreamHandler(), logging.FileHandler(path)],
+    )
 
 
 def run_real(

@@ -19,16 +19,19 @@ evaluation experiments (it contains the paper's test objects: corn, red pepper, 
 from __future__ import annotations
 
 from decograsp.errors import ConfigError
+from decograsp.objects.mask_area import full_mask_area
 from decograsp.objects.parts import ObjectClass, ObjectSet, Part, Shape
 from decograsp.objects.train_classes import TRAIN_CLASSES
 from decograsp.objects.world_classes import WORLD_CLASSES
 
 __all__ = [
     "CATALOG",
+    "CATALOG_COLUMNS",
     "ObjectClass",
     "ObjectSet",
     "Part",
     "Shape",
+    "catalog_rows",
     "class_names",
     "classes_in",
     "get_class",
@@ -63,3 +66,29 @@ def classes_in(object_set: ObjectSet) -> tuple[ObjectClass, ...]:
 def class_names(object_set: ObjectSet) -> tuple[str, ...]:
     """The names of one set's classes, in catalog order (the segmenter's label order)."""
     return tuple(c.name for c in classes_in(object_set))
+
+
+CATALOG_COLUMNS = (
+    "class",
+    "set",
+    "L x W x H (mm)",
+    "mass (kg)",
+    "M (px, 600x600)",
+    "round/square",
+    "modelled on",
+)
+
+
+def catalog_rows(object_set: ObjectSet | None = None) -> list[tuple[str, ...]]:
+    """The catalog as text, one row of :data:`CATALOG_COLUMNS` per class (None: every set)."""
+    rows = []
+    for c in _CLASSES:
+        if object_set is not None and c.set != object_set:
+            continue
+        hx, hy, top = c.bounds()
+        size = f"{2000 * hx:.0f} x {2000 * hy:.0f} x {1000 * top:.0f}"
+        mask = f"{full_mask_area(c.name):.0f}"
+        rows.append(
+            (c.name, c.set, size, f"{c.mass:.3f}", mask, "yes" if c.symmetric else "", c.source)
+        )
+    return rows

@@ -35,7 +35,6 @@ def full_mask_area(class_name: str, width: int = 600, height: int = 600) -> floa
         pixels = _stored()[class_name]
     except KeyError:
         raise ConfigError(
-            f"no full mask area stored for {class_name!r}; "
-            "run scripts/measure_mask_areas.py"
+            f"no full mask area stored for {class_name!r}; run scripts/measure_mask_areas.py"
         ) from None
     return pixels * (width * height) / (REFERENCE_SIZE[0] * REFERENCE_SIZE[1])

@@ -44,6 +44,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecCheckNan
 
 from decograsp.errors import ConfigError
+from decograsp.objects.catalog import ObjectSet
 from decograsp.policy.checkpoint import LoadedPolicy, load_policy, save_policy
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.evaluate import evaluate
@@ -116,7 +117,7 @@ def _make_env(run: Path, objects: str, seed: int, n_envs: int) -> VecCheckNan:
 
     def factory(rank: int) -> Callable[[], Monitor]:
         def make() -> Monitor:
-            env = GraspEnv(objects=objects)  # type: ignore[arg-type]
+            env = GraspEnv(objects=ObjectSet(objects))
             env.reset(seed=seed + rank)
             return Monitor(
                 env, str(run / f"env{rank}"), override_existing=False, info_keywords=("success",)
@@ -147,7 +148,7 @@ class _Progress(BaseCallback):
         self.evals = evals
         self.episodes = episodes_before
         self.t0 = time.perf_counter()
-        self.eval_env = GraspEnv(objects=cfg.objects)  # type: ignore[arg-type]
+        self.eval_env = GraspEnv(objects=ObjectSet(cfg.objects))
         self.next_eval = (len(evals) + 1) * cfg.eval_every
 
     def wall(self) -> float:
@@ -163,7 +164,7 @@ class _Progress(BaseCallback):
             LoadedPolicy(self.model.policy, {}),
             self.cfg.eval_episodes,
             self.cfg.eval_seed,
-            self.cfg.objects,  # type: ignore[arg-type]
+            ObjectSet(self.cfg.objects),
             env=self.eval_env,
             progress=False,
             split=self.cfg.eval_split,

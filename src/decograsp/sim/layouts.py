@@ -319,6 +319,17 @@ def moving(
     return Layout("moving", (p,), moving=(p.name, motion))
 
 
+def layout_options(
+    kind: LayoutKind, n_objects: int | None, speed: float, path: PathKind
+) -> dict[str, object]:
+    """The options of :func:`make_layout` that apply to ``kind`` (the others are ignored)."""
+    if kind in (LayoutKind.scattered, LayoutKind.cluster) and n_objects is not None:
+        return {"n_objects": n_objects}
+    if kind == LayoutKind.moving:
+        return {"speed": speed, "path": path}
+    return {}
+
+
 def make_layout(kind: str, world: SimWorld, rng: np.random.Generator, **kwargs: object) -> Layout:
     """Sample a layout of ``kind`` (one of :class:`LayoutKind`); see each function."""
     factories = {"single": single, "scattered": scattered, "cluster": cluster, "moving": moving}

@@ -1,20 +1,30 @@
-"""Command-line front of the experiments: ``decograsp experiment NAME`` (registered in cli.py)."""
+"""``decograsp experiment NAME`` and ``decograsp experiments``: the paper's experiments."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
 import typer
 
+from decograsp.cli.options import (
+    THREADS,
+    PolicyFolder,
+    SegmenterFolder,
+    SplitOption,
+    SplitSeed,
+    Threads,
+)
 from decograsp.experiments.records import headline
 from decograsp.experiments.specs import Ordering
 from decograsp.loop.build import ControllerKind, PerceptionKind
 from decograsp.splits import Split
+from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
-if TYPE_CHECKING:
-    pass
+app = typer.Typer(
+    help="All experiments at once, and the report beside the paper.", no_args_is_help=True
+)
 
 
 def experiment(
@@ -25,13 +35,8 @@ def experiment(
     trials: Annotated[
         int | None, typer.Option(help="Trials per condition (default: the protocol's).")
     ] = None,
-    seed: Annotated[
-        int, typer.Option(help="Seed of the scenes, 0-999 (trial i: split base + seed*1000 + i).")
-    ] = 0,
-    split: Annotated[
-        Split,
-        typer.Option(help="dev (tuning, replays) or test (reporting, once): disjoint scenes."),
-    ] = Split.dev,
+    seed: SplitSeed = 0,
+    split: SplitOption = Split.dev,
     background: Annotated[
         str | None,
         typer.Option(
@@ -73,10 +78,9 @@ def experiment(
             "protocol's 0-0.10); --trials is then per speed."
         ),
     ] = None,
-    perception_model: Annotated[Path, typer.Option(help="Segmenter folder.")] = Path(
-        "models/perception"
-    ),
-    policy_model: Annotated[Path, typer.Option(help="Policy folder.")] = Path("models/policy"),
+    perception_model: SegmenterFolder = Path(SHIPPED_PERCEPTION),
+    policy_model: PolicyFolder = Path(SHIPPED_POLICY),
+    threads: Threads = THREADS,
 ) -> None:
     """Run one of the paper's experiments in the simulator with the full vision loop.
 
@@ -85,8 +89,6 @@ def experiment(
     uses the test split, once. Every trial is recorded in --json as soon as it ends;
     rerunning the same command resumes an interrupted run. Definitions: docs/experiments.md.
     """
-    import torch
-
     from decograsp.experiments.settings import RunSettings
     from decograsp.experiments.sim_cell import run_sim
     from decograsp.experiments.suite import check_run, variant
@@ -106,11 +108,11 @@ def experiment(
         policy_model=str(policy_model),
     )
     check_run(spec, settings)
-    torch.set_num_threads(2)
     report = run_sim(spec, settings, json_out, video)
     typer.echo(json.dumps(headline(report), indent=2))
 
 
+@app.command("run")
 def run_all(
     out: Annotated[Path, typer.Option(help="Folder for the run JSONs, videos and REPORT.md.")],
     all_runs: Annotated[
@@ -121,6 +123,7 @@ def run_all(
         typer.Option(help="Trials per condition for every run (default: each protocol's)."),
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the scenes (test split).")] = 0,
+    threads: Threads = THREADS,
 ) -> None:
     """Run every experiment with the shipped models and the baseline; write OUT/REPORT.md.
 
@@ -130,16 +133,14 @@ def run_all(
     resumable (its JSON is kept trial by trial, the baseline at every evaluation), so
     interrupt and rerun at will.
     """
-    import torch
-
     from decograsp.experiments.suite import run_suite
 
     if not all_runs:
         raise typer.BadParameter("pass --all (single experiments: `decograsp experiment NAME`)")
-    torch.set_num_threads(2)
     typer.echo(f"wrote {run_suite(out, trials, seed, typer.echo, _echo_evaluation)}")
 
 
+@app.command("end-to-end")
 def end_to_end(
     out: Annotated[Path, typer.Option(help="Folder for end_to_end.json (resumed if there).")],
     timesteps: Annotated[
@@ -154,6 +155,7 @@ def end_to_end(
         int | None,
         typer.Option(help="Fixed episodes per evaluation, the same for both [default: 30]."),
     ] = None,
+    threads: Threads = THREADS,
 ) -> None:
     """PPO from pixels against PPO from poses: the paper's data-efficiency claim.
 
@@ -162,15 +164,12 @@ def end_to_end(
     to reach 80 %) goes to OUT/end_to_end.json, which `experiments report` shows. About
     25 min on 2 CPU cores at the defaults; interrupt and rerun to resume.
     """
-    import torch
-
     from decograsp.experiments.end_to_end import EndToEndConfig, compare
     from decograsp.experiments.report import END_TO_END
 
     given = {"timesteps": timesteps, "eval_every": eval_every, "eval_episodes": eval_episodes}
     cfg = EndToEndConfig(seed=seed, **{k: v for k, v in given.items() if v is not None})
     cfg.check()
-    torch.set_num_threads(2)
     result = compare(cfg, out, _echo_evaluation)
     typer.echo(f"wrote {out / END_TO_END}: episodes to 80 %: {result['episodes_to_level']}")
 
@@ -182,6 +181,7 @@ def _echo_evaluation(observation: str, entry: dict[str, object]) -> None:
     )
 
 
+@app.command("report")
 def report(folder: Annotated[Path, typer.Argument(help="Folder holding the run JSONs.")]) -> None:
     """Rebuild FOLDER/REPORT.md from the run JSONs in it."""
     from decograsp.experiments.report import build_report
@@ -189,85 +189,3 @@ def report(folder: Annotated[Path, typer.Argument(help="Folder holding the run J
     if not folder.is_dir():
         raise typer.BadParameter(f"{folder} is not a folder")
     typer.echo(f"wrote {build_report(folder)}")
-
-
-def run_real(
-    task: Annotated[
-        str,
-        typer.Argument(help="Experiment: transfer, disturbance, multi-object, clutter, ..."),
-    ],
-    robot_ip: Annotated[str, typer.Option(help="UR controller address.")],
-    gripper_ip: Annotated[str, typer.Option(help="OnRobot Compute Box address.")],
-    calibration: Annotated[Path, typer.Option(help="File from `decograsp calibrate`.")],
-    cell: Annotated[
-        Path, typer.Option(help="Cell file: table frame in the base, home joints (JSON).")
-    ],
-    json_out: Annotated[
-        Path, typer.Option("--json", help="Results file (resumed if it exists).")
-    ] = Path("real_run.json"),
-    trials: Annotated[
-        int | None, typer.Option(help="Trials per condition (default: the protocol's).")
-    ] = None,
-    seed: Annotated[int, typer.Option(help="Seed of the semantic targets and orders.")] = 0,
-    execute: Annotated[
-        bool,
-        typer.Option(
-            "--execute/--dry-run",
-            help="Move the robot. Default --dry-run: plan and log every motion, send none.",
-        ),
-    ] = False,
-    yes: Annotated[
-        bool, typer.Option("--yes", help="Do not wait for Enter before each trial.")
-    ] = False,
-    perception_model: Annotated[Path, typer.Option(help="Segmenter folder.")] = Path(
-        "models/perception"
-    ),
-    policy_model: Annotated[Path, typer.Option(help="Policy folder.")] = Path("models/policy"),
-) -> None:
-    """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
-
-    A dry run until --execute is given: the whole loop runs on live camera frames and
-    every planned motion is printed and logged (to the --json file's .log), but nothing
-    moves. Before each trial set the scene the prompt describes and press Enter. A robot
-    fault stops the run; rerun the same command after recovering the arm to resume.
-    Read docs/real-robot.md first.
-    """
-    import logging
-
-    import torch
-
-    from decograsp.experiments import specs
-    from decograsp.experiments.real import CellConfig
-    from decograsp.experiments.real import run_real as run
-    from decograsp.experiments.settings import RealRunSettings
-
-    torch.set_num_threads(2)
-    protocol = specs.get(task)
-    settings = RealRunSettings(
-        trials=protocol.trials if trials is None else trials,
-        seed=seed,
-        robot_ip=robot_ip,
-        gripper_ip=gripper_ip,
-        calibration=str(calibration),
-        execute=execute,
-        perception_model=str(perception_model),
-        policy_model=str(policy_model),
-    )
-    if settings.trials < 1:
-        raise typer.BadParameter("--trials must be at least 1")
-    json_out.parent.mkdir(parents=True, exist_ok=True)
-    logging.basicConfig(
-        level=logging.INFO,
-        format="%(asctime)s %(name)s %(levelname)s %(message)s",
-        handlers=[logging.StreamHandler(), logging.FileHandler(json_out.with_suffix(".log"))],
-    )
-    mode = "EXECUTING: the robot will move" if execute else "dry run: nothing will move"
-    typer.secho(f"{task} on {robot_ip} ({mode})", fg="red" if execute else "green")
-
-    def prompt(message: str) -> None:
-        typer.echo(message)
-        if not yes:
-            typer.prompt("set the scene, then press Enter", default="", show_default=False)
-
-    report = run(protocol, settings, CellConfig.load(cell), json_out, prompt)
-    typer.echo(json.dumps(headline(report), indent=2))

@@ -1,0 +1,117 @@
+"""``decograsp calibrate``: the camera over the table, from an ArUco marker board."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
+
+import typer
+
+if TYPE_CHECKING:
+    from decograsp.perception.calibrate import CalibrationResult, CalibrationSource
+
+T = TypeVar("T")
+
+
+def calibrate(
+    out: Annotated[Path, typer.Option(help="Calibration file to write (JSON).")] = Path(
+        "calibration.json"
+    ),
+    image: Annotated[
+        Path | None, typer.Option(help="Calibrate from this photo of the board (undistorted).")
+    ] = None,
+    intrinsics: Annotated[
+        Path | None,
+        typer.Option(help="JSON {width, height, fx, fy, cx, cy} of the camera behind --image."),
+    ] = None,
+    realsense: Annotated[
+        bool, typer.Option("--realsense", help="Capture the board with a RealSense.")
+    ] = False,
+    serial: Annotated[str | None, typer.Option(help="RealSense serial (default: any).")] = None,
+    sim: Annotated[
+        bool,
+        typer.Option("--sim", help="Calibrate the simulated camera from a rendered board."),
+    ] = False,
+    board: Annotated[
+        Path | None,
+        typer.Option(
+            help="Board JSON (MarkerBoard fields). Default: 4x3 DICT_4X4_50 markers of 60 mm "
+            "at 160 mm pitch, centred on the table-frame origin."
+        ),
+    ] = None,
+    print_board: Annotated[
+        Path | None, typer.Option(help="Write the printable board (PNG, 2 px/mm) and stop.")
+    ] = None,
+    max_reprojection_px: Annotated[
+        float, typer.Option(help="Largest RMS reprojection error accepted, px.")
+    ] = 1.0,
+) -> None:
+    """Fit the camera to the table from an ArUco marker board; write the calibration file.
+
+    Print the board (--print-board), lay it flat on the table at the place its JSON
+    states, then calibrate from exactly one source: --realsense, --image with
+    --intrinsics, or --sim. The fit checks the corners' spread, the homography's
+    conditioning and the reprojection error, and refuses a calibration it cannot trust.
+    See docs/real-robot.md.
+    """
+    from decograsp.objects.board import MarkerBoard
+    from decograsp.perception.calibrate import calibrate_from, write_board
+
+    layout = MarkerBoard() if board is None else _read_json("--board", board, MarkerBoard.from_json)
+    if print_board is not None:
+        w, h = write_board(print_board, layout)
+        typer.echo(f"wrote {print_board}: {w * 1000:.0f} x {h * 1000:.0f} mm at 100 % scale")
+        return
+    source = _source(image, intrinsics, realsense, serial, sim)
+    _echo(calibrate_from(source, layout, out, max_reprojection_px))
+
+
+def _source(
+    image: Path | None, intrinsics: Path | None, realsense: bool, serial: str | None, sim: bool
+) -> CalibrationSource:
+    """The one source the options name (a usage error for none, several, or a bad file)."""
+    from decograsp.perception.calibrate import ImageSource, RealSenseSource, SimSource
+    from decograsp.types import CameraIntrinsics
+
+    if sum((image is not None, realsense, sim)) != 1:
+        raise typer.BadParameter("give exactly one of --image, --realsense, --sim")
+    if sim:
+        return SimSource()
+    if realsense:
+        return RealSenseSource(serial)
+    assert image is not None
+    if intrinsics is None:
+        raise typer.BadParameter("--image needs --intrinsics (the camera's JSON)")
+    k = _read_json("--intrinsics", intrinsics, lambda d: CameraIntrinsics(**d))
+    return ImageSource(image, k)
+
+
+def _read_json(flag: str, path: Path, parse: Callable[[Any], T]) -> T:
+    """``parse`` of the JSON file an option names (a usage error naming the option if bad)."""
+    try:
+        return parse(json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError) as e:
+        raise typer.BadParameter(f"{flag} {path}: {e}") from None
+
+
+def _echo(result: CalibrationResult) -> None:
+    """What ``calibrate`` prints about a calibration it wrote."""
+    r, seen = result.report, result.seen
+    typer.echo(
+        f"{len(seen.ids)} of {len(result.board.ids)} markers ({r.n_points} corners); "
+        f"reprojection {r.rms_px:.3f} px RMS (max {r.max_px:.3f}); "
+        f"homography {r.homography_rms_px:.3f} px RMS, condition "
+        f"{r.homography_condition:.3g}; back-projection {r.table_rms_mm:.3f} mm RMS; "
+        f"camera {r.camera_height_m:.3f} m above the table"
+    )
+    if seen.foreign_ids:
+        typer.echo(f"ignored markers not on this board: {list(seen.foreign_ids)}")
+    if result.truth_mm is not None:
+        table, above = result.truth_mm
+        typer.echo(
+            f"against the simulator's exact camera: {table:.3f} mm at the table, "
+            f"{above:.3f} mm at 5 cm height (largest over the image)"
+        )
+    typer.echo(f"wrote {result.path}")

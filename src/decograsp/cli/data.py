@@ -1,0 +1,52 @@
+"""``decograsp data``: perception datasets, synthetic renders and LabelMe imports."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from decograsp.cli.options import Height, TrainingSeed, Width
+
+app = typer.Typer(
+    help="Perception datasets: synthetic renders and LabelMe imports.", no_args_is_help=True
+)
+
+
+@app.command("generate")
+def data_generate(
+    out: Annotated[Path, typer.Option(help="Dataset folder to write (or resume).")],
+    images: Annotated[int, typer.Option(help="Number of images.")] = 1000,
+    seed: TrainingSeed = 0,
+    width: Width = 600,
+    height: Height = 600,
+) -> None:
+    """Render domain-randomised scenes of the 21 world classes with COCO instance masks.
+
+    Table colours and textures (never the paper's white/brown/green test tables), lights,
+    camera pose, object colours and sizes, clutter density and the arm's pose are drawn
+    per image; image i depends only on (--seed, i). Interrupt at any time: rerunning the
+    same command resumes.
+    """
+    from decograsp.perception.data.synthetic import generate
+    from decograsp.splits import check_training_seed
+
+    path = generate(out, images, check_training_seed(seed), width, height)
+    typer.echo(f"wrote {path}")
+
+
+@app.command("import-labelme")
+def data_import_labelme(
+    src: Annotated[Path, typer.Argument(help="Folder of LabelMe JSON files (searched deeply).")],
+    classes: Annotated[Path, typer.Option(help="Class list file, one name per line.")],
+    out: Annotated[Path, typer.Option(help="Dataset folder to create.")],
+) -> None:
+    """Convert LabelMe annotations to a COCO dataset with a fixed class list.
+
+    Malformed files and unknown labels are skipped with a reason in import_report.json.
+    """
+    from decograsp.perception.data.labelme import import_labelme, read_class_list
+
+    report = import_labelme(src, read_class_list(classes), out)
+    typer.echo(report.summary())

@@ -1,0 +1,159 @@
+"""``decograsp perception``: the segmenter, train, evaluate, show, ship."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from decograsp.cli.options import (
+    THREADS,
+    Background,
+    Evals,
+    JsonOut,
+    Layout,
+    Machine,
+    PerceptionModel,
+    Resume,
+    RunFolder,
+    Score,
+    ShipTo,
+    SplitOption,
+    SplitSeed,
+    Threads,
+    ship_path,
+)
+from decograsp.sim.layouts import LayoutKind
+from decograsp.splits import Split
+from decograsp.storage import SHIPPED_PERCEPTION
+
+app = typer.Typer(help="The segmenter: train, evaluate, show.", no_args_is_help=True)
+
+
+@app.command("train")
+def perception_train(
+    data: Annotated[Path, typer.Option(help="Dataset folder (COCO format).")],
+    out: Annotated[Path, typer.Option(help="Run folder (checkpoints, TensorBoard, model/).")],
+    config: Annotated[str, typer.Option(help="Segmenter preset: lite (CPU) or paper.")] = "lite",
+    iterations: Annotated[int, typer.Option(help="Optimizer steps.")] = 6000,
+    batch_size: Annotated[int, typer.Option(help="Images per step.")] = 4,
+    lr: Annotated[float, typer.Option(help="Peak learning rate (AdamW).")] = 6e-4,
+    warmup: Annotated[int, typer.Option(help="Linear warm-up steps before the cosine.")] = 300,
+    seed: Annotated[int, typer.Option(help="Seed of batches, augmentation, init.")] = 0,
+    time_budget: Annotated[
+        float | None, typer.Option(help="Stop cleanly after this many minutes.")
+    ] = None,
+    resume: Resume = False,
+    init_weights: Annotated[
+        Path | None, typer.Option(help="Local torchvision checkpoint to start from.")
+    ] = None,
+    threads: Threads = THREADS,
+) -> None:
+    """Train a Mask R-CNN segmenter on a dataset folder, from scratch or --init-weights.
+
+    To fine-tune a shipped model, pass --init-weights models/perception/weights.safetensors
+    with a lower --lr and a short --warmup. Checkpoints are written atomically every 200
+    steps and at the end; --resume continues with exactly the batches an uninterrupted run
+    would have seen.
+    """
+    from decograsp.perception.training.train import TrainConfig, train
+
+    cfg = TrainConfig(
+        data=str(data),
+        config=config,
+        iterations=iterations,
+        batch_size=batch_size,
+        lr=lr,
+        warmup=warmup,
+        seed=seed,
+        init_weights=str(init_weights) if init_weights else None,
+    )
+    budget = None if time_budget is None else time_budget * 60
+    result = train(cfg, out, resume=resume, time_budget=budget)
+    typer.echo(
+        f"{result.stopped_by}: {result.iteration} steps in {result.wall_seconds / 60:.1f} "
+        f"min ({result.bad_steps} non-finite steps skipped); model in {out}/model"
+    )
+    if result.stopped_by == "nan":
+        raise typer.Exit(1)
+
+
+@app.command("eval")
+def perception_eval(
+    model: PerceptionModel = Path(SHIPPED_PERCEPTION),
+    scenes: Annotated[int, typer.Option(help="Held-out scenes to render.")] = 20,
+    seed: SplitSeed = 0,
+    split: SplitOption = Split.dev,
+    background: Background = "white",
+    layout: Layout = LayoutKind.scattered,
+    json_out: JsonOut = None,
+    threads: Threads = THREADS,
+    score: Score = 0.5,
+) -> None:
+    """Score a segmenter on fresh simulated scenes: COCO mask AP, class accuracy, pose error."""
+    import json
+
+    from decograsp.perception.checkpoint import load_segmenter
+    from decograsp.perception.training.evaluate import evaluate, write_report
+    from decograsp.splits import job_seed
+
+    job_seed(split, seed, scenes - 1)  # bad --seed or --scenes: no work
+    segmenter = load_segmenter(model)
+    segmenter.score_threshold = score
+    report = evaluate(segmenter, scenes, seed, background, layout, split=split)
+    report["model"] = str(model)
+    if json_out is not None:
+        write_report(json_out, report)
+    summary = {k: v for k, v in report.items() if k != "per_class_ap50"}
+    typer.echo(json.dumps(summary, indent=2))
+
+
+@app.command("show")
+def perception_show(
+    image: Annotated[Path, typer.Option(help="RGB image (PNG/JPEG) of the table.")],
+    out: Annotated[Path, typer.Option(help="Figure to write (PNG).")],
+    model: PerceptionModel = Path(SHIPPED_PERCEPTION),
+    score: Score = 0.5,
+    threads: Threads = THREADS,
+) -> None:
+    """Segment an image and draw masks, labels, PCA centres (green) and main axes (red)."""
+    from decograsp.perception.checkpoint import load_segmenter
+    from decograsp.perception.overlay import draw_pca
+    from decograsp.storage import atomic_write_image, read_rgb
+
+    rgb = read_rgb(image)
+    segmenter = load_segmenter(model)
+    segmenter.score_threshold = score
+    found = segmenter.predict(rgb)
+    labels = [f"{p.class_name} {p.score:.2f}" for p in found]
+    atomic_write_image(out, draw_pca(rgb, [p.mask for p in found], labels))
+    typer.echo(f"wrote {out}: {len(found)} instances ({segmenter.last_infer_ms:.0f} ms)")
+
+
+@app.command("ship")
+def perception_ship(
+    run: RunFolder,
+    eval_json: Evals,
+    out: ShipTo = Path(SHIPPED_PERCEPTION),
+    machine: Machine = "2 CPU cores",
+    time_budget: Annotated[
+        float | None, typer.Option(help="The --time-budget the run used (minutes).")
+    ] = None,
+) -> None:
+    """Copy a run's model into a model folder with its metrics and a model card."""
+    from decograsp.perception.training.model_card import ship
+
+    typer.echo(f"shipped {ship(run, eval_json, ship_path(out), machine, time_budget)}")
+
+
+@app.command("card")
+def perception_card(eval_json: Evals, model: PerceptionModel = Path(SHIPPED_PERCEPTION)) -> None:
+    """Rewrite a shipped model's metrics and card from new test-split evaluations.
+
+    The weights and the training record are kept; evaluate the same weights first
+    (`perception eval --model DIR --split test --json E.json`).
+    """
+    from decograsp.perception.training.model_card import recard
+
+    typer.echo(f"rewrote {recard(model, eval_json)}")

@@ -1,0 +1,133 @@
+"""``decograsp policy``: the PPO policy, train, evaluate, ship."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from decograsp.cli.options import (
+    POLICY_THREADS,
+    Evals,
+    JsonOut,
+    Machine,
+    PolicyModel,
+    Resume,
+    RunFolder,
+    ShipTo,
+    SplitOption,
+    SplitSeed,
+    Threads,
+    TrainingSeed,
+    ship_path,
+)
+from decograsp.objects.catalog import ObjectSet
+from decograsp.splits import Split
+from decograsp.storage import SHIPPED_POLICY
+
+app = typer.Typer(help="The PPO policy: train, evaluate, ship.", no_args_is_help=True)
+
+
+@app.command("train")
+def policy_train(
+    out: Annotated[Path, typer.Option(help="Run folder (checkpoints, curves, model/).")],
+    preset: Annotated[str, typer.Option(help="PPO preset: fast (CPU-tuned) or paper.")] = "fast",
+    timesteps: Annotated[int, typer.Option(help="Environment steps in total.")] = 30_000,
+    seed: TrainingSeed = 0,
+    eval_every: Annotated[int, typer.Option(help="Steps between evaluations.")] = 2048,
+    eval_episodes: Annotated[int, typer.Option(help="Episodes per evaluation.")] = 30,
+    stop_at: Annotated[
+        float | None, typer.Option(help="Stop once an evaluation reaches this success rate.")
+    ] = None,
+    envs: Annotated[
+        int, typer.Option(help="Environments (>1: worker processes; 1 is fastest on 2 cores).")
+    ] = 1,
+    resume: Resume = False,
+    threads: Threads = POLICY_THREADS,
+) -> None:
+    """Train the paper's PPO policy on decograsp/Grasp-v0 with privileged poses.
+
+    Evaluates every --eval-every steps on fixed episodes, keeps the best weights in
+    OUT/best (what `policy ship` takes), and draws OUT/reward_curve.png.
+    """
+    from decograsp.policy.train import PolicyTrainConfig, train_policy
+    from decograsp.splits import check_training_seed
+
+    cfg = PolicyTrainConfig(
+        preset=preset,
+        timesteps=timesteps,
+        seed=check_training_seed(seed),
+        eval_every=eval_every,
+        eval_episodes=eval_episodes,
+        stop_at=stop_at,
+        n_envs=envs,
+    )
+    result = train_policy(cfg, out, resume=resume)
+    last = result.evals[-1]["success_rate"] if result.evals else None
+    typer.echo(
+        f"{result.timesteps} steps, {result.episodes} episodes in "
+        f"{result.wall_seconds / 60:.1f} min; last evaluation success {last}; "
+        f"policy in {out}/model, curve in {out}/reward_curve.png"
+    )
+
+
+@app.command("eval")
+def policy_eval(
+    model: Annotated[str, typer.Option(help="Policy folder, or 'scripted'.")] = SHIPPED_POLICY,
+    episodes: Annotated[int, typer.Option(help="Episodes.")] = 200,
+    seed: SplitSeed = 0,
+    split: SplitOption = Split.dev,
+    objects: Annotated[
+        ObjectSet, typer.Option(help="train (7 YCB) or world (21 unseen).")
+    ] = ObjectSet.train,
+    json_out: JsonOut = None,
+    threads: Threads = POLICY_THREADS,
+) -> None:
+    """Evaluate a policy (or the scripted controller) on seeded episodes."""
+    import json
+
+    from decograsp.loop.build import ControllerKind, load_controller
+    from decograsp.policy.evaluate import evaluate
+    from decograsp.splits import job_seed
+    from decograsp.storage import atomic_write_json
+
+    job_seed(split, seed, episodes - 1)  # bad --seed or --episodes: no work
+    kind = ControllerKind.scripted if model == ControllerKind.scripted else ControllerKind.policy
+    report = evaluate(load_controller(kind, model), episodes, seed, objects, split=split)
+    report["model"] = model
+    if json_out is not None:
+        atomic_write_json(json_out, report)
+    typer.echo(json.dumps({k: v for k, v in report.items() if k != "episodes"}, indent=2))
+
+
+@app.command("ship")
+def policy_ship(
+    run: RunFolder,
+    eval_json: Evals,
+    out: ShipTo = Path(SHIPPED_POLICY),
+    machine: Machine = "2 CPU cores",
+    checkpoint: Annotated[
+        str, typer.Option(help="best (best periodic evaluation) or model (final weights).")
+    ] = "best",
+) -> None:
+    """Copy a run's policy into a model folder with its metrics, curve and model card.
+
+    Evaluate the same weights first (`policy eval --model RUN/best`) and pass the JSONs
+    (scripted ones too).
+    """
+    from decograsp.policy.model_card import ship
+
+    typer.echo(f"shipped {ship(run, eval_json, ship_path(out), machine, checkpoint)}")
+
+
+@app.command("card")
+def policy_card(eval_json: Evals, model: PolicyModel = Path(SHIPPED_POLICY)) -> None:
+    """Rewrite a shipped policy's metrics and card from new test-split evaluations.
+
+    The weights, training record and curve are kept; evaluate the same weights first
+    (`policy eval --model DIR --split test --json E.json`), the scripted one too.
+    """
+    from decograsp.policy.model_card import recard
+
+    typer.echo(f"rewrote {recard(model, eval_json)}")

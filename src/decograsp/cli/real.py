@@ -1,0 +1,90 @@
+"""``decograsp run-real``: an experiment on a real UR5 + RG2 + RealSense cell."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from decograsp.cli.options import THREADS, PolicyFolder, SegmenterFolder, Threads
+from decograsp.experiments.records import headline
+from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
+
+
+def run_real(
+    task: Annotated[
+        str,
+        typer.Argument(help="Experiment: transfer, disturbance, multi-object, clutter, ..."),
+    ],
+    robot_ip: Annotated[str, typer.Option(help="UR controller address.")],
+    gripper_ip: Annotated[str, typer.Option(help="OnRobot Compute Box address.")],
+    calibration: Annotated[Path, typer.Option(help="File from `decograsp calibrate`.")],
+    cell: Annotated[
+        Path, typer.Option(help="Cell file: table frame in the base, home joints (JSON).")
+    ],
+    json_out: Annotated[
+        Path, typer.Option("--json", help="Results file (resumed if it exists).")
+    ] = Path("real_run.json"),
+    trials: Annotated[
+        int | None, typer.Option(help="Trials per condition (default: the protocol's).")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the semantic targets and orders.")] = 0,
+    execute: Annotated[
+        bool,
+        typer.Option(
+            "--execute/--dry-run",
+            help="Move the robot. Default --dry-run: plan and log every motion, send none.",
+        ),
+    ] = False,
+    yes: Annotated[
+        bool, typer.Option("--yes", help="Do not wait for Enter before each trial.")
+    ] = False,
+    perception_model: SegmenterFolder = Path(SHIPPED_PERCEPTION),
+    policy_model: PolicyFolder = Path(SHIPPED_POLICY),
+    threads: Threads = THREADS,
+) -> None:
+    """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
+
+    A dry run until --execute is given: the whole loop runs on live camera frames and
+    every planned motion is printed and logged (to the --json file's .log), but nothing
+    moves. Before each trial set the scene the prompt describes and press Enter. A robot
+    fault stops the run; rerun the same command after recovering the arm to resume.
+    Read docs/real-robot.md first.
+    """
+    from decograsp.experiments import specs
+    from decograsp.experiments.real import CellConfig, log_to
+    from decograsp.experiments.real import run_real as run
+    from decograsp.experiments.settings import RealRunSettings
+
+    protocol = specs.get(task)
+    settings = RealRunSettings(
+        trials=protocol.trials if trials is None else trials,
+        seed=seed,
+        robot_ip=robot_ip,
+        gripper_ip=gripper_ip,
+        calibration=str(calibration),
+        execute=execute,
+        perception_model=str(perception_model),
+        policy_model=str(policy_model),
+    )
+    if settings.trials < 1:
+        raise typer.BadParameter("--trials must be at least 1")
+    log_to(json_out.with_suffix(".log"))
+    mode = "EXECUTING: the robot will move" if execute else "dry run: nothing will move"
+    typer.secho(f"{task} on {robot_ip} ({mode})", fg="red" if execute else "green")
+    report = run(protocol, settings, CellConfig.load(cell), json_out, _prompt(wait=not yes))
+    typer.echo(json.dumps(headline(report), indent=2))
+
+
+def _prompt(wait: bool) -> Callable[[str], None]:
+    """Show a trial's set-up; with ``wait``, return once the operator presses Enter."""
+
+    def prompt(message: str) -> None:
+        typer.echo(message)
+        if wait:
+            typer.prompt("set the scene, then press Enter", default="", show_default=False)
+
+    return prompt

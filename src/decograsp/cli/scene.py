@@ -1,0 +1,140 @@
+"""The simulated cell: ``decograsp scene``, ``catalog`` and ``demo``."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from decograsp.cli.options import (
+    THREADS,
+    Background,
+    Height,
+    Layout,
+    SceneSeed,
+    Threads,
+    Viewer,
+    Width,
+)
+from decograsp.loop.build import ControllerKind, PerceptionKind
+from decograsp.objects.catalog import CATALOG_COLUMNS, ObjectSet, catalog_rows
+from decograsp.sim.layouts import LayoutKind, PathKind
+
+
+def scene(
+    layout: Layout = LayoutKind.scattered,
+    background: Background = "white",
+    seed: SceneSeed = 0,
+    out: Annotated[Path, typer.Option(help="PNG to write: the render beside its labels.")] = (
+        Path("scene.png")
+    ),
+    n_objects: Annotated[
+        int | None, typer.Option(help="Objects to place (default: 10-13 scattered, 6-10 cluster).")
+    ] = None,
+    speed: Annotated[float, typer.Option(help="Moving layout: speed in m/s.")] = 0.05,
+    path: Annotated[PathKind, typer.Option(help="Moving layout: path shape.")] = PathKind.straight,
+    width: Width = 600,
+    height: Height = 600,
+    viewer: Viewer = False,
+) -> None:
+    """Sample a seeded scene, render the overhead camera, and overlay the ground-truth masks."""
+    if viewer and not os.environ.get("DISPLAY"):
+        raise typer.BadParameter("--viewer needs a display (DISPLAY is not set)")
+    import numpy as np
+
+    from decograsp.cameras.snapshot import render_scene_png
+    from decograsp.sim import layouts
+    from decograsp.sim.scene import SceneConfig
+    from decograsp.sim.world import SimWorld
+
+    world = SimWorld(SceneConfig(background=background, width=width, height=height))
+    kwargs = layouts.layout_options(layout, n_objects, speed, path)
+    lay = layouts.make_layout(layout, world, np.random.default_rng(seed), **kwargs)
+    layouts.apply(world, lay)
+    if viewer:
+        import mujoco.viewer
+
+        mujoco.viewer.launch(world.model, world.data)
+        return
+    n = render_scene_png(world, out)
+    typer.echo(f"wrote {out} ({lay.kind}, {n} objects on the table, seed {seed})")
+
+
+def _object_set(value: str) -> ObjectSet | None:
+    """``--set``: one of the catalog's sets, or ``all`` (None)."""
+    if value == "all":
+        return None
+    if value not in tuple(ObjectSet):
+        choices = ", ".join(repr(v) for v in ("all", *(s.value for s in ObjectSet)))
+        raise ValueError(f"{value!r} is not one of {choices}")
+    return ObjectSet(value)
+
+
+def catalog(
+    object_set: Annotated[
+        ObjectSet | None,
+        typer.Option(
+            "--set",
+            parser=_object_set,
+            metavar=f"<all|{'|'.join(ObjectSet)}>",
+            show_default=False,
+            help="Which classes to list (default: all).",
+        ),
+    ] = None,
+    markdown: Annotated[bool, typer.Option("--markdown", help="Print a Markdown table.")] = False,
+) -> None:
+    """List the object classes: set, size, mass, full top-view mask area M, source."""
+    rows = catalog_rows(object_set)
+    if markdown:
+        typer.echo("| " + " | ".join(CATALOG_COLUMNS) + " |")
+        typer.echo("|" + "---|" * len(CATALOG_COLUMNS))
+        for r in rows:
+            typer.echo("| " + " | ".join(r) + " |")
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(*CATALOG_COLUMNS)
+    for r in rows:
+        table.add_row(*r)
+    Console().print(table)
+
+
+def demo(
+    objects: Annotated[int, typer.Option(help="Objects to scatter on the table.")] = 10,
+    seed: SceneSeed = 0,
+    background: Background = "white",
+    out: Annotated[Path, typer.Option(help="Folder for demo.gif and summary.json.")] = Path(
+        "demo_out"
+    ),
+    perception: Annotated[
+        PerceptionKind, typer.Option(help="maskrcnn (shipped segmenter) or oracle (true masks).")
+    ] = PerceptionKind.maskrcnn,
+    controller: Annotated[
+        ControllerKind, typer.Option(help="policy (shipped PPO) or scripted.")
+    ] = ControllerKind.policy,
+    gif_size: Annotated[int, typer.Option(help="GIF frame size, px.")] = 240,
+    viewer: Viewer = False,
+    threads: Threads = THREADS,
+) -> None:
+    """Clear a simulated table with the whole system and the shipped models.
+
+    Camera -> Mask R-CNN -> PCA pose -> PPO policy -> UR5 + RG2, re-perceiving every
+    control step (the paper's Algorithm 1); prints each attempt live and writes a GIF.
+    """
+    from decograsp.demo import DemoSettings, run_demo
+
+    if objects < 1:
+        raise typer.BadParameter("--objects must be at least 1")
+    settings = DemoSettings(
+        objects=objects,
+        seed=seed,
+        background=background,
+        perception=perception,
+        controller=controller,
+        gif_size=gif_size,
+        viewer=viewer,
+    )
+    run_demo(settings, out)
