@@ -34,6 +34,7 @@ print(len(names))
 """
 
 
+@pytest.mark.slow
 def test_every_module_and_the_cli_work_with_the_vendor_sdks_absent() -> None:
     done = subprocess.run(
         [sys.executable, "-c", IMPORT_ALL], capture_output=True, text=True, timeout=300

@@ -15,6 +15,7 @@ from decograsp.types import ObjectPose
 YAWS_PER_CLASS = 4
 
 
+@pytest.mark.slow
 def test_aligned_grasps_succeed_on_every_class(world: SimWorld) -> None:
     robot = SimUR5(world)
     rng = np.random.default_rng(77)
@@ -33,6 +34,7 @@ def test_aligned_grasps_succeed_on_every_class(world: SimWorld) -> None:
     assert len(outcomes) >= 28
 
 
+@pytest.mark.slow
 def test_grasps_beside_the_object_fail(world: SimWorld) -> None:
     robot = SimUR5(world)
     for name, cls in CATALOG.items():

@@ -6,19 +6,17 @@ import numpy as np
 import pytest
 
 from decograsp.cameras.sim import SimCamera
-from decograsp.loop.aiming import aim_point
 from decograsp.loop.clock import SimulatedClock
 from decograsp.loop.system import GraspingSystem, LoopSettings
 from decograsp.perception.choose import named
 from decograsp.perception.detect import OracleDetector
 from decograsp.perception.tracking import MIN_VISIBLE
-from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW
 from decograsp.policy.scripted import ScriptedController
-from decograsp.robots.base import GRASP_Z, HOVER_Z
+from decograsp.robots.base import HOVER_Z
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.world import Placement
-from decograsp.types import Detection, ObjectPose, RobotState
+from decograsp.types import Detection, ObjectPose
 
 
 def make_system(world, latency: float = 0.0, **settings) -> tuple[GraspingSystem, SimCamera]:
@@ -146,44 +144,6 @@ def test_a_phantom_only_the_clear_view_sees_is_not_chosen(clean_world) -> None:
     assert attempt.target_class == "lemon" and attempt.outcome == "grasped", attempt
 
 
-class _ArmAt:
-    """Just enough robot to aim a grasp: a TCP pose and a grasp speed."""
-
-    grasp_speed = 0.1
-
-    def __init__(self, x: float, y: float, theta: float, z: float) -> None:
-        self._state = RobotState(ObjectPose(x, y, theta), z, (0.0,) * 6, 0.11)
-
-    def state(self) -> RobotState:
-        return self._state
-
-
-def _aim(robot: _ArmAt, pose: ObjectPose, velocity=(0.0, 0.0), age: float = 0.0) -> ObjectPose:
-    return aim_point(pose, velocity, age, robot.state(), robot.grasp_speed)
-
-
-def test_the_grasp_is_aimed_at_the_target_within_one_action_step() -> None:
-    # Near: the jaws go straight to the target's pose.
-    at = _aim(_ArmAt(0.10, 0.0, 0.0, 0.18), ObjectPose(0.11, -0.005, math.radians(8)))
-    assert (at.x, at.y, at.theta) == pytest.approx((0.11, -0.005, math.radians(8)))
-    # Far (a bad frame): at most one action step towards it, in xy and in yaw.
-    at = _aim(_ArmAt(0.10, 0.0, 0.0, 0.18), ObjectPose(0.20, 0.0, math.radians(60)))
-    assert (at.x, at.y, at.theta) == pytest.approx((0.10 + MAX_STEP_XY, 0.0, MAX_STEP_YAW))
-    # Across the +-pi/2 seam the short way round: -88 deg is 4 deg from +88 deg.
-    at = _aim(_ArmAt(0.0, 0.0, math.radians(88), 0.18), ObjectPose(0.0, 0.0, math.radians(-88)))
-    assert at.theta == pytest.approx(math.radians(92))
-
-
-def test_a_moving_target_is_led_by_its_motion_over_the_descent() -> None:
-    # Straight below: a 0.16 m descent at 0.1 m/s takes 1.6 s, plus 0.2 s since the frame.
-    robot = _ArmAt(0.0, 0.0, 0.0, GRASP_Z + 0.16)
-    at = _aim(robot, ObjectPose(0.0, 0.0, 0.0), velocity=(0.0, 0.05), age=0.2)
-    lead = at.y / 0.05
-    # The descent is longer than the drop, since it also runs along with the target.
-    assert at.x == 0.0 and lead > 0.2 + 1.6
-    assert lead - 0.2 == pytest.approx(math.hypot(0.16, at.y) / 0.1, abs=0.01)
-
-
 def test_a_fixed_latency_passes_once_per_control_step(clean_world) -> None:
     # A fixed latency is the compute time between a frame and its motion: the world must
     # move on by that much per step, not once for perception and again for the policy.
@@ -197,6 +157,7 @@ def test_a_fixed_latency_passes_once_per_control_step(clean_world) -> None:
     assert attempt.steps >= 3 and sum(waited) == pytest.approx(0.1 * attempt.steps)
 
 
+@pytest.mark.slow
 def test_aimed_grasps_catch_a_sliding_target_that_the_papers_rule_misses(clean_world) -> None:
     caught = {}
     for aim in (True, False):

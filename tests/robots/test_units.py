@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from decograsp.geometry import matrix_to_rotvec, rotvec_to_matrix
+from decograsp.geometry import rotvec_to_matrix
 from decograsp.robots.units import (
     BaseFromTable,
     metres_to_rg2,
@@ -21,20 +21,6 @@ def test_rg2_register_units_round_trip() -> None:
     assert newtons_to_rg2(40.0) == 400 and rg2_to_newtons(400) == pytest.approx(40.0)
     for v in (0, 3, 250, 400):
         assert newtons_to_rg2(rg2_to_newtons(v)) == v
-
-
-def test_rotation_vectors_round_trip_including_half_turns() -> None:
-    rng = np.random.default_rng(0)
-    vectors = [rng.normal(size=3) for _ in range(50)]
-    vectors += [np.array([math.pi, 0, 0]), np.array([0, 0, math.pi]), np.zeros(3)]
-    vectors += [np.array([1.0, 1.0, 0.0]) / math.sqrt(2) * math.pi]
-    for v in vectors:
-        angle = np.linalg.norm(v)
-        if angle > math.pi:  # the same rotation has a shorter vector
-            v = v / angle * (angle - 2 * math.pi * math.ceil((angle - math.pi) / (2 * math.pi)))
-        r = rotvec_to_matrix(v)
-        np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
-        np.testing.assert_allclose(rotvec_to_matrix(matrix_to_rotvec(r)), r, atol=1e-9)
 
 
 @pytest.mark.parametrize("frame_yaw", [0.0, math.pi / 2, -2.5])

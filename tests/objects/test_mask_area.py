@@ -1,9 +1,9 @@
 import pytest
-from decograsp.perception.data.mask_areas import measure_full_mask_areas
 
 from decograsp.errors import ConfigError
 from decograsp.objects.catalog import CATALOG
 from decograsp.objects.mask_area import full_mask_area
+from decograsp.perception.data.mask_areas import measure_full_mask_areas
 
 
 def test_stored_full_mask_areas_match_a_fresh_render() -> None:

@@ -104,7 +104,6 @@ def test_table_pose_from_the_rendered_mask_matches_ground_truth(clean_world: Sim
 
 def test_mask_ratio_is_one_alone_and_drops_under_occlusion(clean_world: SimWorld) -> None:
     from decograsp.perception.data.mask_areas import OUT_OF_VIEW_Q
-
     from decograsp.perception.pose import mask_ratio
 
     cam = SimCamera(clean_world)

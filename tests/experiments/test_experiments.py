@@ -31,6 +31,7 @@ def run(name: str, out, *extra: str):
     return json.loads(out.read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(SPECS))
 def test_each_protocol_runs_one_trial_and_records_it(name, tmp_path) -> None:
     report = run(name, tmp_path / f"{name}.json")
@@ -76,6 +77,7 @@ def test_unknown_experiment_is_a_clear_error() -> None:
     assert result.exit_code == 2 and "unknown experiment" in result.output
 
 
+@pytest.mark.slow
 def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     run("transfer", tmp_path / "transfer.json")
     run("clutter", tmp_path / "clutter_oracle.json")
@@ -144,6 +146,7 @@ def test_the_split_and_the_table_colour_are_chosen_and_recorded(tmp_path) -> Non
     assert len(bad.output.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_moving_runs_at_the_speeds_asked_for_and_resumes_only_at_those(tmp_path) -> None:
     out = tmp_path / "m.json"
     report = run("moving", out, "--speeds", "0.03,0.07", "--latency-ms", "100")
@@ -186,7 +189,7 @@ def test_semantic_success_counts_named_targets_never_found_as_missed() -> None:
 def test_the_committed_report_is_rebuilt_exactly_from_its_jsons(tmp_path) -> None:
     from decograsp.experiments.report import REPORT, build_report
 
-    results = Path(__file__).resolve().parents[1] / "docs" / "results"
+    results = Path(__file__).resolve().parents[2] / "docs" / "results"
     copy = tmp_path / "results"
     shutil.copytree(results, copy)
     (copy / REPORT).unlink()

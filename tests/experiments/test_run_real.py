@@ -130,6 +130,7 @@ def test_dry_run_plans_a_grasp_on_the_object_and_sends_no_motion(cell: dict) -> 
     assert camera.stopped and json.loads(out.read_text())["n_trials"] == 1
 
 
+@pytest.mark.slow
 def test_a_fault_stops_the_run_keeps_finished_trials_and_resumes(cell: dict) -> None:
     out = cell["folder"] / "resumed.json"
     cfg = CellConfig.load(cell["cell"])

@@ -2,12 +2,15 @@
 
 from pathlib import Path
 
+import pytest
+
 from decograsp.policy.checkpoint import load_policy
 from decograsp.policy.evaluate import evaluate
 
-MODEL = Path(__file__).resolve().parents[1] / "models" / "policy"
+MODEL = Path(__file__).resolve().parents[2] / "models" / "policy"
 
 
+@pytest.mark.slow
 def test_shipped_policy_keeps_its_success_on_fixed_episodes() -> None:
     policy = load_policy(MODEL)
     assert policy.config["training"]["preset"] == "fast"

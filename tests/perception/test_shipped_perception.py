@@ -6,7 +6,7 @@ from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.checkpoint import WEIGHTS, load_segmenter
 from decograsp.perception.training.evaluate import evaluate
 
-MODEL = Path(__file__).resolve().parents[1] / "models" / "perception"
+MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
 
 
 def test_shipped_model_loads_with_the_world_classes_and_stays_small() -> None:

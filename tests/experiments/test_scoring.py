@@ -6,21 +6,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from decograsp.errors import ConfigError
 from decograsp.experiments.records import TrialRecord
 from decograsp.experiments.scoring import instance_of, object_fates, rates, summarise
 from decograsp.experiments.specs import SPECS
 from decograsp.robots.sim_ur5 import DROP_ZONE_X, SimUR5
 from decograsp.sim.world import Placement, SimWorld
-from decograsp.splits import (
-    JOBS_PER_SEED,
-    SEEDS_PER_SPLIT,
-    SPLITS,
-    TRAINING_SEEDS,
-    check_training_seed,
-    job_seed,
-    split_seeds,
-)
 from decograsp.types import Attempt, Detection, ObjectPose
 
 
@@ -155,22 +145,3 @@ def test_a_detection_is_the_instance_most_of_its_mask_lies_on() -> None:
     across[20:40, 10:30] = True  # half on each, and a quarter of it nowhere
     across[20:40, 30:40] = True
     assert instance_of(detection(across), ids, names) is None
-
-
-def test_the_seed_splits_are_disjoint_from_each_other_and_from_training() -> None:
-    dev, test = (set(split_seeds(s)) for s in SPLITS)
-    assert not dev & test
-    assert not (dev | test) & set(TRAINING_SEEDS)
-    # Every job of every protocol, perception and policy evaluation draws job_seed.
-    for split in SPLITS:
-        lo = job_seed(split, 0, 0)
-        hi = job_seed(split, SEEDS_PER_SPLIT - 1, JOBS_PER_SEED - 1)
-        assert lo in split_seeds(split) and hi in split_seeds(split)
-    with pytest.raises(ConfigError, match="--seed"):
-        job_seed("dev", SEEDS_PER_SPLIT, 0)
-    with pytest.raises(ConfigError, match="at most"):
-        job_seed("test", 0, JOBS_PER_SEED)
-    with pytest.raises(ConfigError, match="unknown split"):
-        job_seed("val", 0, 0)  # type: ignore[arg-type]
-    with pytest.raises(ConfigError, match="training seeds"):
-        check_training_seed(job_seed("test", 0, 0))

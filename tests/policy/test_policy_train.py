@@ -42,6 +42,7 @@ def smoke_run(tmp_path_factory):
     return run
 
 
+@pytest.mark.slow
 def test_training_smoke_run_changes_the_weights_and_writes_the_curve(smoke_run) -> None:
     from stable_baselines3 import PPO
 

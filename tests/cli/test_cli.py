@@ -69,6 +69,7 @@ def test_viewer_without_display_is_refused(monkeypatch) -> None:
     assert "display" in result.output
 
 
+@pytest.mark.slow
 def test_demo_clears_a_small_table(tmp_path) -> None:
     result = runner.invoke(
         app, ["demo", "--objects", "2", "--seed", "1", "--out", str(tmp_path), "--gif-size", "64"]

@@ -79,6 +79,7 @@ def test_training_smoke_run_through_the_cli_changes_the_weights(tiny_data, tmp_p
     assert again.exit_code == 2 and "--resume" in again.output
 
 
+@pytest.mark.slow
 def test_resume_reproduces_an_uninterrupted_run(tiny_data, tmp_path) -> None:
     cfg = TrainConfig(data=str(tiny_data), iterations=3, batch_size=1, checkpoint_every=1)
     train(cfg, tmp_path / "full", progress=False)

@@ -27,6 +27,7 @@ def test_pixel_env_shows_the_scene_and_keeps_the_task() -> None:
     env.close()
 
 
+@pytest.mark.slow
 def test_pixel_training_records_an_evaluation_curve_and_cleans_up(tmp_path) -> None:
     cfg = EndToEndConfig(timesteps=512, eval_every=512, eval_episodes=1)
     curve = train_and_track("pixels", cfg, tmp_path)
@@ -36,6 +37,7 @@ def test_pixel_training_records_an_evaluation_curve_and_cleans_up(tmp_path) -> N
     assert not (tmp_path / "end_to_end_pixels.zip").exists()  # the checkpoint is gone
 
 
+@pytest.mark.slow
 def test_an_interrupted_agent_resumes_from_its_last_evaluation(tmp_path) -> None:
     cfg = EndToEndConfig(timesteps=1024, eval_every=512, eval_episodes=1)
 

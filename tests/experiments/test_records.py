@@ -1,0 +1,56 @@
+"""Run files: typed records and their one JSON layout (experiments/records.py)."""
+
+import json
+
+import pytest
+
+from decograsp.errors import ConfigError
+from decograsp.experiments.records import (
+    RunReport,
+    TrialRecord,
+    read_run,
+    run_from_json,
+    run_to_json,
+    write_run,
+)
+from decograsp.experiments.scoring import summarise
+from decograsp.experiments.specs import SPECS
+from decograsp.types import Attempt
+
+
+def a_run() -> RunReport:
+    hit = Attempt("corn", "grasped", True, 7, 95.0, "corn", "corn", ("corn",), ("corn",))
+    lost = Attempt("lemon", "lost", False, 12, 101.5, None, "lemon", (), ())
+    trials = [
+        TrialRecord(0, "white", None, 2, 1, False, (hit, lost), fates={"corn": "grasped"}),
+        TrialRecord(1, "brown", None, 1, 0, True, (hit,), success=True, sim_seconds=20.5),
+    ]
+    report = RunReport("multi-object", "t", {"seed": 0}, {"note": "x"}, ("white", "brown"))
+    report.trials.extend(trials)
+    report.summary = summarise(trials, SPECS["multi-object"])
+    return report
+
+
+def test_a_run_survives_its_json_round_trip(tmp_path) -> None:
+    report = a_run()
+    assert run_from_json(json.loads(json.dumps(run_to_json(report)))) == report
+    write_run(tmp_path / "r.json", report)
+    assert read_run(tmp_path / "r.json") == report
+
+
+def test_the_file_keeps_header_summary_and_latency_at_the_top_beside_the_trials() -> None:
+    d = run_to_json(a_run())
+    assert {"experiment", "settings", "trials", "grasp_success", "per_background"} <= set(d)
+    assert {"loop_ms", "stage_ms"} <= set(d) and "summary" not in d and "latency" not in d
+    assert d["trials"][0]["attempts"][0]["lifted"] == ["corn"]
+
+
+def test_older_files_read_with_the_missing_fields_as_none_and_others_are_refused(tmp_path) -> None:
+    old = run_to_json(a_run())
+    for t in old["trials"]:
+        del t["planned_motions"], t["left_classes"]
+    again = run_from_json(old)
+    assert again.trials[0].planned_motions is None and again.trials[0].left_classes is None
+    (tmp_path / "other.json").write_text('{"config": {}}')
+    with pytest.raises(ConfigError, match="not a readable run file"):
+        read_run(tmp_path / "other.json")
