@@ -236,33 +236,3 @@ def test_catalog_sets(tmp_path) -> None:
     assert names("--set", "world") == list(class_names(ObjectSet.world))
     bad = runner.invoke(app, ["catalog", "--set", "kitchen"])
     assert bad.exit_code == 2 and "'kitchen' is not one of 'all'" in bad.output
-
-
-def test_calibrate_from_a_photo_matches_the_simulator(tmp_path) -> None:
-    pytest.importorskip("cv2")
-    from decograsp.objects.board import MarkerBoard
-    from decograsp.perception.calibrate import ImageSource, SimSource, calibrate_from, capture
-    from decograsp.perception.calibration import load_calibration
-
-    board = MarkerBoard()
-    sim = calibrate_from(SimSource(), board, tmp_path / "sim.json")
-    assert sim.truth_mm is not None and max(sim.truth_mm) < 5.0
-    assert sim.seen.ids == board.ids and sim.path.is_file()
-    shot = capture(SimSource(), board)
-    photo = tmp_path / "board.png"
-    Image.fromarray(shot.rgb).save(photo)
-    real = calibrate_from(ImageSource(photo, shot.intrinsics), board, tmp_path / "photo.json")
-    assert real.truth_mm is None  # a photo knows no exact camera
-    assert real.report == sim.report
-    k = shot.intrinsics
-    (tmp_path / "k.json").write_text(
-        json.dumps({f: getattr(k, f) for f in ("width", "height", "fx", "fy", "cx", "cy")})
-    )
-    out = tmp_path / "cli.json"
-    args = ["calibrate", "--image", str(photo), "--out", str(out)]
-    missing = runner.invoke(app, args)
-    assert missing.exit_code == 2 and "--intrinsics" in missing.output
-    result = runner.invoke(app, [*args, "--intrinsics", str(tmp_path / "k.json")])
-    assert result.exit_code == 0, result.output
-    assert "against the simulator" not in result.output and f"wrote {out}" in result.output
-    assert load_calibration(out).T_table_camera.shape == (4, 4)

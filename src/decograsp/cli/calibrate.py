@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 import typer
 
 if TYPE_CHECKING:
-    from decograsp.perception.calibrate import CalibrationResult, CalibrationSource
+    from decograsp.cameras.board_capture import CalibrationSource
+    from decograsp.perception.calibrate import CalibrationResult
 
 T = TypeVar("T")
 
@@ -56,6 +57,7 @@ def calibrate(
     conditioning and the reprojection error, and refuses a calibration it cannot trust.
     See docs/real-robot.md.
     """
+    from decograsp.cameras.board_capture import capture
     from decograsp.objects.board import MarkerBoard
     from decograsp.perception.calibrate import calibrate_from, write_board
 
@@ -65,14 +67,14 @@ def calibrate(
         typer.echo(f"wrote {print_board}: {w * 1000:.0f} x {h * 1000:.0f} mm at 100 % scale")
         return
     source = _source(image, intrinsics, realsense, serial, sim)
-    _echo(calibrate_from(source, layout, out, max_reprojection_px))
+    _echo(calibrate_from(capture(source, layout), layout, out, max_reprojection_px))
 
 
 def _source(
     image: Path | None, intrinsics: Path | None, realsense: bool, serial: str | None, sim: bool
 ) -> CalibrationSource:
     """The one source the options name (a usage error for none, several, or a bad file)."""
-    from decograsp.perception.calibrate import ImageSource, RealSenseSource, SimSource
+    from decograsp.cameras.board_capture import ImageSource, RealSenseSource, SimSource
     from decograsp.types import CameraIntrinsics
 
     if sum((image is not None, realsense, sim)) != 1:
