@@ -214,8 +214,8 @@ class StepTimes:
     ``frame`` is the camera read (a render in simulation), ``perception`` the detector and
     tracker, ``policy`` the observation and the policy's forward pass. The loop latency
     of the targets (docs/experiments.md) is perception + policy; the time a simulated
-    world lets pass per step (``LoopSettings(latency=None)``, :mod:`decograsp.loop.system`) is
-    all three.
+    world lets pass per step (a ``SimulatedClock`` without a fixed latency,
+    :mod:`decograsp.loop.clock`) is all three.
     """
 
     frame: list[float] = field(default_factory=list)
