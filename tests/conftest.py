@@ -29,3 +29,15 @@ def robot(clean_world: SimWorld) -> SimUR5:
 @pytest.fixture()
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def local_ray():
+    """A local Ray instance with 2 CPUs, shared by the tests that run jobs on Ray.
+
+    The Ray backend uses an instance that is already up, so each test skips Ray's start-up.
+    """
+    ray = pytest.importorskip("ray", reason="the cluster extra (the test extra brings it)")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()

@@ -67,3 +67,10 @@ class CalibrationError(PerceptionError):
     Untrusted: too few or collinear points, a singular or ill-conditioned fit, a large
     reprojection error. Unusable: missing, malformed, or made for another camera.
     """
+
+
+class JobsFailed(DecograspError):
+    """Some jobs of a parallel run failed (raised, crashed their worker, or timed out).
+
+    The others finished and were kept; rerunning the same command retries the failed ones.
+    """

@@ -20,13 +20,17 @@ import typer
 from typer.core import TyperGroup
 
 from decograsp.cli import calibrate, data, experiments, perception, policy, real, scene
-from decograsp.errors import DecograspError
+from decograsp.errors import DecograspError, JobsFailed
 
 __all__ = ["app"]
 
 
 class _Friendly(TyperGroup):
-    """The root group: decograsp's own errors become one line and exit code 2."""
+    """The root group: decograsp's own errors become one line and exit code 2.
+
+    Failed jobs of a parallel run exit with 1: the input was fine, and the jobs that
+    finished were kept.
+    """
 
     def invoke(self, ctx: typer.Context) -> Any:
         """Run the command; a DecograspError from it (or its options) becomes ``error: ...``."""
@@ -34,7 +38,7 @@ class _Friendly(TyperGroup):
             return super().invoke(ctx)
         except DecograspError as e:
             typer.secho(f"error: {e}", err=True, fg=typer.colors.RED)
-            raise typer.Exit(2) from None
+            raise typer.Exit(1 if isinstance(e, JobsFailed) else 2) from None
 
 
 app = typer.Typer(

@@ -7,7 +7,19 @@ from typing import Annotated
 
 import typer
 
-from decograsp.cli.options import Height, TrainingSeed, Width
+from decograsp.cli.options import (
+    THREADS,
+    Address,
+    BackendOption,
+    Height,
+    JobTimeout,
+    Threads,
+    TrainingSeed,
+    Width,
+    Workers,
+    backend_of,
+)
+from decograsp.jobs.executor import BackendKind
 
 app = typer.Typer(
     help="Perception datasets: synthetic renders and LabelMe imports.", no_args_is_help=True
@@ -16,23 +28,30 @@ app = typer.Typer(
 
 @app.command("generate")
 def data_generate(
+    ctx: typer.Context,
     out: Annotated[Path, typer.Option(help="Dataset folder to write (or resume).")],
     images: Annotated[int, typer.Option(help="Number of images.")] = 1000,
     seed: TrainingSeed = 0,
     width: Width = 600,
     height: Height = 600,
+    workers: Workers = 1,
+    backend: BackendOption = BackendKind.local,
+    address: Address = None,
+    job_timeout: JobTimeout = None,
+    threads: Threads = THREADS,
 ) -> None:
     """Render domain-randomised scenes of the 21 world classes with COCO instance masks.
 
     Table colours and textures (never the paper's white/brown/green test tables), lights,
     camera pose, object colours and sizes, clutter density and the arm's pose are drawn
-    per image; image i depends only on (--seed, i). Interrupt at any time: rerunning the
-    same command resumes.
+    per image; image i depends only on (--seed, i), so --workers N (or a Ray cluster) writes
+    the same bytes as one worker. Interrupt at any time: rerunning the same command resumes.
     """
     from decograsp.perception.data.synthetic import generate
     from decograsp.splits import check_training_seed
 
-    path = generate(out, images, check_training_seed(seed), width, height)
+    scale = backend_of(ctx, workers, backend, address, job_timeout)
+    path = generate(out, images, check_training_seed(seed), width, height, backend=scale)
     typer.echo(f"wrote {path}")
 
 

@@ -7,12 +7,15 @@ vocabularies are the library's own enums (:class:`~decograsp.splits.Split`,
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from click.core import ParameterSource
 
 from decograsp.errors import CheckpointError
+from decograsp.jobs.executor import Backend, BackendKind
 from decograsp.sim.layouts import LayoutKind
 from decograsp.splits import Split
 from decograsp.storage import model_folder
@@ -40,6 +43,61 @@ Threads = Annotated[
     ),
 ]
 """``--threads``: applied by its callback, so a command only declares it with its default."""
+
+# ------------------------------------------------------------------ scale-out (docs/scaling.md)
+Workers = Annotated[
+    int,
+    typer.Option(
+        min=1,
+        help="Jobs at once: local worker processes, or Ray tasks with --backend ray "
+        "(1: one at a time in this process).",
+    ),
+]
+BackendOption = Annotated[
+    BackendKind,
+    typer.Option(
+        "--backend", help="local (processes on this machine) or ray (a Ray cluster or instance)."
+    ),
+]
+Address = Annotated[
+    str | None,
+    typer.Option(
+        help="With --backend ray: the cluster (host:6379, ray://host:10001 or auto); "
+        "default: a local Ray instance."
+    ),
+]
+JobTimeout = Annotated[
+    float | None,
+    typer.Option(
+        "--job-timeout", help="Seconds before a parallel job is stopped and recorded as failed."
+    ),
+]
+
+
+def backend_of(
+    ctx: typer.Context,
+    workers: int,
+    backend: BackendKind,
+    address: str | None,
+    job_timeout: float | None,
+) -> Backend:
+    """The backend the scale-out options ask for.
+
+    Each worker pins ``--threads`` threads where the command line gives it, else the cores
+    shared out; asking for more threads than cores is allowed, with a warning.
+    """
+    asked = ctx.get_parameter_source("threads") == ParameterSource.COMMANDLINE
+    threads = ctx.params.get("threads") if asked else None
+    chosen = Backend(backend, workers, threads or None, address, job_timeout)
+    cores = os.cpu_count() or 1
+    if not chosen.serial and chosen.address is None and workers * chosen.worker_threads() > cores:
+        typer.secho(
+            f"warning: {workers} workers x {chosen.worker_threads()} threads on {cores} cores",
+            err=True,
+            fg=typer.colors.YELLOW,
+        )
+    return chosen
+
 
 # ------------------------------------------------------------------ seeds and splits
 SceneSeed = Annotated[int, typer.Option(help="Seed of the layout; same seed, same scene.")]

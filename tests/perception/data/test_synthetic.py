@@ -6,7 +6,8 @@ import time
 import numpy as np
 import pytest
 
-from decograsp.errors import ConfigError
+from decograsp.errors import ConfigError, JobsFailed
+from decograsp.jobs.executor import Backend, BackendKind
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.data.coco import decode_mask, load_dataset
 from decograsp.perception.data.synthetic import PARTS, generate
@@ -70,3 +71,38 @@ def test_a_folder_made_with_other_settings_is_refused(tmp_path) -> None:
         generate(tmp_path, 2, seed=2, width=SIZE, height=SIZE, progress=False)
     with pytest.raises(ConfigError):
         generate(tmp_path / "new", 0, seed=1)
+
+
+def _same_dataset(a, b, images: int) -> None:
+    for name in ["annotations.json", *[f"images/{i:06d}.png" for i in range(images)]]:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+@pytest.mark.slow
+def test_workers_and_ray_write_the_serial_bytes(tmp_path, local_ray) -> None:
+    ref = tmp_path / "serial"
+    generate(ref, 5, seed=11, width=SIZE, height=SIZE, progress=False)
+    for name, backend in (
+        ("local", Backend(workers=2, threads=1)),
+        ("ray", Backend(BackendKind.ray, workers=2, threads=1)),
+    ):
+        generate(tmp_path / name, 5, 11, SIZE, SIZE, progress=False, backend=backend)
+        _same_dataset(ref, tmp_path / name, 5)
+
+
+def test_a_failing_image_is_reported_the_others_kept_and_a_rerun_completes(tmp_path) -> None:
+    out, ref = tmp_path / "ds", tmp_path / "ref"
+    generate(ref, 4, seed=5, width=SIZE, height=SIZE, progress=False)
+    (out / "images" / "000001.png").mkdir(parents=True)  # image 1 cannot be written
+    two = Backend(workers=2, threads=1)
+    with pytest.raises(JobsFailed, match=r"1 of 4 images failed \(image 1: IsADirectoryError"):
+        generate(out, 4, 5, SIZE, SIZE, progress=False, backend=two)
+    assert not (out / "annotations.json").exists()
+    assert sorted(p.name for p in (out / PARTS).iterdir()) == [
+        "000000.json",
+        "000002.json",
+        "000003.json",
+    ]
+    (out / "images" / "000001.png").rmdir()
+    generate(out, 4, 5, SIZE, SIZE, progress=False, backend=two)  # only image 1 is left
+    _same_dataset(out, ref, 4)

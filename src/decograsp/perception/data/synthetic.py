@@ -21,7 +21,8 @@ from PIL import Image
 from tqdm import tqdm
 
 from decograsp.cameras.sim import SimCamera
-from decograsp.errors import ConfigError, LayoutError, UnreachableError
+from decograsp.errors import ConfigError, JobsFailed, LayoutError, UnreachableError
+from decograsp.jobs.executor import Backend, JobFailure, drop_cached, run_jobs, worker_cache
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.data.coco import ANNOTATIONS, IMAGES, annotation, write_dataset
@@ -171,8 +172,15 @@ def generate(
     width: int = 600,
     height: int = 600,
     progress: bool = True,
+    backend: Backend | None = None,
 ) -> Path:
-    """Generate (or resume) a synthetic dataset of ``images`` images in ``out``."""
+    """Generate (or resume) a synthetic dataset of ``images`` images in ``out``.
+
+    With a parallel ``backend`` each image is one job; the bytes are the serial run's.
+
+    Raises:
+        JobsFailed: some images failed on their workers (the others are kept).
+    """
     if images < 1:
         raise ConfigError(f"--images must be at least 1, got {images}")
     out = Path(out)
@@ -182,29 +190,68 @@ def generate(
     (out / IMAGES).mkdir(exist_ok=True)
     (out / PARTS).mkdir(exist_ok=True)
     todo = [i for i in range(images) if not (out / PARTS / f"{i:06d}.json").exists()]
-    if todo:
-        sampler = SceneSampler(width, height, settings.classes)
-        try:
-            for i in tqdm(
-                todo,
-                desc="rendering",
-                unit="img",
-                disable=not progress,
-                initial=images - len(todo),
-                total=images,
-            ):
-                rgb, anns, drawn = sampler.sample(np.random.default_rng([seed, i]), i)
-                name = f"{IMAGES}/{i:06d}.png"
-                atomic_write_image(out / name, Image.fromarray(rgb))
-                record = {
-                    "image": {"id": i, "file_name": name, "width": width, "height": height},
-                    "annotations": anns,
-                    "drawn": drawn,
-                }
-                atomic_write_json(out / PARTS / f"{i:06d}.json", record)
-        finally:
-            sampler.close()
+    bar = tqdm(
+        desc="rendering",
+        unit="img",
+        disable=not progress or not todo,
+        initial=images - len(todo),
+        total=images,
+    )
+    failed: dict[int, JobFailure] = {}
+
+    def done(index: int, result: int | JobFailure) -> None:
+        if isinstance(result, JobFailure):
+            failed[todo[index]] = result
+        bar.update()
+
+    jobs = [ImageJob(str(out), settings, i) for i in todo]
+    try:
+        with bar:
+            run_jobs(render_image, jobs, backend or Backend(), done)
+    finally:
+        close_sampler()  # a serial run made its sampler in this process
+    if failed:
+        first = min(failed)
+        raise JobsFailed(
+            f"{len(failed)} of {len(todo)} images failed (image {first}: "
+            f"{failed[first].error}); the others are written: rerun the same command"
+        )
     return _assemble(out, settings)
+
+
+@dataclass(frozen=True)
+class ImageJob:
+    """One image of a dataset: where it goes, what it is made with, which one."""
+
+    out: str
+    settings: GeneratorSettings
+    index: int
+
+
+_SAMPLER = "scene-sampler"
+
+
+def render_image(job: ImageJob) -> int:
+    """Render and write image ``job.index`` and its annotations (in any process)."""
+    s, i = job.settings, job.index
+    key = repr((s.width, s.height, s.classes))
+    sampler = worker_cache(_SAMPLER, key, lambda: SceneSampler(s.width, s.height, s.classes))
+    rgb, anns, drawn = sampler.sample(np.random.default_rng([s.seed, i]), i)
+    out, name = Path(job.out), f"{IMAGES}/{i:06d}.png"
+    atomic_write_image(out / name, Image.fromarray(rgb))
+    record = {
+        "image": {"id": i, "file_name": name, "width": s.width, "height": s.height},
+        "annotations": anns,
+        "drawn": drawn,
+    }
+    atomic_write_json(out / PARTS / f"{i:06d}.json", record)
+    return i
+
+
+def close_sampler() -> None:
+    """Free this process's sampler (its renderer and world), if it made one."""
+    for sampler in drop_cached(_SAMPLER):
+        sampler.close()
 
 
 def _assemble(out: Path, settings: GeneratorSettings) -> Path:
