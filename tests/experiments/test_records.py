@@ -6,7 +6,9 @@ import pytest
 
 from decograsp.errors import ConfigError
 from decograsp.experiments.records import (
+    Execution,
     RunReport,
+    TrialFailure,
     TrialRecord,
     read_run,
     run_from_json,
@@ -28,6 +30,8 @@ def a_run() -> RunReport:
     report = RunReport("multi-object", "t", {"seed": 0}, {"note": "x"}, ("white", "brown"))
     report.trials.extend(trials)
     report.summary = summarise(trials, SPECS["multi-object"])
+    report.failures.append(TrialFailure("white", 1, "worker died (exit code -9)"))
+    report.executions.append(Execution("ray", 8, 2, 3))
     return report
 
 
@@ -49,8 +53,10 @@ def test_older_files_read_with_the_missing_fields_as_none_and_others_are_refused
     old = run_to_json(a_run())
     for t in old["trials"]:
         del t["planned_motions"], t["left_classes"]
+    del old["failures"], old["executions"]
     again = run_from_json(old)
     assert again.trials[0].planned_motions is None and again.trials[0].left_classes is None
+    assert again.failures == [] and again.executions == []
     (tmp_path / "other.json").write_text('{"config": {}}')
     with pytest.raises(ConfigError, match="not a readable run file"):
         read_run(tmp_path / "other.json")

@@ -10,14 +10,21 @@ import typer
 
 from decograsp.cli.options import (
     THREADS,
+    Address,
+    BackendOption,
+    JobTimeout,
     PolicyFolder,
     SegmenterFolder,
     SplitOption,
     SplitSeed,
     Threads,
+    Workers,
+    backend_of,
 )
-from decograsp.experiments.records import headline
+from decograsp.errors import JobsFailed
+from decograsp.experiments.records import RunReport, headline
 from decograsp.experiments.specs import Ordering
+from decograsp.jobs.executor import BackendKind
 from decograsp.loop.build import ControllerKind, PerceptionKind
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
@@ -27,7 +34,18 @@ app = typer.Typer(
 )
 
 
+ShareCores = Annotated[
+    bool,
+    typer.Option(
+        "--share-cores",
+        help="Moving with the measured latency: run beside other workers anyway (the "
+        "latency measured is then a shared machine's).",
+    ),
+]
+
+
 def experiment(
+    ctx: typer.Context,
     name: Annotated[
         str,
         typer.Argument(help="transfer, disturbance, multi-object, clutter, semantic or moving."),
@@ -81,13 +99,20 @@ def experiment(
     perception_model: SegmenterFolder = Path(SHIPPED_PERCEPTION),
     policy_model: PolicyFolder = Path(SHIPPED_POLICY),
     threads: Threads = THREADS,
+    workers: Workers = 1,
+    backend: BackendOption = BackendKind.local,
+    address: Address = None,
+    job_timeout: JobTimeout = None,
+    share_cores: ShareCores = False,
 ) -> None:
     """Run one of the paper's experiments in the simulator with the full vision loop.
 
     Grasps are scored on their targets from the simulator's ground truth, and every
     object's fate is recorded. Tune and replay on the dev split (the default); the report
     uses the test split, once. Every trial is recorded in --json as soon as it ends;
-    rerunning the same command resumes an interrupted run. Definitions: docs/experiments.md.
+    rerunning the same command resumes an interrupted run (and retries failed trials).
+    --workers N runs N trials at once with the serial run's records (docs/scaling.md).
+    Definitions: docs/experiments.md.
     """
     from decograsp.experiments.settings import RunSettings
     from decograsp.experiments.sim_cell import run_sim
@@ -108,8 +133,19 @@ def experiment(
         policy_model=str(policy_model),
     )
     check_run(spec, settings)
-    report = run_sim(spec, settings, json_out, video)
+    scale = backend_of(ctx, workers, backend, address, job_timeout)
+    report = run_sim(spec, settings, json_out, video, backend=scale, share_cores=share_cores)
     typer.echo(json.dumps(headline(report), indent=2))
+    _check_failures(report)
+
+
+def _check_failures(report: RunReport) -> None:
+    if report.failures:
+        first = report.failures[0]
+        raise JobsFailed(
+            f"{len(report.failures)} trials failed (first: {first.background} trial "
+            f"{first.trial}: {first.error}); rerun the same command to retry them"
+        )
 
 
 @app.command("run")

@@ -112,6 +112,38 @@ class Latency:
     stage_ms: dict[str, Percentiles] = field(default_factory=dict)  # frame, perception, policy
 
 
+@dataclass(frozen=True)
+class TrialFailure:
+    """A trial that did not finish on its worker; a rerun of the command retries it.
+
+    Attributes:
+        background: Its condition's table.
+        trial: Its index (as in :class:`TrialRecord`).
+        error: One line: the exception, the worker's exit or the timeout.
+    """
+
+    background: str
+    trial: int
+    error: str
+
+
+@dataclass(frozen=True)
+class Execution:
+    """How one invocation of a run executed its trials (a resumed run adds one each time).
+
+    Attributes:
+        backend: ``local`` or ``ray``.
+        workers: Trials at once (1: in the command's own process).
+        threads: Torch / OpenMP threads per worker.
+        trials: Trials this invocation finished.
+    """
+
+    backend: str
+    workers: int
+    threads: int
+    trials: int
+
+
 @dataclass
 class RunReport:
     """One run of one experiment: header, trials (appended as they end), summary.
@@ -128,6 +160,8 @@ class RunReport:
         trials: Every finished trial.
         summary: The rates over ``trials`` (None before the first).
         latency: Compute-time percentiles over every control step.
+        failures: Trials whose worker failed, not yet retried (not in ``trials``).
+        executions: Backend, workers and threads of each invocation that ran trials.
     """
 
     experiment: str
@@ -141,6 +175,8 @@ class RunReport:
     trials: list[TrialRecord] = field(default_factory=list)
     summary: Summary | None = None
     latency: Latency = field(default_factory=Latency)
+    failures: list[TrialFailure] = field(default_factory=list)
+    executions: list[Execution] = field(default_factory=list)
 
 
 def _plain(value: Any) -> JSON:
@@ -162,6 +198,7 @@ def run_to_json(report: RunReport) -> dict[str, JSON]:
 
 
 T = TypeVar("T")
+_LISTS = ("trials", "failures", "executions")  # RunReport's lists (appended to)
 
 
 def _build(cls: type[T], d: Mapping[str, Any], **nested: Any) -> T:
@@ -172,7 +209,7 @@ def _build(cls: type[T], d: Mapping[str, Any], **nested: Any) -> T:
             kwargs[f.name] = nested[f.name]
         elif f.name in d:
             v = d[f.name]
-            kwargs[f.name] = tuple(v) if isinstance(v, list) and f.name != "trials" else v
+            kwargs[f.name] = tuple(v) if isinstance(v, list) and f.name not in _LISTS else v
     return cls(**kwargs)
 
 
@@ -197,7 +234,17 @@ def run_from_json(d: Mapping[str, Any]) -> RunReport:
         }
         summary = _build(Summary, d, **nested)
     latency = _build(Latency, d)
-    return _build(RunReport, d, trials=trials, summary=summary, latency=latency)
+    failures = [_build(TrialFailure, f) for f in d.get("failures", [])]
+    executions = [_build(Execution, e) for e in d.get("executions", [])]
+    return _build(
+        RunReport,
+        d,
+        trials=trials,
+        summary=summary,
+        latency=latency,
+        failures=failures,
+        executions=executions,
+    )
 
 
 def headline(report: RunReport) -> dict[str, JSON]:

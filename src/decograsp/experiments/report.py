@@ -122,6 +122,25 @@ def _splits_line(runs: dict[str, RunReport]) -> list[str]:
     return ["", f"Scenes: the {' and '.join(splits)} split{'s' if len(splits) > 1 else ''}."]
 
 
+def _unfinished(runs: dict[str, RunReport]) -> list[str]:
+    """Trials whose worker failed: not in any rate until a rerun retries them."""
+    lines = [
+        f"- `{stem}`: {len(r.failures)} trials failed on their workers and are not counted "
+        f"(first: {r.failures[0].error}); rerun its command to retry them"
+        for stem, r in runs.items()
+        if r.failures
+    ]
+    return ["", "Unfinished runs:", "", *lines] if lines else []
+
+
+SHARED_NOTE = " (shared): measured with other workers beside it, on shared cores."
+
+
+def _shared(r: RunReport) -> str:
+    """A latency row's mark: its trials ran beside other workers (shared cores)."""
+    return " (shared)" if any(e.workers > 1 for e in r.executions) else ""
+
+
 def _definitions() -> list[str]:
     """The report's legend: every rate as :mod:`decograsp.experiments.scoring` defines it."""
     lines = ["", "## Definitions", ""]
@@ -290,6 +309,7 @@ def build_report(folder: str | Path) -> Path:
         "`docs/experiments.md`. Built by `decograsp experiments report` from the run JSONs "
         "beside this file.",
         *_splits_line(runs),
+        *_unfinished(runs),
         "",
         "## Results beside the paper",
         "",
@@ -320,7 +340,8 @@ def build_report(folder: str | Path) -> Path:
         "## Loop latency per control step (ms, p50 / p90 / p99)",
         "",
         "`loop` = perception + policy (the latency target: <= 150 ms median); `frame` is the "
-        "camera read, a render in simulation.",
+        "camera read, a render in simulation."
+        + ("" if not any(_shared(r) for r in runs.values()) else SHARED_NOTE),
         "",
         "| run | loop | perception | policy | frame |",
         "|---|---|---|---|---|",
@@ -332,8 +353,9 @@ def build_report(folder: str | Path) -> Path:
     for stem, r in runs.items():
         stages = r.latency.stage_ms
         lines.append(
-            f"| {stem} | {cell(r.latency.loop_ms)} | {cell(stages.get('perception', {}))} | "
-            f"{cell(stages.get('policy', {}))} | {cell(stages.get('frame', {}))} |"
+            f"| {stem}{_shared(r)} | {cell(r.latency.loop_ms)} | "
+            f"{cell(stages.get('perception', {}))} | {cell(stages.get('policy', {}))} | "
+            f"{cell(stages.get('frame', {}))} |"
         )
     for picture, caption in (
         ("pca.png", "Perception on one multi-object scene: masks, PCA centres and main axes"),

@@ -23,9 +23,11 @@ from tqdm import tqdm
 
 from decograsp.errors import ConfigError
 from decograsp.experiments.records import (
+    Execution,
     Latency,
     Percentiles,
     RunReport,
+    TrialFailure,
     TrialRecord,
     read_run,
     write_run,
@@ -193,17 +195,47 @@ def run_trials(
     progress: bool = True,
 ) -> RunReport:
     """The trials ``report`` does not hold yet, on every condition; written after each."""
+    import torch
+
+    times = StepTimes()
+    todo = pending(spec, settings, report)
+    if todo:
+        report.executions.append(Execution("local", 1, torch.get_num_threads(), 0))
+    for background, trial in tqdm(todo, desc=spec.name, disable=not progress):
+        record = run_trial(spec, cell, trial, background, settings, times)
+        report.latency = latency_report(times)
+        add_trial(spec, report, record, out)
+    return report
+
+
+def pending(
+    spec: ExperimentSpec, settings: RunSettings | RealRunSettings, report: RunReport
+) -> list[tuple[str, int]]:
+    """The (background, trial) pairs ``report`` does not hold yet, in seed order."""
     n = settings.trials * max(1, len(spec.speeds))
     done = {(r.background, r.trial) for r in report.trials}
-    todo = [(bg, t) for bg in cell.backgrounds for t in range(n) if (bg, t) not in done]
-    times = StepTimes()
-    for background, trial in tqdm(todo, desc=spec.name, disable=not progress):
-        report.trials.append(run_trial(spec, cell, trial, background, settings, times))
+    return [(bg, t) for bg in report.backgrounds for t in range(n) if (bg, t) not in done]
+
+
+def add_trial(
+    spec: ExperimentSpec, report: RunReport, record: TrialRecord | TrialFailure, out: Path | None
+) -> None:
+    """Merge a finished (or failed) trial into ``report`` in seed order; write the run file.
+
+    A finished trial counts to this invocation's execution (``report.executions[-1]``).
+    """
+    key = (record.background, record.trial)
+    report.failures = [f for f in report.failures if (f.background, f.trial) != key]
+    if isinstance(record, TrialFailure):
+        report.failures.append(record)
+    else:
+        report.trials.append(record)
+        report.trials.sort(key=lambda r: (report.backgrounds.index(r.background), r.trial))
         report.summary = summarise(report.trials, spec)
-        report.latency = latency_report(times)
-        if out is not None:
-            write_run(out, report)
-    return report
+        last = report.executions[-1]
+        report.executions[-1] = replace(last, trials=last.trials + 1)
+    if out is not None:
+        write_run(out, report)
 
 
 def resume_report(

@@ -18,11 +18,13 @@ from PIL import Image
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import UnreachableError
+from decograsp.experiments.parallel import check_sharing, run_parallel
 from decograsp.experiments.records import RunReport
 from decograsp.experiments.runner import TrialEnd, TrialStart, resume_report, run_trials
 from decograsp.experiments.scoring import ON_TABLE, in_image, instance_of, object_fates
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.specs import ExperimentSpec, Task
+from decograsp.jobs.executor import Backend
 from decograsp.loop.build import PerceptionKind, load_controller, load_perception, make_detector
 from decograsp.loop.clock import Clock, SimulatedClock, WallClock
 from decograsp.loop.system import GraspingSystem, LoopSettings
@@ -189,14 +191,23 @@ def run_sim(
     out: Path | None = None,
     video_dir: Path | None = None,
     progress: bool = True,
+    backend: Backend | None = None,
+    share_cores: bool = False,
 ) -> RunReport:
     """Run (or resume, from ``out``) an experiment on the simulated cell.
 
-    GIFs are named after ``out`` (variants of one spec keep their own) or the spec.
+    GIFs are named after ``out`` (variants of one spec keep their own) or the spec. With
+    a parallel ``backend`` the trials run as jobs (:mod:`decograsp.experiments.parallel`);
+    a trial that fails there is in the report's ``failures``.
 
     Raises:
-        ConfigError: ``out`` holds a different run.
+        ConfigError: ``out`` holds a different run, or a timing-sensitive run would share
+            its cores without ``share_cores``.
     """
+    backend = backend or Backend()
+    check_sharing(spec, settings, backend, share_cores)
+    report = resume_report(out, spec, settings, spec.backgrounds)
+    if not backend.serial:
+        return run_parallel(spec, settings, report, backend, out, video_dir, progress)
     cell = SimCell(spec, settings, video_dir, out.stem if out is not None else None)
-    report = resume_report(out, spec, settings, cell.backgrounds)
     return run_trials(spec, settings, cell, report, out, progress)

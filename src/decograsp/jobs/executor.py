@@ -114,10 +114,13 @@ def pin_threads(threads: int) -> None:
 def worker_cache(kind: str, key: str, make: Callable[[], R]) -> R:
     """``make()`` once per worker process and ``(kind, key)`` (models, worlds, samplers).
 
-    ``key`` names what ``make`` depends on (e.g. the repr of frozen settings).
+    ``key`` names what ``make`` depends on (e.g. the repr of frozen settings). A worker
+    keeps one object of each kind: a new key (the next run of a suite on a long-lived Ray
+    worker) drops the old one.
     """
     k = (kind, key)
     if k not in _CACHE:
+        drop_cached(kind)
         _CACHE[k] = make()
     return _CACHE[k]  # type: ignore[no-any-return]
 
