@@ -5,7 +5,9 @@ import sys
 import time
 
 import pytest
+from typer.testing import CliRunner
 
+from decograsp.cli import app
 from decograsp.errors import ConfigError, MissingDependency
 from decograsp.jobs.executor import Backend, BackendKind, JobFailure, run_jobs, worker_cache
 
@@ -84,6 +86,17 @@ def test_a_cluster_that_does_not_answer_is_one_clear_error() -> None:
         run_jobs(square, [1], backend, lambda i, r: None)
     with pytest.raises(ConfigError, match="expected host:port"):
         run_jobs(square, [1], Backend(BackendKind.ray, address="headnode"), lambda i, r: None)
+
+
+def test_the_command_line_says_so_in_one_line_before_any_work(tmp_path) -> None:
+    pytest.importorskip("ray")
+    command = ["data", "generate", "--out", str(tmp_path / "d"), "--images", "2"]
+    result = CliRunner().invoke(app, [*command, "--backend", "ray", "--address", "127.0.0.1:1"])
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert result.output.startswith("error: cannot reach the Ray cluster at 127.0.0.1:1")
+    assert not (tmp_path / "d").exists()
+    result = CliRunner().invoke(app, [*command, "--address", "127.0.0.1:6379"])
+    assert result.exit_code == 2 and "use it with --backend ray" in result.output
 
 
 def test_ray_missing_is_one_clear_error(monkeypatch) -> None:

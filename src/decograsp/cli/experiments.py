@@ -150,6 +150,7 @@ def _check_failures(report: RunReport) -> None:
 
 @app.command("run")
 def run_all(
+    ctx: typer.Context,
     out: Annotated[Path, typer.Option(help="Folder for the run JSONs, videos and REPORT.md.")],
     all_runs: Annotated[
         bool, typer.Option("--all", help="Run every experiment (required).")
@@ -160,12 +161,17 @@ def run_all(
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of the scenes (test split).")] = 0,
     threads: Threads = THREADS,
+    workers: Workers = 1,
+    backend: BackendOption = BackendKind.local,
+    address: Address = None,
+    job_timeout: JobTimeout = None,
 ) -> None:
     """Run every experiment with the shipped models and the baseline; write OUT/REPORT.md.
 
     Every run draws the test split's scenes (decograsp.splits): the report is scored once,
     on scenes nothing was tuned on. The end-to-end baseline (PPO from pixels vs from poses)
-    runs last. Long: hours on a laptop CPU at the protocols' trial counts. Each run is
+    runs last. Long: hours on a laptop CPU at the protocols' trial counts; --workers N or
+    --backend ray runs the static runs' trials N at once (docs/scaling.md). Each run is
     resumable (its JSON is kept trial by trial, the baseline at every evaluation), so
     interrupt and rerun at will.
     """
@@ -173,7 +179,8 @@ def run_all(
 
     if not all_runs:
         raise typer.BadParameter("pass --all (single experiments: `decograsp experiment NAME`)")
-    typer.echo(f"wrote {run_suite(out, trials, seed, typer.echo, _echo_evaluation)}")
+    scale = backend_of(ctx, workers, backend, address, job_timeout)
+    typer.echo(f"wrote {run_suite(out, trials, seed, typer.echo, _echo_evaluation, scale)}")
 
 
 @app.command("end-to-end")

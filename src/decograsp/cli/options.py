@@ -39,7 +39,8 @@ Threads = Annotated[
     typer.Option(
         min=0,
         callback=_apply_threads,
-        help="Torch CPU threads (0: torch's default, one per core).",
+        help="Torch CPU threads (0: torch's default, one per core); per worker with "
+        "--workers or --backend ray.",
     ),
 ]
 """``--threads``: applied by its callback, so a command only declares it with its default."""
@@ -84,11 +85,13 @@ def backend_of(
     """The backend the scale-out options ask for.
 
     Each worker pins ``--threads`` threads where the command line gives it, else the cores
-    shared out; asking for more threads than cores is allowed, with a warning.
+    shared out; asking for more threads than cores is allowed, with a warning. Ray missing
+    or a cluster that does not answer fails here, before any work.
     """
     asked = ctx.get_parameter_source("threads") == ParameterSource.COMMANDLINE
     threads = ctx.params.get("threads") if asked else None
     chosen = Backend(backend, workers, threads or None, address, job_timeout)
+    chosen.check()
     cores = os.cpu_count() or 1
     if not chosen.serial and chosen.address is None and workers * chosen.worker_threads() > cores:
         typer.secho(

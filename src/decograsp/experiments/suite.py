@@ -14,12 +14,14 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
-from decograsp.errors import ConfigError
+from decograsp.errors import ConfigError, JobsFailed
 from decograsp.experiments import specs
 from decograsp.experiments.end_to_end import EndToEndConfig, compare
+from decograsp.experiments.parallel import timing_sensitive
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.sim_cell import run_sim
 from decograsp.experiments.specs import ExperimentSpec, Ordering, Task
+from decograsp.jobs.executor import Backend
 from decograsp.loop.build import ControllerKind, PerceptionKind
 from decograsp.sim.layouts import MAX_SLIDE_SPEED
 from decograsp.sim.scene import parse_colour
@@ -96,23 +98,36 @@ def run_suite(
     seed: int,
     echo: Callable[[str], None],
     on_evaluation: Callable[[str, dict[str, object]], None],
+    backend: Backend | None = None,
 ) -> Path:
     """Every run of :data:`ALL_RUNS` on the test split, the baseline, figures and report.
 
-    Each run resumes from its file in ``out``; the end-to-end baseline from its own.
+    Each run resumes from its file in ``out``; the end-to-end baseline from its own. With
+    a parallel ``backend`` the static runs' trials run as its jobs; the runs that time
+    their loop (moving, measured latency) and the baseline's training run alone here.
+
+    Raises:
+        JobsFailed: trials failed on their workers (the report, built anyway, lists them).
     """
     from decograsp.experiments.breakdown import write_figures
     from decograsp.experiments.report import build_report
     from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
+    failed = 0
     for stem, name, extra in ALL_RUNS:
         spec = specs.get(name)
         base = RunSettings(trials=trials or spec.trials, seed=seed, split=Split.test)
         settings = replace(base, **extra)
         check_run(spec, settings)
-        echo(f"== {stem}")
-        run_sim(spec, settings, out / f"{stem}.json", out / "videos")
+        alone = timing_sensitive(spec, settings)
+        run_on = Backend() if alone else backend
+        echo(f"== {stem}" + (" (times its loop: alone, one trial at a time)" if alone else ""))
+        ran = run_sim(spec, settings, out / f"{stem}.json", out / "videos", backend=run_on)
+        failed += len(ran.failures)
     echo("== end-to-end (PPO from pixels vs from poses, the shipped policy's budget)")
     compare(EndToEndConfig(seed=seed), out, on_evaluation)
     write_figures(out, SHIPPED_PERCEPTION, SHIPPED_POLICY, job_seed(Split.test, seed, 0))
-    return build_report(out)
+    report = build_report(out)
+    if failed:
+        raise JobsFailed(f"{failed} trials failed (listed in {report}); rerun to retry them")
+    return report

@@ -67,6 +67,18 @@ class Backend:
         """One job at a time, in this process: exactly the run without workers."""
         return self.kind == BackendKind.local and self.workers == 1
 
+    def check(self) -> None:
+        """Fail now, before any work, where the backend cannot run: Ray missing or unreachable.
+
+        Raises:
+            MissingDependency: ``ray`` asked for and not installed.
+            ConfigError: a cluster address that is malformed or does not answer.
+        """
+        if self.kind == BackendKind.ray:
+            from decograsp.jobs.ray_backend import check_ray
+
+            check_ray(self.address)
+
     def worker_threads(self) -> int:
         """Threads each worker pins: as asked, else this machine's cores shared out."""
         if self.threads is not None:

@@ -59,6 +59,13 @@ def _probe(address: str) -> None:
         raise ConfigError(f"cannot reach the Ray cluster at {address}: {e}") from None
 
 
+def check_ray(address: str | None) -> None:
+    """Ray is installed, and ``address`` (if any) answers (see :meth:`Backend.check`)."""
+    _import_ray()
+    if address is not None:
+        _probe(address)
+
+
 def _connect(ray: Any, backend: Backend, threads: int) -> bool:
     """Join the cluster (or start a local instance); whether this call started Ray."""
     if backend.address is not None:
