@@ -9,8 +9,11 @@ import typer
 
 from decograsp.cli.options import (
     THREADS,
+    Address,
+    BackendOption,
     Background,
     Evals,
+    JobTimeout,
     JsonOut,
     Layout,
     Machine,
@@ -22,8 +25,11 @@ from decograsp.cli.options import (
     SplitOption,
     SplitSeed,
     Threads,
+    Workers,
+    backend_of,
     ship_path,
 )
+from decograsp.jobs.executor import BackendKind
 from decograsp.sim.layouts import LayoutKind
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION
@@ -81,6 +87,7 @@ def perception_train(
 
 @app.command("eval")
 def perception_eval(
+    ctx: typer.Context,
     model: PerceptionModel = Path(SHIPPED_PERCEPTION),
     scenes: Annotated[int, typer.Option(help="Held-out scenes to render.")] = 20,
     seed: SplitSeed = 0,
@@ -90,18 +97,30 @@ def perception_eval(
     json_out: JsonOut = None,
     threads: Threads = THREADS,
     score: Score = 0.5,
+    workers: Workers = 1,
+    backend: BackendOption = BackendKind.local,
+    address: Address = None,
+    job_timeout: JobTimeout = None,
 ) -> None:
-    """Score a segmenter on fresh simulated scenes: COCO mask AP, class accuracy, pose error."""
+    """Score a segmenter on fresh simulated scenes: COCO mask AP, class accuracy, pose error.
+
+    --workers N scores N scenes at once (each worker loads the model once).
+    """
     import json
 
     from decograsp.perception.checkpoint import load_segmenter
-    from decograsp.perception.training.evaluate import evaluate, write_report
+    from decograsp.perception.training.evaluate import evaluate, evaluate_on, write_report
     from decograsp.splits import job_seed
 
     job_seed(split, seed, scenes - 1)  # bad --seed or --scenes: no work
+    scale = backend_of(ctx, workers, backend, address, job_timeout)
     segmenter = load_segmenter(model)
     segmenter.score_threshold = score
-    report = evaluate(segmenter, scenes, seed, background, layout, split=split)
+    if scale.serial:
+        report = evaluate(segmenter, scenes, seed, background, layout, split=split)
+    else:
+        path = str(model)
+        report = evaluate_on(scale, segmenter, path, scenes, seed, background, layout, split)
     report["model"] = str(model)
     if json_out is not None:
         write_report(json_out, report)

@@ -9,7 +9,10 @@ import typer
 
 from decograsp.cli.options import (
     POLICY_THREADS,
+    Address,
+    BackendOption,
     Evals,
+    JobTimeout,
     JsonOut,
     Machine,
     PolicyModel,
@@ -20,8 +23,11 @@ from decograsp.cli.options import (
     SplitSeed,
     Threads,
     TrainingSeed,
+    Workers,
+    backend_of,
     ship_path,
 )
+from decograsp.jobs.executor import BackendKind
 from decograsp.objects.catalog import ObjectSet
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_POLICY
@@ -74,6 +80,7 @@ def policy_train(
 
 @app.command("eval")
 def policy_eval(
+    ctx: typer.Context,
     model: Annotated[str, typer.Option(help="Policy folder, or 'scripted'.")] = SHIPPED_POLICY,
     episodes: Annotated[int, typer.Option(help="Episodes.")] = 200,
     seed: SplitSeed = 0,
@@ -83,18 +90,30 @@ def policy_eval(
     ] = ObjectSet.train,
     json_out: JsonOut = None,
     threads: Threads = POLICY_THREADS,
+    workers: Workers = 1,
+    backend: BackendOption = BackendKind.local,
+    address: Address = None,
+    job_timeout: JobTimeout = None,
 ) -> None:
-    """Evaluate a policy (or the scripted controller) on seeded episodes."""
+    """Evaluate a policy (or the scripted controller) on seeded episodes.
+
+    --workers N runs N episodes at once, with the serial run's episode records.
+    """
     import json
 
     from decograsp.loop.build import ControllerKind, load_controller
-    from decograsp.policy.evaluate import evaluate
+    from decograsp.policy.evaluate import evaluate, evaluate_on
     from decograsp.splits import job_seed
     from decograsp.storage import atomic_write_json
 
     job_seed(split, seed, episodes - 1)  # bad --seed or --episodes: no work
     kind = ControllerKind.scripted if model == ControllerKind.scripted else ControllerKind.policy
-    report = evaluate(load_controller(kind, model), episodes, seed, objects, split=split)
+    scale = backend_of(ctx, workers, backend, address, job_timeout)
+    if scale.serial:
+        report = evaluate(load_controller(kind, model), episodes, seed, objects, split=split)
+    else:
+        load_controller(kind, model)  # a bad model folder: one line here, not per worker
+        report = evaluate_on(scale, kind, model, episodes, seed, objects, split)
     report["model"] = model
     if json_out is not None:
         atomic_write_json(json_out, report)

@@ -17,7 +17,9 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any, TypeVar
 
-from decograsp.errors import ConfigError
+from tqdm import tqdm
+
+from decograsp.errors import ConfigError, JobsFailed
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -172,3 +174,33 @@ def run_jobs(
     from decograsp.jobs.local import run_in_processes
 
     run_in_processes(fn, jobs, backend, on_result)
+
+
+def gather(
+    fn: Callable[[J], R],
+    jobs: Sequence[J],
+    backend: Backend,
+    what: str,
+    progress: bool = True,
+) -> list[R]:
+    """Every job's result, in job order, with a progress bar of ``what`` (e.g. "episodes").
+
+    Raises:
+        JobsFailed: some jobs failed; the message counts them and names the first.
+    """
+    results: dict[int, R | JobFailure] = {}
+    with tqdm(total=len(jobs), desc=what, disable=not progress) as bar:
+
+        def done(i: int, result: R | JobFailure) -> None:
+            results[i] = result
+            bar.update()
+
+        run_jobs(fn, jobs, backend, done)
+    failed = {i: r for i, r in results.items() if isinstance(r, JobFailure)}
+    if failed:
+        first = min(failed)
+        raise JobsFailed(
+            f"{len(failed)} of {len(jobs)} {what} failed ({what} #{first}: "
+            f"{failed[first].error}); rerun to retry"
+        )
+    return [r for _, r in sorted(results.items()) if not isinstance(r, JobFailure)]

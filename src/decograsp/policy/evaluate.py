@@ -14,16 +14,21 @@ from __future__ import annotations
 
 import statistics
 import time
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 from tqdm import tqdm
 
+from decograsp.jobs.executor import Backend, gather, worker_cache
 from decograsp.objects.catalog import ObjectSet
 from decograsp.policy.action import TRIGGER_STEPS, Controller
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.scripted import optimal_steps
 from decograsp.splits import Split, job_seed
+
+if TYPE_CHECKING:
+    from decograsp.loop.build import ControllerKind
 
 
 def evaluate(
@@ -40,32 +45,92 @@ def evaluate(
     Dev episodes are for choosing (a checkpoint, a preset); test ones for a model card.
     """
     env = env or GraspEnv(objects=objects)
-    records = []
     t0 = time.perf_counter()
-    for i in tqdm(range(episodes), desc=f"eval {objects}", disable=not progress):
-        obs, info = env.reset(seed=job_seed(split, seed, i))
-        # Pixel-observing envs carry the pose state in info (the optimum is computed on it).
-        n_opt = optimal_steps(info.get("state", obs), TRIGGER_STEPS)
-        done, steps, ret = False, 0, 0.0
-        while not done:
-            action, _ = controller.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, info = env.step(action)
-            steps += 1
-            ret += reward
-            done = terminated or truncated
-        records.append(
-            {
-                "episode": i,
-                "object_class": info["object_class"],
-                "success": bool(info["success"]),
-                "steps": steps,
-                "optimal_steps": n_opt,
-                "return": round(ret, 4),
-                "grasp_triggered": bool(info["grasp_triggered"]),
-                "sim_unstable": bool(info["sim_unstable"]),
-            }
-        )
-    wall = time.perf_counter() - t0
+    records = [
+        run_episode(controller, env, split, seed, i)
+        for i in tqdm(range(episodes), desc=f"eval {objects}", disable=not progress)
+    ]
+    return _report(records, objects, split, seed, time.perf_counter() - t0)
+
+
+def evaluate_on(
+    backend: Backend,
+    controller: ControllerKind,
+    model: str,
+    episodes: int,
+    seed: int,
+    objects: ObjectSet = ObjectSet.train,
+    split: Split = "dev",
+    progress: bool = True,
+) -> dict[str, Any]:
+    """:func:`evaluate` with the episodes as jobs on ``backend`` (the same records).
+
+    Each worker loads ``controller`` from ``model`` once and keeps one environment.
+
+    Raises:
+        JobsFailed: episodes failed on their workers.
+    """
+    jobs = [EpisodeJob(controller, model, objects, split, seed, i) for i in range(episodes)]
+    t0 = time.perf_counter()
+    records = gather(run_episode_job, jobs, backend, "episodes", progress)
+    return _report(records, objects, split, seed, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    """One evaluation episode: the controller to load, the episodes' objects, which one."""
+
+    controller: ControllerKind
+    model: str
+    objects: ObjectSet
+    split: Split
+    seed: int
+    episode: int
+
+
+def run_episode_job(job: EpisodeJob) -> dict[str, Any]:
+    """One episode on this worker's controller and environment (made at its first job)."""
+    from decograsp.loop.build import load_controller
+
+    controller, env = worker_cache(
+        "policy-eval",
+        repr((job.controller, job.model, job.objects)),
+        lambda: (load_controller(job.controller, job.model), GraspEnv(objects=job.objects)),
+    )
+    return run_episode(controller, env, job.split, job.seed, job.episode)
+
+
+def run_episode(
+    controller: Controller, env: gym.Env[Any, Any], split: Split, seed: int, i: int
+) -> dict[str, Any]:
+    """Episode ``i``: reset with its job seed, act deterministically until it ends."""
+    obs, info = env.reset(seed=job_seed(split, seed, i))
+    # Pixel-observing envs carry the pose state in info (the optimum is computed on it).
+    n_opt = optimal_steps(info.get("state", obs), TRIGGER_STEPS)
+    done, steps, ret = False, 0, 0.0
+    while not done:
+        action, _ = controller.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        steps += 1
+        ret += reward
+        done = terminated or truncated
+    return {
+        "episode": i,
+        "object_class": info["object_class"],
+        "success": bool(info["success"]),
+        "steps": steps,
+        "optimal_steps": n_opt,
+        "return": round(ret, 4),
+        "grasp_triggered": bool(info["grasp_triggered"]),
+        "sim_unstable": bool(info["sim_unstable"]),
+    }
+
+
+def _report(
+    records: list[dict[str, Any]], objects: ObjectSet, split: Split, seed: int, wall: float
+) -> dict[str, Any]:
+    """The evaluation's rates over its episode records (JSON-ready)."""
+    episodes = len(records)
     ok = [r for r in records if r["success"]]
     per_class: dict[str, list[bool]] = {}
     for r in records:

@@ -19,6 +19,7 @@ import io
 import math
 import statistics
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ from tqdm import tqdm
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import LayoutError
 from decograsp.geometry import wrap_half_turn
+from decograsp.jobs.executor import Backend, gather, worker_cache
 from decograsp.objects.catalog import get_class
 from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.calibration import mid_height, table_pose
@@ -101,6 +103,109 @@ def _coco_metrics(
     return float(ev.stats[0]), float(ev.stats[1]), per_class
 
 
+@dataclass
+class SceneScore:
+    """What one scene adds to an evaluation (ground-truth ids are given when merged)."""
+
+    image: dict[str, Any]
+    gts: list[dict[str, Any]] = field(default_factory=list)
+    dts: list[dict[str, Any]] = field(default_factory=list)
+    infer_ms: float = 0.0
+    centre_mm: list[float] = field(default_factory=list)
+    centre_gt_mm: list[float] = field(default_factory=list)
+    angle_deg: list[float] = field(default_factory=list)
+    matched: int = 0
+    correct: int = 0
+
+
+class Bench:
+    """The world and camera a segmenter is scored in, on one table colour."""
+
+    def __init__(self, classes: tuple[str, ...], background: str) -> None:
+        self.world = SimWorld(SceneConfig(background=background, roster=classes))
+        self.camera = SimCamera(self.world)
+        w, h = self.world.config.width, self.world.config.height
+        self.min_px = MIN_VISIBLE_PIXELS_600 * w * h / 600**2
+
+    def close(self) -> None:
+        """Free the renderer."""
+        self.camera.close()
+
+
+def score_scene(
+    segmenter: Segmenter,
+    bench: Bench,
+    layout: str,
+    split: Split,
+    seed: int,
+    i: int,
+    on_scene: Callable[[int, np.ndarray, list[Instance]], None] | None = None,
+) -> SceneScore:
+    """Render scene ``i``, run ``segmenter`` on it and score its detections."""
+    classes, world, model = segmenter.config.classes, bench.world, bench.camera.model
+    layouts.apply(world, _sample_layout(world, layout, split, seed, i))
+    frame = bench.camera.read()
+    assert frame.instance_ids is not None
+    h, w = frame.rgb.shape[:2]
+    preds = segmenter.predict(frame.rgb)
+    score = SceneScore({"id": i, "width": w, "height": h, "file_name": f"{i}.png"})
+    score.infer_ms = segmenter.last_infer_ms
+    if on_scene is not None:
+        on_scene(i, frame.rgb, preds)
+    for p in preds:
+        score.dts.append(
+            {
+                "image_id": i,
+                "category_id": classes.index(p.class_name) + 1,
+                "segmentation": encode_mask(p.mask),
+                "score": p.score,
+            }
+        )
+    used: set[int] = set()
+    for k, name in enumerate(frame.instance_names):
+        mask = frame.instance_ids == k
+        m = int(mask.sum())
+        cls = world.class_of(name)
+        if m < bench.min_px or m / full_mask_area(cls, w, h) < MIN_VISIBLE_RATIO:
+            continue
+        score.gts.append(
+            {
+                "image_id": i,
+                "category_id": classes.index(cls) + 1,
+                "segmentation": encode_mask(mask),
+                "area": m,
+                "iscrowd": 0,
+                "bbox": [0, 0, 0, 0],
+            }
+        )
+        truth = world.object_state(name).pose
+        gt_pose = pca_pose(mask)
+        if gt_pose is not None:
+            gt_table = table_pose(gt_pose, model, mid_height(cls))
+            score.centre_gt_mm.append(1000 * math.hypot(gt_table.x - truth.x, gt_table.y - truth.y))
+        ious = [(_iou(mask, p.mask), j) for j, p in enumerate(preds) if j not in used]
+        best = max(ious, default=(0.0, -1))
+        if best[0] < MATCH_IOU:
+            continue
+        used.add(best[1])
+        pred = preds[best[1]]
+        score.matched += 1
+        score.correct += pred.class_name == cls
+        pose = pca_pose(pred.mask)
+        if pose is None:
+            continue
+        est = table_pose(pose, model, mid_height(pred.class_name))
+        score.centre_mm.append(1000 * math.hypot(est.x - truth.x, est.y - truth.y))
+        elongated = (
+            not get_class(cls).symmetric
+            and gt_pose is not None
+            and gt_pose.elongation > ELONGATED_RATIO
+        )
+        if elongated:
+            score.angle_deg.append(math.degrees(abs(wrap_half_turn(est.theta - truth.theta))))
+    return score
+
+
 def evaluate(
     segmenter: Segmenter,
     scenes: int,
@@ -118,82 +223,34 @@ def evaluate(
     The segmenter runs exactly as deployed (its own score threshold), so AP, accuracy and
     timing describe what the grasping loop gets.
     """
+    bench = Bench(segmenter.config.classes, background)
+    try:
+        scores = [
+            score_scene(segmenter, bench, layout, split, seed, i, on_scene)
+            for i in tqdm(range(scenes), desc=f"eval {background}", disable=not progress)
+        ]
+    finally:
+        bench.close()
+    return merge_scores(scores, segmenter, background, layout, split, seed)
+
+
+def merge_scores(
+    scores: list[SceneScore],
+    segmenter: Segmenter,
+    background: str,
+    layout: str,
+    split: Split,
+    seed: int,
+) -> dict[str, Any]:
+    """The evaluation report over the scenes' scores, in scene order."""
     classes = segmenter.config.classes
-    world = SimWorld(SceneConfig(background=background, roster=classes))
-    cam = SimCamera(world)
-    model = cam.model
-    min_px = MIN_VISIBLE_PIXELS_600 * world.config.width * world.config.height / 600**2
-    images: list[dict[str, Any]] = []
-    gts: list[dict[str, Any]] = []
-    dts: list[dict[str, Any]] = []
-    infer_ms, centre_mm, centre_gt_mm, angle_deg = [], [], [], []
-    matched = correct = n_gt = 0
-    for i in tqdm(range(scenes), desc=f"eval {background}", disable=not progress):
-        lay = _sample_layout(world, layout, split, seed, i)
-        layouts.apply(world, lay)
-        frame = cam.read()
-        assert frame.instance_ids is not None
-        h, w = frame.rgb.shape[:2]
-        images.append({"id": i, "width": w, "height": h, "file_name": f"{i}.png"})
-        preds = segmenter.predict(frame.rgb)
-        infer_ms.append(segmenter.last_infer_ms)
-        if on_scene is not None:
-            on_scene(i, frame.rgb, preds)
-        for p in preds:
-            dts.append(
-                {
-                    "image_id": i,
-                    "category_id": classes.index(p.class_name) + 1,
-                    "segmentation": encode_mask(p.mask),
-                    "score": p.score,
-                }
-            )
-        used: set[int] = set()
-        for k, name in enumerate(frame.instance_names):
-            mask = frame.instance_ids == k
-            m = int(mask.sum())
-            cls = world.class_of(name)
-            if m < min_px or m / full_mask_area(cls, w, h) < MIN_VISIBLE_RATIO:
-                continue
-            n_gt += 1
-            gts.append(
-                {
-                    "id": len(gts) + 1,
-                    "image_id": i,
-                    "category_id": classes.index(cls) + 1,
-                    "segmentation": encode_mask(mask),
-                    "area": m,
-                    "iscrowd": 0,
-                    "bbox": [0, 0, 0, 0],
-                }
-            )
-            truth = world.object_state(name).pose
-            gt_pose = pca_pose(mask)
-            if gt_pose is not None:
-                gt_table = table_pose(gt_pose, model, mid_height(cls))
-                centre_gt_mm.append(1000 * math.hypot(gt_table.x - truth.x, gt_table.y - truth.y))
-            ious = [(_iou(mask, p.mask), j) for j, p in enumerate(preds) if j not in used]
-            best = max(ious, default=(0.0, -1))
-            if best[0] < MATCH_IOU:
-                continue
-            used.add(best[1])
-            pred = preds[best[1]]
-            matched += 1
-            correct += pred.class_name == cls
-            pose = pca_pose(pred.mask)
-            if pose is None:
-                continue
-            est = table_pose(pose, model, mid_height(pred.class_name))
-            centre_mm.append(1000 * math.hypot(est.x - truth.x, est.y - truth.y))
-            elongated = (
-                not get_class(cls).symmetric
-                and gt_pose is not None
-                and gt_pose.elongation > ELONGATED_RATIO
-            )
-            if elongated:
-                angle_deg.append(math.degrees(abs(wrap_half_turn(est.theta - truth.theta))))
-    cam.close()
-    ap, ap50, per_class = _coco_metrics(classes, gts, dts, images)
+    gts = [{**g, "id": k + 1} for k, g in enumerate(g for s in scores for g in s.gts)]
+    dts = [d for s in scores for d in s.dts]
+    ap, ap50, per_class = _coco_metrics(classes, gts, dts, [s.image for s in scores])
+    matched = sum(s.matched for s in scores)
+    correct = sum(s.correct for s in scores)
+    centre_mm = [e for s in scores for e in s.centre_mm]
+    angle_deg = [e for s in scores for e in s.angle_deg]
 
     def median(xs: list[float]) -> float | None:
         return round(statistics.median(xs), 3) if xs else None
@@ -203,23 +260,76 @@ def evaluate(
         "mask_ap50": round(ap50, 4),
         "per_class_ap50": {k: round(v, 4) for k, v in sorted(per_class.items())},
         "class_accuracy": round(correct / matched, 4) if matched else None,
-        "recall_iou50": round(matched / n_gt, 4) if n_gt else None,
+        "recall_iou50": round(matched / len(gts), 4) if gts else None,
         "center_err_mm_median": median(centre_mm),
-        "center_err_mm_median_gt_masks": median(centre_gt_mm),
+        "center_err_mm_median_gt_masks": median([e for s in scores for e in s.centre_gt_mm]),
         "angle_err_deg_median": median(angle_deg),
         "angle_elongation_threshold": ELONGATED_RATIO,
         "n_angle_instances": len(angle_deg),
-        "infer_ms_median": median(infer_ms),
-        "n_images": scenes,
-        "n_instances": n_gt,
+        "infer_ms_median": median([s.infer_ms for s in scores]),
+        "n_images": len(scores),
+        "n_instances": len(gts),
         "n_predictions": len(dts),
         "score_threshold": segmenter.score_threshold,
         "background": background,
         "layout": layout,
         "split": split,
         "seed": seed,
-        "scene_seeds": [job_seed(split, seed, 0), job_seed(split, seed, scenes - 1)],
+        "scene_seeds": [job_seed(split, seed, 0), job_seed(split, seed, len(scores) - 1)],
     }
+
+
+def evaluate_on(
+    backend: Backend,
+    segmenter: Segmenter,
+    model: str,
+    scenes: int,
+    seed: int,
+    background: str = "white",
+    layout: str = "scattered",
+    split: Split = "dev",
+    progress: bool = True,
+) -> dict[str, Any]:
+    """:func:`evaluate` with the scenes as jobs on ``backend``; ``segmenter`` is ``model``'s.
+
+    Each worker loads the model once (with ``segmenter``'s score threshold).
+
+    Raises:
+        JobsFailed: scenes failed on their workers.
+    """
+    jobs = [
+        SceneJob(model, segmenter.score_threshold, background, layout, split, seed, i)
+        for i in range(scenes)
+    ]
+    scores = gather(score_scene_job, jobs, backend, "scenes", progress)
+    return merge_scores(scores, segmenter, background, layout, split, seed)
+
+
+@dataclass(frozen=True)
+class SceneJob:
+    """One evaluation scene: the model to load and how, the scene's table, layout and seed."""
+
+    model: str
+    score_threshold: float
+    background: str
+    layout: str
+    split: Split
+    seed: int
+    scene: int
+
+
+def score_scene_job(job: SceneJob) -> SceneScore:
+    """Score one scene with this worker's segmenter and bench (made at its first job)."""
+    from decograsp.perception.checkpoint import load_segmenter
+
+    def make() -> tuple[Segmenter, Bench]:
+        segmenter = load_segmenter(job.model)
+        segmenter.score_threshold = job.score_threshold
+        return segmenter, Bench(segmenter.config.classes, job.background)
+
+    key = repr((job.model, job.score_threshold, job.background))
+    segmenter, bench = worker_cache("perception-eval", key, make)
+    return score_scene(segmenter, bench, job.layout, job.split, job.seed, job.scene)
 
 
 def write_report(path: str | Path, report: dict[str, Any]) -> Path:
