@@ -53,12 +53,16 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     return atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True) + "\n").encode())
 
 
+def encode_image(image: Image.Image, path: str | os.PathLike[str]) -> bytes:
+    """A PIL image as the bytes of its file at ``path`` (the format follows the extension)."""
+    buf = io.BytesIO()
+    image.save(buf, format=Image.registered_extensions().get(Path(path).suffix.lower(), "PNG"))
+    return buf.getvalue()
+
+
 def atomic_write_image(path: str | os.PathLike[str], image: Image.Image) -> Path:
     """Write a PIL image atomically; the format follows the file extension."""
-    buf = io.BytesIO()
-    fmt = Image.registered_extensions().get(Path(path).suffix.lower(), "PNG")
-    image.save(buf, format=fmt)
-    return atomic_write_bytes(path, buf.getvalue())
+    return atomic_write_bytes(path, encode_image(image, path))
 
 
 def read_rgb(path: str | os.PathLike[str]) -> Any:

@@ -18,6 +18,12 @@ def square(x: int) -> tuple[int, int]:
     return x * x, os.getpid()
 
 
+def threads_seen(_: int) -> tuple[str, int]:
+    import torch
+
+    return os.environ["OMP_NUM_THREADS"], torch.get_num_threads()
+
+
 def misbehave(x: int) -> int:
     if x == 1:
         raise ValueError("bad job")
@@ -47,6 +53,7 @@ def test_local_workers_give_the_serial_results_from_other_processes() -> None:
     assert [out[i][0] for i in range(6)] == [i * i for i in range(6)]
     pids = {r[1] for r in out.values()}
     assert os.getpid() not in pids and len(pids) == 2
+    assert set(collect(threads_seen, [0, 1], Backend(workers=2, threads=1)).values()) == {("1", 1)}
 
 
 def test_a_failing_crashing_or_hanging_job_is_recorded_and_the_others_finish() -> None:
@@ -73,6 +80,7 @@ def test_ray_tasks_give_the_serial_results_and_record_failures(local_ray) -> Non
     out = collect(square, list(range(4)), backend)
     assert [out[i][0] for i in range(4)] == [0, 1, 4, 9]
     assert os.getpid() not in {r[1] for r in out.values()}
+    assert set(collect(threads_seen, [0, 1], backend).values()) == {("1", 1)}
     out = collect(misbehave, [0, 1, 2, 3, 4], backend)
     assert out[0] == 0 and out[4] == 4
     assert "bad job" in out[1].error and isinstance(out[2], JobFailure)

@@ -32,7 +32,7 @@ from decograsp.sim import layouts
 from decograsp.sim.randomize import DomainRandomizer
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
-from decograsp.storage import atomic_write_image, atomic_write_json
+from decograsp.storage import atomic_write_bytes, atomic_write_json, encode_image
 
 # 2: light tables in the randomisation (sim/randomize.py)
 # 3: more and brighter light tables; a fifth of the renders with the arm out of view
@@ -199,12 +199,17 @@ def generate(
     )
     failed: dict[int, JobFailure] = {}
 
-    def done(index: int, result: int | JobFailure) -> None:
+    def done(index: int, result: Rendered | JobFailure) -> None:
         if isinstance(result, JobFailure):
             failed[todo[index]] = result
+        else:
+            try:
+                write_image(out, result)
+            except OSError as e:  # the disk, not the job: recorded the same way
+                failed[todo[index]] = JobFailure.of(e)
         bar.update()
 
-    jobs = [ImageJob(str(out), settings, i) for i in todo]
+    jobs = [ImageJob(settings, i) for i in todo]
     try:
         with bar:
             run_jobs(render_image, jobs, backend or Backend(), done)
@@ -221,31 +226,43 @@ def generate(
 
 @dataclass(frozen=True)
 class ImageJob:
-    """One image of a dataset: where it goes, what it is made with, which one."""
+    """One image of a dataset: what it is made with, and which one."""
 
-    out: str
     settings: GeneratorSettings
     index: int
+
+
+@dataclass(frozen=True)
+class Rendered:
+    """One rendered image: its PNG file's bytes and its ``parts/`` record."""
+
+    index: int
+    png: bytes
+    record: dict[str, Any]
 
 
 _SAMPLER = "scene-sampler"
 
 
-def render_image(job: ImageJob) -> int:
-    """Render and write image ``job.index`` and its annotations (in any process)."""
+def render_image(job: ImageJob) -> Rendered:
+    """Render image ``job.index`` and label it (in any process; the caller writes it)."""
     s, i = job.settings, job.index
     key = repr((s.width, s.height, s.classes))
     sampler = worker_cache(_SAMPLER, key, lambda: SceneSampler(s.width, s.height, s.classes))
     rgb, anns, drawn = sampler.sample(np.random.default_rng([s.seed, i]), i)
-    out, name = Path(job.out), f"{IMAGES}/{i:06d}.png"
-    atomic_write_image(out / name, Image.fromarray(rgb))
+    name = f"{IMAGES}/{i:06d}.png"
     record = {
         "image": {"id": i, "file_name": name, "width": s.width, "height": s.height},
         "annotations": anns,
         "drawn": drawn,
     }
-    atomic_write_json(out / PARTS / f"{i:06d}.json", record)
-    return i
+    return Rendered(i, encode_image(Image.fromarray(rgb), name), record)
+
+
+def write_image(out: Path, image: Rendered) -> None:
+    """Write a rendered image, then its part (the part marks the image done), atomically."""
+    atomic_write_bytes(out / image.record["image"]["file_name"], image.png)
+    atomic_write_json(out / PARTS / f"{image.index:06d}.json", image.record)
 
 
 def close_sampler() -> None:
