@@ -10,6 +10,7 @@ the other jobs go on.
 
 from __future__ import annotations
 
+import math
 import os
 import traceback
 from collections.abc import Callable, Sequence
@@ -59,7 +60,7 @@ class Backend:
             raise ConfigError(f"--workers {self.workers}: at least 1")
         if self.threads is not None and self.threads < 1:
             raise ConfigError(f"--threads {self.threads}: at least 1 per worker")
-        if self.timeout_s is not None and not self.timeout_s > 0:
+        if self.timeout_s is not None and not 0 < self.timeout_s < math.inf:
             raise ConfigError(f"--job-timeout {self.timeout_s}: a positive number of seconds")
         if self.address is not None and self.kind != BackendKind.ray:
             raise ConfigError("--address names a Ray cluster: use it with --backend ray")
@@ -86,10 +87,6 @@ class Backend:
         if self.threads is not None:
             return self.threads
         return max(1, (os.cpu_count() or 1) // self.workers)
-
-    def describe(self) -> dict[str, object]:
-        """What a run records about how it ran."""
-        return {"backend": str(self.kind), "workers": self.workers, "threads": self.threads}
 
 
 @dataclass(frozen=True)
