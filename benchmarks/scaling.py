@@ -8,8 +8,9 @@ the workers' spawn included), on fresh output folders:
   three tables (short trials: start-up weighs), and ``experiment multi-object`` on the
   white table (cleared tables, minutes per trial);
 
-serially (one worker: the command's default, torch on 2 threads) and with
-``--workers 2`` (1 thread each), alternating. The outputs are compared: the
+serially (one worker: the command's default, torch on 2 threads), serially with
+``--threads 1`` (what each worker gets) and with ``--workers 2`` (1 thread each), in
+rotating order. The outputs are compared: the
 images and COCO JSON byte for byte, the trial records in every field but the timing ones.
 
 The cluster estimate takes the committed test-split runs (``docs/results``): their
@@ -63,21 +64,32 @@ def same_dataset(a: Path, b: Path) -> bool:
     )
 
 
+CONFIGS = {  # name -> extra options
+    "serial": [],  # the default: one worker, torch on 2 threads
+    "serial-1t": ["--threads", "1"],  # one worker, one thread: what each of 2 workers gets
+    "2 workers": ["--workers", "2"],
+}
+
+
 def compare(kind: str, command: list[str], out: Path, rounds: int) -> dict[str, list[float]]:
-    """Wall times of ``command`` serially and on 2 workers, alternating; outputs compared."""
-    walls: dict[str, list[float]] = {"1": [], "2": []}
+    """Wall times of ``command`` in each configuration, rotating; outputs compared."""
+    walls: dict[str, list[float]] = {c: [] for c in CONFIGS}
+    names = list(CONFIGS)
     for r in range(rounds):
-        for w in ("1", "2") if r % 2 == 0 else ("2", "1"):
-            target = out / f"{kind}_{r}_{w}"
-            more = [] if w == "1" else ["--workers", "2"]
+        for c in names[r % 3 :] + names[: r % 3]:
+            target = out / f"{kind}_{r}_{names.index(c)}"
             place = ["--out", str(target)] if kind == "data" else ["--json", f"{target}.json"]
-            walls[w].append(timed([*command, *place, *more]))
-        one, two = out / f"{kind}_{r}_1", out / f"{kind}_{r}_2"
-        if kind == "data":
-            assert same_dataset(one, two), "datasets differ"
-        else:
-            a, b = untimed_trials(Path(f"{one}.json")), untimed_trials(Path(f"{two}.json"))
-            assert a == b, f"{kind}: trial records differ"
+            walls[c].append(timed([*command, *place, *CONFIGS[c]]))
+        outputs = [out / f"{kind}_{r}_{k}" for k in range(len(names))]
+        for other in outputs[1:]:
+            if kind == "data":
+                assert same_dataset(outputs[0], other), "datasets differ"
+            else:
+                a, b = (
+                    untimed_trials(Path(f"{outputs[0]}.json")),
+                    untimed_trials(Path(f"{other}.json")),
+                )
+                assert a == b, f"{kind}: trial records differ"
     return walls
 
 
@@ -113,10 +125,10 @@ def cluster_estimate(rate: float, efficiency: float, cores: int) -> tuple[list[s
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--images", type=int, default=128, help="Images per dataset.")
+    parser.add_argument("--images", type=int, default=256, help="Images per dataset.")
     parser.add_argument("--trials", type=int, default=6, help="Transfer trials per table.")
     parser.add_argument("--cluttered", type=int, default=6, help="Multi-object trials (white).")
-    parser.add_argument("--rounds", type=int, default=2, help="Alternating rounds (not clutter).")
+    parser.add_argument("--rounds", type=int, default=1, help="Rotating rounds (not clutter).")
     parser.add_argument("--cores", type=int, default=64, help="Cores of the estimated cluster.")
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="decograsp-scaling-"))
@@ -134,14 +146,14 @@ def main() -> None:
     try:
         for kind, label, jobs, rounds, command in cases:
             walls[kind] = w = compare(kind, command, tmp, rounds)
-            one, two = statistics.median(w["1"]), statistics.median(w["2"])
+            one, one_1t, two = (statistics.median(w[c]) for c in CONFIGS)
             speedups[kind] = one / two
             lines.append(
-                f"| {label} | {jobs} | {rounds} | {one:.1f} | {two:.1f} | **{one / two:.2f}** | "
-                f"{one / jobs:.2f} |"
+                f"| {label} | {jobs} | {rounds} | {one:.1f} | {one_1t:.1f} | {two:.1f} | "
+                f"**{one / two:.2f}** | {one_1t / two:.2f} |"
             )
             print(lines[-1], flush=True)
-        rate = wall_per_sim_second(walls["cluttered"]["1"][0], tmp / "cluttered_0_1.json")
+        rate = wall_per_sim_second(walls["cluttered"]["serial"][0], tmp / "cluttered_0_0.json")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     efficiency = speedups["cluttered"] / 2
@@ -151,14 +163,16 @@ def main() -> None:
         "## Scale-out: 2 workers against 1 (`scaling`)",
         "",
         "The commands as a user runs them, each in a fresh process (start-up, model loading "
-        "and the workers' spawn included), serial and parallel alternating, median over the "
-        "rounds. Serial: one worker, torch on 2 threads (the default); parallel: "
-        "`--workers 2`, 1 thread each. Trials: the dev split with the shipped models. The "
-        "outputs are compared every round: datasets byte-identical, trial records identical "
-        "but for timing.",
+        "and the workers' spawn included), the configurations in rotating order, median "
+        "over the rounds. Serial: one worker, torch on 2 threads (the default); serial 1 thread: "
+        "`--threads 1`, what each worker gets; 2 workers: `--workers 2`, 1 thread each. "
+        "Trials: the dev split with the shipped models. The outputs of the three are "
+        "compared every round: datasets byte-identical, trial records identical but for "
+        "timing.",
         "",
-        "| jobs | n | rounds | serial s | 2 workers s | speed-up (limit 2.0) | serial s per job |",
-        "|---|---|---|---|---|---|---|",
+        "| jobs | n | rounds | serial s | serial 1 thread s | 2 workers s | speed-up over "
+        "serial (limit 2.0) | over serial 1 thread |",
+        "|---|---|---|---|---|---|---|---|",
         *lines,
         "",
         f"### Worked estimate: the full report (`experiments run --all`) on {args.cores} cores",

@@ -31,11 +31,12 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def local_ray():
-    """A local Ray instance with 2 CPUs, shared by the tests that run jobs on Ray.
+    """A local Ray instance with 2 CPUs, shared by a module's tests that run jobs on Ray.
 
-    The Ray backend uses an instance that is already up, so each test skips Ray's start-up.
+    The Ray backend uses an instance that is already up, so each test skips Ray's start-up;
+    it stops with the module, so its daemons do not run beside the rest of the suite.
     """
     ray = pytest.importorskip("ray", reason="the cluster extra (the test extra brings it)")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)

@@ -107,6 +107,14 @@ class JobFailure:
         return cls(f"{type(e).__name__}: {e}", traceback.format_exc())
 
 
+def attempt(fn: Callable[[J], R], job: J) -> R | JobFailure:
+    """A worker's run of one job: its result, or its failure (the worker goes on)."""
+    try:
+        return fn(job)
+    except BaseException as e:  # recorded for the parent, whatever it was
+        return JobFailure.of(e)
+
+
 def pin_threads(threads: int) -> None:
     """Limit this process to ``threads`` compute threads (torch, OpenMP, BLAS, Mesa).
 

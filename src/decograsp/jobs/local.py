@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-from decograsp.jobs.executor import Backend, J, JobFailure, R, pin_threads
+from decograsp.jobs.executor import Backend, J, JobFailure, R, attempt, pin_threads
 
 
 def _serve(conn: Connection, threads: int) -> None:
@@ -29,11 +29,7 @@ def _serve(conn: Connection, threads: int) -> None:
         except EOFError:
             return
         fn, job = message
-        try:
-            result: Any = ("ok", fn(job))
-        except BaseException as e:  # recorded for the parent; the worker goes on
-            result = ("failed", JobFailure.of(e))
-        conn.send(result)
+        conn.send(attempt(fn, job))
 
 
 class _Worker:
@@ -92,10 +88,10 @@ def run_in_processes(
                 if w.job is None:
                     continue
                 index, failure = w.job, None
-                message = _receive(w) if w.conn in ready else None
-                if message is not None:
+                message = _receive(w) if w.conn in ready else _NOTHING
+                if message is not _NOTHING:
                     w.job = None
-                    on_result(index, message[1])  # the result, or the job's JobFailure
+                    on_result(index, message)  # the result, or the job's JobFailure
                 elif w.process.sentinel in ready or w.conn in ready:
                     w.process.join(timeout=5)  # the exit code is known once it is reaped
                     failure = JobFailure(f"worker died (exit code {w.process.exitcode})")
@@ -113,12 +109,15 @@ def run_in_processes(
             w.stop()
 
 
-def _receive(w: _Worker) -> tuple[str, Any] | None:
-    """The worker's answer, or None when its pipe closed (the worker died mid-job)."""
+_NOTHING = object()  # no answer: the pipe closed under a dying worker
+
+
+def _receive(w: _Worker) -> Any:
+    """The worker's answer, or ``_NOTHING`` when its pipe closed (it died mid-job)."""
     try:
-        return w.conn.recv()  # type: ignore[no-any-return]
+        return w.conn.recv()
     except (EOFError, OSError):
-        return None
+        return _NOTHING
 
 
 def _overdue(w: _Worker, timeout_s: float | None) -> bool:

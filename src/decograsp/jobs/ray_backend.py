@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from decograsp.errors import ConfigError, MissingDependency
-from decograsp.jobs.executor import Backend, J, JobFailure, R, pin_threads
+from decograsp.jobs.executor import Backend, J, JobFailure, R, attempt, pin_threads
 
 
 def _import_ray() -> Any:
@@ -30,13 +30,10 @@ def _import_ray() -> Any:
     return ray
 
 
-def _run_one(fn: Callable[[Any], Any], job: Any, threads: int) -> tuple[str, Any]:
+def _run_one(fn: Callable[[Any], Any], job: Any, threads: int) -> Any:
     """The task: pin threads, run the job, hand back its result or its failure."""
     pin_threads(threads)
-    try:
-        return "ok", fn(job)
-    except BaseException as e:  # recorded for the driver, like a local worker does
-        return "failed", JobFailure.of(e)
+    return attempt(fn, job)
 
 
 CONNECT_TIMEOUT_S = 5.0
@@ -120,7 +117,7 @@ def run_on_ray(
 def _result(ray: Any, ref: Any) -> Any:
     """A finished task's result, or the failure of a task whose worker crashed."""
     try:
-        _, value = ray.get(ref)
+        value = ray.get(ref)
     except Exception as e:  # the worker died (WorkerCrashedError) or Ray lost the task
         lines = [ln.strip() for ln in re.sub(r"\x1b\[[0-9;]*m", "", str(e)).splitlines()]
         cause = next((ln for ln in reversed(lines) if ln), "")
