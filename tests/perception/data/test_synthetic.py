@@ -5,7 +5,9 @@ import time
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+from decograsp.cli import app
 from decograsp.errors import ConfigError, JobsFailed
 from decograsp.jobs.executor import Backend, BackendKind
 from decograsp.objects.catalog import ObjectSet, class_names
@@ -106,3 +108,13 @@ def test_a_failing_image_is_reported_the_others_kept_and_a_rerun_completes(tmp_p
     (out / "images" / "000001.png").rmdir()
     generate(out, 4, 5, SIZE, SIZE, progress=False, backend=two)  # only image 1 is left
     _same_dataset(out, ref, 4)
+
+
+def test_the_command_exits_1_and_counts_the_failed_images(tmp_path) -> None:
+    out = tmp_path / "ds"
+    (out / "images" / "000000.png").mkdir(parents=True)
+    command = ["data", "generate", "--out", str(out), "--images", "2", "--width", "96"]
+    result = CliRunner().invoke(app, [*command, "--height", "96", "--workers", "2"])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert "error: 1 of 2 images failed (image 0: IsADirectoryError" in result.output
+    assert (out / PARTS / "000001.json").is_file()
