@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from click.core import ParameterSource
 
 from decograsp.errors import CheckpointError
 from decograsp.jobs.executor import Backend, BackendKind
@@ -88,7 +87,8 @@ def backend_of(
     shared out; asking for more threads than cores is allowed, with a warning. Ray missing
     or a cluster that does not answer fails here, before any work.
     """
-    asked = ctx.get_parameter_source("threads") == ParameterSource.COMMANDLINE
+    source = ctx.get_parameter_source("threads")  # typer's own click: compared by name
+    asked = source is not None and source.name == "COMMANDLINE"
     threads = ctx.params.get("threads") if asked else None
     chosen = Backend(backend, workers, threads or None, address, job_timeout)
     chosen.check()
