@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any, TypeVar
@@ -82,6 +84,21 @@ class Backend:
 
             check_ray(self.address)
 
+    def overdue(self, started: float) -> bool:
+        """Whether a job started at ``started`` (``time.monotonic()``) is past the timeout."""
+        return self.timeout_s is not None and time.monotonic() - started > self.timeout_s
+
+    def wait_s(self, starts: Iterable[float]) -> float | None:
+        """How long to wait for a result before the first of the running jobs is overdue."""
+        if self.timeout_s is None:
+            return None
+        now = time.monotonic()
+        return max(0.0, min(t + self.timeout_s - now for t in starts)) + 0.01
+
+    def timed_out(self) -> JobFailure:
+        """The failure of a job stopped at the timeout."""
+        return JobFailure(f"timed out after {self.timeout_s:g} s")
+
     def worker_threads(self) -> int:
         """Threads each worker pins: as asked, else this machine's cores shared out."""
         if self.threads is not None:
@@ -124,8 +141,6 @@ def pin_threads(threads: int) -> None:
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "LP_NUM_THREADS"):
         os.environ[var] = str(threads)
     os.environ.setdefault("MUJOCO_GL", "egl")  # the GL context itself is made lazily, per use
-    import sys
-
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(threads)
 

@@ -82,7 +82,7 @@ def run_in_processes(
             busy = [w for w in workers if w.job is not None]
             ready = wait(
                 [w.conn for w in busy] + [w.process.sentinel for w in busy],
-                timeout=_time_left(busy, backend.timeout_s),
+                timeout=backend.wait_s(w.started for w in busy),
             )
             for k, w in enumerate(workers):
                 if w.job is None:
@@ -95,8 +95,8 @@ def run_in_processes(
                 elif w.process.sentinel in ready or w.conn in ready:
                     w.process.join(timeout=5)  # the exit code is known once it is reaped
                     failure = JobFailure(f"worker died (exit code {w.process.exitcode})")
-                elif _overdue(w, backend.timeout_s):
-                    failure = JobFailure(f"timed out after {backend.timeout_s:g} s")
+                elif backend.overdue(w.started):
+                    failure = backend.timed_out()
                 else:
                     continue
                 if failure is not None:  # the worker is gone or stuck: replace it
@@ -118,14 +118,3 @@ def _receive(w: _Worker) -> Any:
         return w.conn.recv()
     except (EOFError, OSError):
         return _NOTHING
-
-
-def _overdue(w: _Worker, timeout_s: float | None) -> bool:
-    return timeout_s is not None and time.monotonic() - w.started > timeout_s
-
-
-def _time_left(busy: list[_Worker], timeout_s: float | None) -> float | None:
-    if timeout_s is None:
-        return None
-    now = time.monotonic()
-    return max(0.0, min(w.started + timeout_s - now for w in busy)) + 0.01

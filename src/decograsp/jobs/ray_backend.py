@@ -98,15 +98,19 @@ def run_on_ray(
             while todo and len(running) < backend.workers:
                 index = todo.pop()
                 running[task.remote(fn, jobs[index], threads)] = (index, time.monotonic())
-            done, _ = ray.wait(list(running), num_returns=1, timeout=_time_left(running, backend))
+            done, _ = ray.wait(
+                list(running),
+                num_returns=1,
+                timeout=backend.wait_s(t0 for _, t0 in running.values()),
+            )
             for ref in done:
                 index, _ = running.pop(ref)
                 on_result(index, _result(ray, ref))
             for ref, (index, t0) in list(running.items()):
-                if backend.timeout_s is not None and time.monotonic() - t0 > backend.timeout_s:
+                if backend.overdue(t0):
                     ray.cancel(ref, force=True)
                     del running[ref]
-                    on_result(index, JobFailure(f"timed out after {backend.timeout_s:g} s"))
+                    on_result(index, backend.timed_out())
     finally:
         for ref in running:
             ray.cancel(ref, force=True)
@@ -123,10 +127,3 @@ def _result(ray: Any, ref: Any) -> Any:
         cause = next((ln for ln in reversed(lines) if ln), "")
         return JobFailure(f"{type(e).__name__}: {cause}", str(e))
     return value  # the job's result, or the JobFailure the task recorded
-
-
-def _time_left(running: dict[Any, tuple[int, float]], backend: Backend) -> float | None:
-    if backend.timeout_s is None:
-        return None
-    now = time.monotonic()
-    return max(0.0, min(t0 + backend.timeout_s - now for _, t0 in running.values())) + 0.01
