@@ -65,22 +65,6 @@ def atomic_write_image(path: str | os.PathLike[str], image: Image.Image) -> Path
     return atomic_write_bytes(path, encode_image(image, path))
 
 
-def read_rgb(path: str | os.PathLike[str]) -> Any:
-    """An image file as an (H, W, 3) uint8 array, fully decoded (a truncated file fails).
-
-    Raises:
-        ConfigError: a missing, unreadable or truncated image.
-    """
-    import numpy as np
-
-    try:
-        with Image.open(path) as im:
-            im.load()
-            return np.array(im.convert("RGB"))
-    except (OSError, Image.UnidentifiedImageError) as e:
-        raise ConfigError(f"cannot read image {path}: {e}") from None
-
-
 def atomic_write_gif(
     path: str | os.PathLike[str],
     frames: list[Image.Image],

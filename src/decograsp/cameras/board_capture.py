@@ -77,6 +77,6 @@ def capture(source: CalibrationSource, board: MarkerBoard) -> Capture:
 
         with RealSenseCamera(np.eye(4), serial=source.serial).connect() as camera:
             return Capture(camera.read().rgb, camera.model.intrinsics)
-    from decograsp.storage import read_rgb
+    from decograsp.inputs import read_rgb
 
     return Capture(read_rgb(source.image), source.intrinsics)

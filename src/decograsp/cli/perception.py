@@ -137,9 +137,10 @@ def perception_show(
     threads: Threads = THREADS,
 ) -> None:
     """Segment an image and draw masks, labels, PCA centres (green) and main axes (red)."""
+    from decograsp.inputs import read_rgb
     from decograsp.perception.checkpoint import load_segmenter
     from decograsp.perception.overlay import draw_pca
-    from decograsp.storage import atomic_write_image, read_rgb
+    from decograsp.storage import atomic_write_image
 
     rgb = read_rgb(image)
     segmenter = load_segmenter(model)

@@ -1,0 +1,123 @@
+"""Reading what users and earlier runs hand the program, and checking where it will write.
+
+Every reader here ends in one :class:`~decograsp.errors.ConfigError` line that names the
+file, what is wrong with it and what to do, never in a traceback: an image is size-checked
+before it is decoded, a JSON file is checked for its type, and an output path is probed
+before a long job starts, so that a finished run cannot be lost to a bad ``--out``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from PIL import Image
+
+from decograsp.errors import ConfigError
+
+MAX_IMAGE_PIXELS = 50_000_000  # well above any camera's frame; a bomb stops at the header
+
+
+def open_image(source: str | os.PathLike[str] | bytes, what: str | None = None) -> Image.Image:
+    """An image file (or its bytes), fully decoded, with its size checked first.
+
+    The one image reader of the package: the pixel count is checked from the header,
+    before anything is decoded, so a decompression bomb costs nothing; a truncated or
+    corrupt file fails here, not later as a partial image.
+
+    Args:
+        source: A path, or the file's bytes.
+        what: How errors name the image (default: the path, or "image data").
+
+    Raises:
+        ConfigError: missing, unreadable, truncated, or over :data:`MAX_IMAGE_PIXELS`.
+    """
+    name = what or (str(source) if not isinstance(source, bytes) else "image data")
+    too_big = f"{name} is over the {MAX_IMAGE_PIXELS // 1_000_000} megapixels decograsp reads"
+    try:
+        im = Image.open(io.BytesIO(source) if isinstance(source, bytes) else source)
+        if im.size[0] * im.size[1] > MAX_IMAGE_PIXELS:
+            im.close()
+            raise ConfigError(f"{too_big} ({im.size[0]}x{im.size[1]} px): not decoded")
+        im.load()
+    except Image.DecompressionBombError:  # PIL's own, larger limit, checked on open
+        raise ConfigError(f"{too_big}: not decoded") from None
+    except (OSError, SyntaxError, ValueError, EOFError) as e:
+        # PIL reports corrupt data as any of these (struct.error is a ValueError too)
+        raise ConfigError(f"cannot read {name}: {e}") from None
+    return im
+
+
+def read_rgb(path: str | os.PathLike[str]) -> Any:
+    """An image file as an (H, W, 3) uint8 array (see :func:`open_image`).
+
+    Raises:
+        ConfigError: a missing, unreadable, truncated or oversized image.
+    """
+    import numpy as np
+
+    with open_image(path) as im:
+        return np.array(im.convert("RGB"))
+
+
+def read_json(path: str | os.PathLike[str], what: str, fix: str, kind: type = dict) -> Any:
+    """A JSON file this program wrote, or one line saying it is damaged and what to do.
+
+    Args:
+        path: The file.
+        what: What the file is ("results JSON", "generator.json"), for the message.
+        fix: What the user can do about a damaged file ("delete it to start over").
+        kind: The JSON type the file must hold (``dict`` or ``list``).
+
+    Raises:
+        ConfigError: unreadable, not JSON (a truncated write from an older version, an
+            edit), or not a ``kind``.
+    """
+    try:
+        value = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"cannot read {what} {path}: {e}; {fix}") from None
+    except ValueError as e:
+        raise ConfigError(f"{what} {path} is damaged (not JSON: {e}); {fix}") from None
+    if not isinstance(value, kind):
+        raise ConfigError(
+            f"{what} {path} holds a JSON {type(value).__name__}, not a {kind.__name__}; {fix}"
+        )
+    return value
+
+
+def check_writable(path: str | os.PathLike[str]) -> Path:
+    """Create ``path``'s parent folders and check a file can be written there, before work.
+
+    So that a long run cannot finish and then lose its results to a bad output path.
+
+    Raises:
+        ConfigError: a parent is a file, the folder is not writable, or ``path`` is a folder.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path} is a folder; give a file name")
+    blocking = next((p for p in path.parents if p.exists()), None)
+    if blocking is not None and not blocking.is_dir():
+        raise ConfigError(f"cannot write {path}: {blocking} is a file, not a folder")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".probe")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as e:
+        raise ConfigError(f"cannot write {path}: {e.strerror or e}") from None
+    return path
+
+
+def check_writable_folder(folder: str | os.PathLike[str]) -> Path:
+    """Create ``folder`` and check files can be written in it (see :func:`check_writable`)."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"{folder} is a file, not a folder")
+    check_writable(folder / ".decograsp-probe")
+    return folder
