@@ -8,11 +8,15 @@ import pytest
 
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.storage import (
+    MANIFEST_HASH,
+    SHIPPED_PERCEPTION,
     SHIPPED_POLICY,
     ModelFolder,
     atomic_write_bytes,
+    manifest_digest,
     model_folder,
     read_card_reports,
+    seal,
 )
 
 TOY = ModelFolder(kind="toy", weights="toy.safetensors", required=("net",))
@@ -80,6 +84,53 @@ def test_recard_replaces_metrics_and_card_and_keeps_the_rest(folder: Path) -> No
     (folder / TOY.weights).write_bytes(b"tampered")
     with pytest.raises(CheckpointError, match="sha256"):
         TOY.recard(folder, {}, lambda m: "")
+
+
+def edit_manifest(folder: Path, change) -> None:
+    """Edit a manifest by hand, as a user or an attacker would (no resealing)."""
+    manifest = json.loads((folder / TOY.manifest).read_text())
+    change(manifest)
+    (folder / TOY.manifest).write_text(json.dumps(manifest, indent=2))
+
+
+def test_a_manifest_edited_after_it_was_written_is_refused(folder: Path) -> None:
+    edit_manifest(folder, lambda m: m["training"].update(seed=2))
+    with pytest.raises(CheckpointError, match=r"edited after it was written.*ship the model again"):
+        TOY.verify(folder)
+    with pytest.raises(CheckpointError, match="edited"):
+        TOY.recard(folder, {"b": 2}, lambda m: "")  # recard does not bless an edit
+
+
+def test_a_manifest_without_its_own_hash_is_refused_with_what_to_do(folder: Path) -> None:
+    edit_manifest(folder, lambda m: m.pop(MANIFEST_HASH))
+    with pytest.raises(CheckpointError, match=rf"no {MANIFEST_HASH}.*ship the model again"):
+        TOY.verify(folder)
+
+
+def test_the_manifest_hash_covers_content_not_formatting(folder: Path) -> None:
+    manifest = json.loads((folder / TOY.manifest).read_text())
+    assert manifest[MANIFEST_HASH] == manifest_digest(manifest)
+    # Reordered keys and other indentation: the same content, still accepted.
+    (folder / TOY.manifest).write_text(json.dumps(dict(reversed(manifest.items()))))
+    assert TOY.verify(folder) == manifest
+    assert seal(manifest) == manifest  # sealing twice changes nothing
+    assert seal({**manifest, "net": {"width": 4}})[MANIFEST_HASH] != manifest[MANIFEST_HASH]
+
+
+def test_write_card_ship_and_recard_all_write_sealed_manifests(folder: Path, tmp_path) -> None:
+    manifest = {**TOY.verify(folder), "metrics": {"a": 1}}
+    TOY.write_card(folder, manifest, "# card\n")
+    assert TOY.verify(folder)["metrics"] == {"a": 1}
+    out = TOY.ship(folder, tmp_path / "shipped", {**manifest, "run": "r"}, "# card\n")
+    assert TOY.verify(out)["run"] == "r"
+    TOY.recard(out, {"b": 2}, lambda m: "")
+    assert TOY.verify(out)["metrics"] == {"b": 2}
+
+
+@pytest.mark.parametrize("name", [SHIPPED_PERCEPTION, SHIPPED_POLICY])
+def test_the_shipped_manifests_are_sealed(name: str) -> None:
+    manifest = json.loads((model_folder(name) / "config.json").read_text())
+    assert manifest[MANIFEST_HASH] == manifest_digest(manifest)
 
 
 def test_card_reports_are_test_split_json_objects(tmp_path: Path) -> None:

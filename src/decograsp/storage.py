@@ -5,8 +5,9 @@ with ``os.replace``: a reader (or a resumed job) sees either the old file or the
 new one, never a half-written one, even if the process is killed mid-write.
 
 A model folder (a training run's ``model/``, a shipped ``models/...``) is described by a
-:class:`ModelFolder`: safetensors weights, a JSON manifest holding their SHA-256 and,
-once shipped, a model card. Each stage keeps only its network and its card text.
+:class:`ModelFolder`: safetensors weights, a JSON manifest holding their SHA-256 and a
+SHA-256 of the manifest itself (:data:`MANIFEST_HASH`), and, once shipped, a model card.
+Each stage keeps only its network and its card text.
 """
 
 from __future__ import annotations
@@ -103,6 +104,30 @@ def sha256_file(path: str | os.PathLike[str]) -> str:
     return h.hexdigest()
 
 
+# The manifest's own hash: SHA-256 of its canonical JSON without this key. With the
+# weights' hash inside, it covers everything that defines a model (architecture, class
+# list, metrics, weights): an edit by hand, a swapped class name, is refused at load. It
+# is a checksum, not a signature: whoever can run this code can re-seal a folder.
+MANIFEST_HASH = "manifest_sha256"
+
+
+def manifest_digest(manifest: Mapping[str, Any]) -> str:
+    """SHA-256 of ``manifest``'s canonical JSON (sorted keys, no spaces), its own hash left out.
+
+    JSON floats are written with Python's shortest round-trip repr, so a manifest read back
+    from its file gives the digest it was sealed with.
+    """
+    body = {k: v for k, v in manifest.items() if k != MANIFEST_HASH}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def seal(manifest: Mapping[str, Any]) -> dict[str, Any]:
+    """``manifest`` with :data:`MANIFEST_HASH` set to its digest (an old one replaced)."""
+    body = {k: v for k, v in manifest.items() if k != MANIFEST_HASH}
+    return {**body, MANIFEST_HASH: manifest_digest(body)}
+
+
 def read_manifest(path: str | os.PathLike[str], kind: str) -> dict[str, Any]:
     """Read a model folder's JSON manifest and check its ``kind``.
 
@@ -153,11 +178,14 @@ class ModelFolder:
     A folder holds::
 
         <weights>    the state dict as safetensors (no pickle: loading cannot run code)
-        <manifest>   JSON: {"kind": <kind>, "sha256": <the weights' hash>, ...the stage's}
+        <manifest>   JSON: {"kind": <kind>, "sha256": <the weights' hash>, ...the stage's,
+                     "manifest_sha256": <the hash of all the rest>}
         <card>       the model card (Markdown), once shipped, and any extra files
 
     Each file is written atomically and the manifest after the weights it names, so a
-    folder with a manifest is complete. A stage's loader calls :meth:`verify` and then
+    folder with a manifest is complete. Every write seals the manifest (:func:`seal`), so
+    :meth:`verify` refuses a manifest edited since (a class name swapped, a metric
+    changed) as it refuses other weights. A stage's loader calls :meth:`verify` and then
     builds its network from the manifest; only that part is the stage's own.
 
     Attributes:
@@ -193,23 +221,37 @@ class ModelFolder:
     ) -> Path:
         """Write ``weights``, then the manifest naming their hash; return the folder.
 
-        ``manifest`` holds the stage's entries; ``kind`` and ``sha256`` are set here.
+        ``manifest`` holds the stage's entries; ``kind``, ``sha256`` and the manifest's
+        own hash are set here.
         """
         folder = Path(folder)
         atomic_write_bytes(folder / self.weights, weights)
         digest = hashlib.sha256(weights).hexdigest()
-        atomic_write_json(folder / self.manifest, {**manifest, "kind": self.kind, "sha256": digest})
+        sealed = seal({**manifest, "kind": self.kind, "sha256": digest})
+        atomic_write_json(folder / self.manifest, sealed)
         return folder
 
     def verify(self, folder: str | os.PathLike[str]) -> dict[str, Any]:
-        """The manifest of ``folder``, once the weights' SHA-256 matches it.
+        """The manifest of ``folder``, once it matches its own hash and the weights theirs.
 
         Raises:
-            CheckpointError: no manifest, an invalid or foreign one, no weights, or
+            CheckpointError: no manifest, an invalid or foreign one, one without its
+                hash (an older format) or edited since it was written, no weights, or
                 weights that do not match their manifest (truncated or modified).
         """
         folder = Path(folder)
         manifest = self.read_manifest(folder)
+        path = folder / self.manifest
+        if MANIFEST_HASH not in manifest:
+            raise CheckpointError(
+                f"{path} has no {MANIFEST_HASH} (written by an older decograsp or by hand); "
+                "ship the model again from its run folder, or retrain it"
+            )
+        if manifest[MANIFEST_HASH] != manifest_digest(manifest):
+            raise CheckpointError(
+                f"{path} was edited after it was written ({MANIFEST_HASH} does not match "
+                "its contents); ship the model again from its run folder, or retrain it"
+            )
         weights = folder / self.weights
         if not weights.is_file():
             raise CheckpointError(f"{weights} not found")
@@ -223,9 +265,9 @@ class ModelFolder:
     def write_card(
         self, folder: str | os.PathLike[str], manifest: Mapping[str, Any], card: str
     ) -> Path:
-        """Write ``manifest`` (the weights stay), then the model card; return the folder."""
+        """Write ``manifest``, sealed (the weights stay), then the model card; return the folder."""
         folder = Path(folder)
-        atomic_write_json(folder / self.manifest, manifest)
+        atomic_write_json(folder / self.manifest, seal(manifest))
         atomic_write_bytes(folder / self.card, card.encode())
         return folder
 

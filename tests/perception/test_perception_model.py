@@ -15,6 +15,7 @@ from decograsp.perception.data.synthetic import generate
 from decograsp.perception.segmenter import build_model, preset
 from decograsp.perception.training.train import TrainConfig, train
 from decograsp.splits import job_seed
+from decograsp.storage import seal
 
 runner = CliRunner()
 
@@ -145,8 +146,11 @@ def test_missing_truncated_tampered_or_mismatched_models_are_refused(tiny_model,
 
     manifest["sha256"] = hashlib.sha256((wrong / WEIGHTS).read_bytes()).hexdigest()
     (wrong / CONFIG).write_text(json.dumps(manifest))
+    with pytest.raises(CheckpointError, match="edited after it was written"):
+        load_segmenter(wrong)  # a hash edited by hand: the manifest's own hash sees it
+    (wrong / CONFIG).write_text(json.dumps(seal(manifest)))
     with pytest.raises(CheckpointError, match="missing"):
-        load_segmenter(wrong)
+        load_segmenter(wrong)  # resealed: every hash matches, the architecture does not
     with pytest.raises(CheckpointError, match="trained on classes"):
         load_segmenter(tiny_model, classes=("apple",))
     bad_json = tmp_path / "badjson"

@@ -4,13 +4,14 @@ A model folder (a training run's ``model/`` or the shipped ``models/perception/`
 
     weights.safetensors   the state dict (no pickle: loading cannot run code)
     config.json           {"kind": "segmenter", "segmenter": SegmenterConfig, "sha256": ...,
-                           "versions": {...}, "metrics": {...}, "training": {...}}
+                           "versions": {...}, "metrics": {...}, "training": {...},
+                           "manifest_sha256": ...}
 
 Writing, hashing and shipping are :data:`SEGMENTER`'s (a
 :class:`~decograsp.storage.ModelFolder`); this module adds the network: loading rebuilds
 it from the config and requires the weights to match it exactly (every key, every
-shape). Any mismatch is one clear :class:`~decograsp.errors.CheckpointError` and nothing
-is half-loaded.
+shape, finite values), every config field checked first. Any mismatch is one clear
+:class:`~decograsp.errors.CheckpointError` and nothing is half-loaded.
 """
 
 from __future__ import annotations
@@ -20,11 +21,12 @@ from typing import Any
 
 import torch
 import torchvision
-from safetensors import SafetensorError
+from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save
 
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.perception.segmenter import Segmenter, SegmenterConfig, build_model
+from decograsp.runs import check_shapes, fit_state
 from decograsp.storage import ModelFolder, model_folder
 
 WEIGHTS = "weights.safetensors"
@@ -68,40 +70,34 @@ def load_segmenter(folder: str | Path, classes: tuple[str, ...] | None = None) -
         classes: If given, the class list the caller expects; a different one is refused.
 
     Raises:
-        CheckpointError: missing or truncated files, hash mismatch (tampered), weights
-            that do not fit the configured architecture, or unexpected classes.
+        CheckpointError: missing or truncated files, a manifest or weights changed since
+            they were written (tampered), a config field of the wrong type or range,
+            weights that do not fit the configured architecture or hold NaN or inf, or
+            unexpected classes.
     """
     folder = model_folder(folder)
     manifest = SEGMENTER.verify(folder)
     weights = folder / WEIGHTS
     try:
         config = SegmenterConfig.from_json(manifest["segmenter"])
-    except (ConfigError, TypeError) as e:
+        # On the meta device first: no memory for a config naming a huge network, whose
+        # shapes are then checked against the file's header before anything is read.
+        with torch.device("meta"):
+            skeleton = build_model(config)
+    except (ConfigError, ValueError, TypeError) as e:  # torch's own checks raise ValueError
         raise CheckpointError(f"{folder / CONFIG}: bad segmenter config: {e}") from None
     if classes is not None and tuple(classes) != config.classes:
         raise CheckpointError(
             f"{folder} was trained on classes {list(config.classes)}, expected {list(classes)}"
         )
+    source = f"{weights} (a {config.name} segmenter)"
     try:
+        with safe_open(str(weights), framework="pt") as f:
+            shapes = {k: f.get_slice(k).get_shape() for k in f.keys()}  # noqa: SIM118
+        check_shapes({k: v.shape for k, v in skeleton.state_dict().items()}, shapes, source)
         state = load_file(weights)
     except (SafetensorError, OSError) as e:
         raise CheckpointError(f"cannot read {weights}: {e}") from None
     model = build_model(config)
-    own = model.state_dict()
-    missing = sorted(set(own) - set(state))
-    unexpected = sorted(set(state) - set(own))
-    wrong = sorted(k for k in set(own) & set(state) if own[k].shape != state[k].shape)
-    if missing or unexpected or wrong:
-        parts = []
-        for label, keys in (
-            ("missing", missing),
-            ("unexpected", unexpected),
-            ("wrong shape", wrong),
-        ):
-            if keys:
-                parts.append(f"{label}: {', '.join(keys[:3])}{' ...' if len(keys) > 3 else ''}")
-        raise CheckpointError(
-            f"{weights} does not fit a {config.name} segmenter (" + "; ".join(parts) + ")"
-        )
-    model.load_state_dict(state, strict=True)
+    fit_state(model, state, source)
     return Segmenter(config, model)

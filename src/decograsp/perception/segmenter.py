@@ -14,7 +14,9 @@ checkpoint where its tensors fit.
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -84,13 +86,81 @@ class SegmenterConfig:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     @classmethod
-    def from_json(cls, data: dict[str, Any]) -> SegmenterConfig:
-        """Inverse of :meth:`as_json`; unknown keys are an error."""
+    def from_json(cls, data: Any) -> SegmenterConfig:
+        """Inverse of :meth:`as_json`, every field checked.
+
+        A model's config must name every field (a default filled in silently could
+        differ from the one it was trained with) and nothing else.
+
+        Raises:
+            ConfigError: not a JSON object, unknown or missing keys, or a field of the
+                wrong type or range (the message names the field).
+        """
+        if not isinstance(data, dict):
+            raise ConfigError(f"must be a JSON object, got {type(data).__name__}")
         known = set(cls.__dataclass_fields__)
-        extra = set(data) - known
+        extra, missing = set(data) - known, known - set(data)
         if extra:
-            raise ConfigError(f"unknown segmenter config keys: {', '.join(sorted(extra))}")
+            raise ConfigError(f"unknown keys: {', '.join(sorted(map(str, extra)))}")
+        if missing:
+            raise ConfigError(f"missing keys: {', '.join(sorted(missing))}")
+        for key, (valid, what) in _FIELD_RULES.items():
+            if not valid(data[key]):
+                raise ConfigError(f"field {key!r} must be {what}, got {data[key]!r:.80}")
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+
+
+def _count(value: Any, low: int = 1, high: int = 100_000) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
+
+
+def _counts(value: Any) -> bool:
+    return isinstance(value, list) and len(value) > 0 and all(_count(v) for v in value)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _names(value: Any) -> bool:
+    return (
+        isinstance(value, list)
+        and len(value) > 0
+        and all(isinstance(v, str) and v.strip() == v != "" for v in value)
+        and len(set(value)) == len(value)
+    )
+
+
+BACKBONES = ("resnet18_c4", "resnet50_fpn")
+_COUNT = "an integer from 1 to 100000"
+# What each field of a config read from a file must be (see SegmenterConfig.from_json).
+_FIELD_RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "name": (lambda v: isinstance(v, str) and v != "", "a non-empty string"),
+    "classes": (_names, "a non-empty list of distinct, non-empty class names"),
+    "image_size": (lambda v: _count(v, 32, 4096), "an integer from 32 to 4096"),
+    "backbone": (lambda v: isinstance(v, str) and v in BACKBONES, f"one of {BACKBONES}"),
+    "fpn_channels": (lambda v: _count(v, 2, 4096), "an integer from 2 to 4096"),
+    "anchor_sizes": (_counts, f"a non-empty list, each {_COUNT}"),
+    "aspect_ratios": (
+        lambda v: isinstance(v, list) and len(v) > 0 and all(_number(r) and r > 0 for r in v),
+        "a non-empty list of positive numbers",
+    ),
+    **{
+        key: (_count, _COUNT)
+        for key in (
+            "rpn_pre_nms_train",
+            "rpn_post_nms_train",
+            "rpn_pre_nms_test",
+            "rpn_post_nms_test",
+            "rpn_batch",
+            "box_batch",
+            "box_head_dim",
+            "detections_per_image",
+        )
+    },
+    "mask_head_layers": (_counts, f"a non-empty list, each {_COUNT}"),
+    "score_threshold": (lambda v: _number(v) and 0.0 <= v <= 1.0, "a number in [0, 1]"),
+}
 
 
 PRESETS: dict[str, SegmenterConfig] = {

@@ -6,11 +6,14 @@ folder instead holds::
     policy.safetensors   the policy's state dict (aliased tensors of the shared trunk
                          stored once)
     config.json          {"kind": "policy", "env_id", "objects", "preset", "sha256",
-                          "observation": ..., "action": ..., "training": ..., "metrics"}
+                          "observation": ..., "action": ..., "training": ..., "metrics",
+                          "manifest_sha256"}
 
 Writing, hashing and shipping are :data:`POLICY`'s (a
 :class:`~decograsp.storage.ModelFolder`); :func:`load_policy` rebuilds the network and
-loads the weights strictly once their hash is checked.
+loads the weights strictly once their hash is checked, refusing non-finite ones. Trainer
+checkpoints (``policy train``'s and the end-to-end baseline's) keep the optimizer beside
+the weights in the same pickle-free way (:func:`decograsp.runs.save_torch`).
 """
 
 from __future__ import annotations
@@ -31,11 +34,12 @@ from decograsp.errors import CheckpointError
 from decograsp.policy import ENV_ID
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW
+from decograsp.runs import non_finite
 from decograsp.storage import ModelFolder, model_folder
 
 WEIGHTS = "policy.safetensors"
 CONFIG = "config.json"
-POLICY = ModelFolder(kind="policy", weights=WEIGHTS, manifest=CONFIG)
+POLICY = ModelFolder(kind="policy", weights=WEIGHTS, required=("env_id",), manifest=CONFIG)
 
 
 def _spaces() -> tuple[spaces.Box, spaces.Box]:
@@ -97,10 +101,15 @@ def load_policy(folder: str | Path) -> LoadedPolicy:
             ``models/policy`` is the shipped one from any working directory).
 
     Raises:
-        CheckpointError: missing, truncated, tampered or mismatched files.
+        CheckpointError: missing, truncated, tampered or mismatched files, a policy of
+            another environment, or weights holding NaN or inf.
     """
     folder = model_folder(folder)
     config = POLICY.verify(folder)
+    if config["env_id"] != ENV_ID:
+        raise CheckpointError(
+            f"{folder / CONFIG}: field 'env_id' must be {ENV_ID!r}, got {config['env_id']!r:.80}"
+        )
     weights = folder / WEIGHTS
     obs_space, act_space = _spaces()
     policy = PaperPolicy(obs_space, act_space, lr_schedule=lambda _: 0.0)
@@ -112,5 +121,11 @@ def load_policy(folder: str | Path) -> LoadedPolicy:
         raise CheckpointError(
             f"{weights} does not fit the policy network (missing: "
             f"{sorted(missing)[:3]}, unexpected: {sorted(unexpected)[:3]})"
+        )
+    bad = non_finite(policy.state_dict())
+    if bad:  # a NaN action would only fail at run time, deep in torch
+        raise CheckpointError(
+            f"{weights} holds non-finite weights (NaN or inf in {', '.join(bad[:3])}); "
+            "retrain or ship the policy again"
         )
     return LoadedPolicy(policy, config)

@@ -5,7 +5,7 @@ A run folder keeps together::
     train_config.json    resolved settings (a resumed run must match them)
     monitor.csv          one row per training episode (return, length, time): SB3 Monitor
     evals.json           periodic deterministic evaluations (timesteps, episodes, wall, success)
-    checkpoint/          policy folder + trainer_state.pt (optimizer, counters), atomic
+    checkpoint/          policy folder + trainer_state.safetensors (optimizer, counters)
     best/                the policy at the best periodic evaluation (what ``ship`` takes)
     tb/                  TensorBoard
     reward_curve.png     returns against episodes, like the paper's Fig. 3
@@ -80,7 +80,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 TRAIN_CONFIG = "train_config.json"
 EVALS = "evals.json"
-TRAINER_STATE = "trainer_state.pt"
+TRAINER_STATE = "trainer_state.safetensors"
 BEST = "best"  # the policy at the best periodic evaluation so far
 
 
@@ -189,7 +189,7 @@ class _Progress(BaseCallback):
 
 
 def save_checkpoint(run: Path, model: PPO, episodes: int, wall: float) -> None:
-    """Policy folder plus optimizer and counters (weights-only torch file), atomically."""
+    """Policy folder plus optimizer and counters (a safetensors file, no pickle), atomically."""
     save_policy(model.policy, run / "checkpoint")
     save_torch(
         run / "checkpoint" / TRAINER_STATE,
