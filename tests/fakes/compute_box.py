@@ -6,7 +6,11 @@ It keeps the RG2's documented registers (device id 65): 0 force (0.1 N), 1 width
 rise and the fingers travel at ``speed`` until the target or an object (``object_width``)
 stops them; the grip-detected bit is then set if an object stopped them. Faults can be
 switched on: unreachable box, I/O errors, error responses, a stuck busy bit, a safety
-error. Requests to another device id get an error response, as from a real Modbus server.
+error, a request that hangs (``hang_seconds``). Requests to another device id get an error
+response, as from a real Modbus server.
+
+Every request is counted as it arrives, whatever its fate (``requests``, ``write_count``,
+``read_count``); ``writes`` holds only the writes the box accepted.
 """
 
 from __future__ import annotations
@@ -37,8 +41,10 @@ class FakeComputeBox:
     error_response: bool = False
     stuck_busy: bool = False
     safety_error: bool = False
+    hang_seconds: float = 0.0  # each request blocks this long before it is handled
     width: float = 0.110
     writes: list[tuple[int, list[int]]] = field(default_factory=list)
+    requests: list[tuple[str, int]] = field(default_factory=list)  # ("write"/"read", address)
     _start: tuple[float, float, float] | None = None  # (t0, from, to)
 
     # -- pymodbus client API -------------------------------------------------------
@@ -53,7 +59,23 @@ class FakeComputeBox:
     def close(self) -> None:
         self.closed = True
 
+    @property
+    def write_count(self) -> int:
+        """Write requests received, accepted or not."""
+        return sum(kind == "write" for kind, _ in self.requests)
+
+    @property
+    def read_count(self) -> int:
+        """Read requests received, answered or not."""
+        return sum(kind == "read" for kind, _ in self.requests)
+
+    def _arrive(self, kind: str, address: int) -> None:
+        self.requests.append((kind, address))
+        if self.hang_seconds:
+            time.sleep(self.hang_seconds)
+
     def write_registers(self, address: int, values: list[int], *, device_id: int = 1) -> Response:
+        self._arrive("write", address)
         if self.io_error:
             raise ModbusIOError("no response received")
         if device_id != 65 or self.error_response:
@@ -69,6 +91,7 @@ class FakeComputeBox:
     def read_holding_registers(
         self, address: int, *, count: int = 1, device_id: int = 1
     ) -> Response:
+        self._arrive("read", address)
         if self.io_error:
             raise ModbusIOError("no response received")
         if device_id != 65 or self.error_response:
