@@ -2,10 +2,22 @@
 
 - Poses are ``[x, y, z, rx, ry, rz]`` in the base frame (metres, axis-angle).
 - ``moveL`` / ``moveJ`` block until the motion ends and return True; on a protective or
-  emergency stop, or after the watchdog expired, they return **False** (no exception).
-- A lost connection makes every call raise ``RuntimeError``.
-- The constructor of ``RTDEControlInterface`` can hang (``hang_seconds``), as when the
-  controller is not in Remote Control.
+  emergency stop, after the watchdog expired, with the control link down, or when a
+  ``stopL`` / ``stopScript`` from another thread interrupts them, they return **False**
+  (no exception).
+- A lost connection (``disconnected``) makes every call raise ``RuntimeError``.
+- ``isConnected()`` of each interface reports ``receive_connected`` / ``control_connected``;
+  the receive getters keep answering with the last values after the link drops, as
+  ur_rtde's do (they read a cache that its background thread fills).
+- Faults per call, by name: ``hang`` (seconds to block inside the call; ``math.inf`` blocks
+  until :meth:`FakeUR.release`, as a driver that never returns) and ``fail`` (the
+  exception the call raises, of any type). ``hang_seconds`` is the constructor of
+  ``RTDEControlInterface`` hanging, as when the controller is not in Remote Control. A
+  motion call's hang ends early on a stop unless ``stop_interrupts_motion`` is False (a
+  link so dead that the stop does not arrive either).
+- ``calls`` logs **every** call as it starts, stops and status reads included, from any
+  thread. Names are ur_rtde's; the receive side's ``isConnected`` and ``disconnect`` are
+  logged (and injected) as ``r_isConnected`` / ``r_disconnect``.
 - ``setWatchdog(hz)`` arms a watchdog that stops the robot if ``kickWatchdog`` is not
   called within ``1 / hz`` seconds.
 - ``getForwardKinematics(q)`` returns a pose; the fake's kinematics is a stand-in (the
@@ -15,6 +27,7 @@
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from types import SimpleNamespace
@@ -31,9 +44,18 @@ class FakeUR:
     hang_seconds: float = 0.0
     stop_after_moves: int | None = None  # protective stop during this move number
     disconnected: bool = False
+    receive_connected: bool = True
+    control_connected: bool = True
+    hang: dict[str, float] = field(default_factory=dict)
+    fail: dict[str, BaseException] = field(default_factory=dict)
+    stop_interrupts_motion: bool = True
     calls: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
+        if self.hang_seconds:
+            self.hang.setdefault("RTDEControlInterface", self.hang_seconds)
+        self._released = threading.Event()  # ends every hang (test teardown)
+        self._interrupt = threading.Event()  # a stop arrived: ends a motion's hang
         self.pose = self.frame.tcp_pose(*self.start)
         self.q = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]
         self.protective = self.emergency = False
@@ -47,8 +69,6 @@ class FakeUR:
 
         class RTDEControlInterface:
             def __init__(self, host: str) -> None:
-                if fake.hang_seconds:
-                    time.sleep(fake.hang_seconds)
                 fake._io("RTDEControlInterface")
 
             def __getattr__(self, name: str):  # every control call goes to the fake
@@ -66,10 +86,26 @@ class FakeUR:
             SimpleNamespace(RTDEReceiveInterface=RTDEReceiveInterface),
         )
 
-    def _io(self, name: str) -> None:
+    def release(self) -> None:
+        """End every hang now (also the endless ones)."""
+        self._released.set()
+        self._interrupt.set()
+
+    def _io(self, name: str) -> bool:
+        """Log the call, then inject its fault; True if a stop ended a motion's hang."""
         self.calls.append(name)
+        if name in self.fail:
+            raise self.fail[name]
+        seconds = self.hang.get(name, 0.0)
+        interrupted = False
+        if seconds:
+            motion = name in ("moveL", "moveJ") and self.stop_interrupts_motion
+            event = self._interrupt if motion else self._released
+            event.wait(None if math.isinf(seconds) else seconds)
+            interrupted = motion and self._interrupt.is_set() and not self._released.is_set()
         if self.disconnected:
             raise RuntimeError("RTDE connection lost")
+        return interrupted
 
     def _stopped(self) -> bool:
         if (
@@ -81,7 +117,9 @@ class FakeUR:
 
     # -- control ---------------------------------------------------------------------
     def c_moveL(self, pose: list[float], speed: float, acceleration: float) -> bool:
-        self._io("moveL")
+        self._interrupt.clear()
+        if self._io("moveL") or not self.control_connected:
+            return False
         if not (0 < speed <= 3.0 and 0 < acceleration <= 150):  # ur_rtde's own range check
             raise ValueError("speed or acceleration out of range")
         if self._stopped():
@@ -94,7 +132,9 @@ class FakeUR:
         return True
 
     def c_moveJ(self, q: list[float], speed: float, acceleration: float) -> bool:
-        self._io("moveJ")
+        self._interrupt.clear()
+        if self._io("moveJ") or not self.control_connected:
+            return False
         if self._stopped():
             return False
         self.q = list(q)
@@ -113,6 +153,7 @@ class FakeUR:
         return True
 
     def c_kickWatchdog(self) -> bool:
+        self._io("kickWatchdog")
         self.last_kick = time.monotonic()
         return True
 
@@ -121,13 +162,19 @@ class FakeUR:
         return True
 
     def c_stopL(self, acceleration: float) -> None:
+        self._interrupt.set()  # the stop reaches the controller before any fault applies
         self._io("stopL")
 
     def c_stopScript(self) -> None:
-        self.calls.append("stopScript")
+        self._interrupt.set()
+        self._io("stopScript")
 
     def c_disconnect(self) -> None:
-        self.calls.append("disconnect")
+        self._io("disconnect")
+
+    def c_isConnected(self) -> bool:
+        self._io("isConnected")
+        return self.control_connected
 
     # -- receive ---------------------------------------------------------------------
     def r_getActualTCPPose(self) -> list[float]:
@@ -139,14 +186,20 @@ class FakeUR:
         return list(self.q)
 
     def r_isProtectiveStopped(self) -> bool:
+        self._io("isProtectiveStopped")
         self._stopped()
         return self.protective
 
     def r_isEmergencyStopped(self) -> bool:
+        self._io("isEmergencyStopped")
         return self.emergency
 
+    def r_isConnected(self) -> bool:
+        self._io("r_isConnected")
+        return self.receive_connected
+
     def r_disconnect(self) -> None:
-        self.calls.append("r_disconnect")
+        self._io("r_disconnect")
 
 
 def table_xy(fake: FakeUR) -> np.ndarray:

@@ -101,14 +101,24 @@ def test_unsafe_commands_are_rejected_before_the_driver() -> None:
         UR5Robot("ur", RG2Gripper("box"), FRAME, HOME, speed=5.0)
 
 
-def test_a_stuck_gripper_fails_the_grasp_and_then_refuses() -> None:
-    robot, _ = make(box=FakeComputeBox(object_width=0.05, stuck_busy=True))
+@pytest.mark.parametrize("fault", ["io_error", "stuck_busy"], ids=["modbus-error", "busy-stuck"])
+def test_reference_gripper_row_modbus_error_or_busy_stuck_fail_the_grasp_then_refuse(fault) -> None:
+    box = FakeComputeBox(object_width=0.05)
+    robot, _ = make(box=box)
     robot.gripper.busy_timeout = 0.1
     robot.connect()
-    result = robot.grasp()
+    setattr(box, fault, True)
+    result = robot.grasp()  # GripperError inside: the grasp is reported failed, the arm lifts
     assert not result.success
-    with pytest.raises(GripperError, match="busy"):
+    assert robot.current_target().z == pytest.approx(0.20)
+    assert box.write_count == 1  # the one grip command, not retried
+    setattr(box, fault, False)  # even once the box answers again: latched until recover()
+    with pytest.raises(GripperError, match="faulted"):
         robot.open_gripper()
+    assert box.write_count == 1
+    robot.gripper.recover()
+    robot.open_gripper()
+    assert box.write_count == 2
 
 
 def test_dry_run_plans_every_motion_and_sends_none() -> None:

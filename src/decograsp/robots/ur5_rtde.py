@@ -4,12 +4,17 @@ Safety first, in this order, for every motion:
 
 1. the shared safety layer (:class:`~decograsp.robots.safety.SafetyLimits`) rejects
    non-finite, out-of-box and too-fast commands before anything reaches the driver;
-2. a robot that faulted (protective or emergency stop, a motion call returning False, a
-   call past its deadline, a lost connection) refuses every further command until an
-   operator has cleared the cause on the pendant and called :meth:`UR5Robot.recover`;
-   nothing is ever retried automatically;
-3. blocking calls run under a deadline, because some ur_rtde calls wait without one;
-4. the controller's watchdog stops the arm if this process stops talking to it.
+2. before each command both RTDE links are checked (``isConnected()``), then the stop
+   state, then the watchdog is kicked;
+3. a robot that faulted (protective or emergency stop, a motion call returning False, a
+   call past its deadline or raising anything, a link down) refuses every further command
+   without calling the driver, until an operator has cleared the cause and called
+   :meth:`UR5Robot.recover`; nothing is ever retried automatically;
+4. **every** driver call, status reads included, runs on its own daemon thread under the
+   deadline (:mod:`decograsp.robots.guarded`): a hung call raises :class:`RobotError` at the
+   deadline and cannot keep the process alive, and :meth:`UR5Robot.close` sends ``stopL``
+   and ``stopScript`` on fresh threads, so a stuck motion call cannot hold the stop back;
+5. the controller's watchdog stops the arm if this process stops talking to it.
 
 **Dry run** (the default): every planned motion is logged and nothing is sent; the state
 then follows the plan from the pose read at connection, so a whole task can be rehearsed.
@@ -20,7 +25,6 @@ Frames: commands arrive in the table frame and are converted once, by
 
 from __future__ import annotations
 
-import concurrent.futures
 import logging
 import math
 import time
@@ -33,6 +37,7 @@ from numpy.typing import NDArray
 from decograsp.errors import GripperError, MissingDependency, RobotError
 from decograsp.geometry import wrap_half_turn
 from decograsp.robots.base import HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
+from decograsp.robots.guarded import CallFailed, GuardedCalls
 from decograsp.robots.motion import (
     GRASP_SPEED,
     JOINT_ACCELERATION,
@@ -50,6 +55,7 @@ log = logging.getLogger(__name__)
 
 WATCHDOG_HZ = 0.5  # the controller stops the arm after 2 s without a kick
 CLOSED_WIDTH = 0.004  # m: below this the fingers closed on nothing
+CLOSE_DEADLINE = 2.0  # s: longest close() waits for each stop / disconnect call
 DROP = CartesianTarget(0.42, 0.0, 0.22, 0.0)  # beside the workspace (table frame)
 
 
@@ -106,92 +112,149 @@ class UR5Robot(Robot):
         self._fault: str | None = None
         self._planned: CartesianTarget | None = None  # dry run: where the plan has the TCP
         self._connect_target: CartesianTarget | None = None
-        self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1)
+        self._guard = GuardedCalls(deadline)  # checks the deadline too
         self.planned_motions: list[str] = []
 
     # ------------------------------------------------------------------ connection
     def connect(self) -> UR5Robot:
-        """Open RTDE (control + receive) under the deadline, arm the watchdog, read the pose."""
+        """Open RTDE (control + receive) under the deadline, arm the watchdog, read the pose.
+
+        On any failure what was opened is closed again (a stop is sent if control was taken).
+        """
         control_mod, receive_mod = self._rtde or _import_rtde()
-        self._receive = self._call(
-            "RTDEReceiveInterface", receive_mod.RTDEReceiveInterface, self.host
-        )
-        if self.execute:
-            # Uploads ur_rtde's script and stops any program (the pendant must be in Remote
-            # Control on PolyScope > 5.5).
-            self._control = self._call(
-                "RTDEControlInterface", control_mod.RTDEControlInterface, self.host
+        try:
+            self._receive = self._call(
+                "RTDEReceiveInterface", receive_mod.RTDEReceiveInterface, self.host
             )
-            self._check(
-                self._call("setWatchdog", self._control.setWatchdog, WATCHDOG_HZ), "setWatchdog"
-            )
-        self.gripper.connect()
-        self._planned = self._connect_target = self._actual_target()
+            if self.execute:
+                # Uploads ur_rtde's script and stops any program (the pendant must be in
+                # Remote Control on PolyScope > 5.5).
+                self._control = self._call(
+                    "RTDEControlInterface", control_mod.RTDEControlInterface, self.host
+                )
+                ok = self._call("setWatchdog", self._control.setWatchdog, WATCHDOG_HZ)
+                self._check(ok, "setWatchdog")
+            self._check_links()
+            self.gripper.connect()
+            self._planned = self._connect_target = self._actual_target()
+        except BaseException:
+            self.close()
+            raise
         return self
 
     def close(self) -> None:
-        """Stop any motion, then close RTDE and the gripper (idempotent)."""
-        if self._control is not None:
-            try:
-                self._call("stopL", self._control.stopL, ACCELERATION)
-                self._control.stopScript()
-                self._control.disconnect()
-            except RobotError:
-                pass  # already faulted: nothing more to send
-            self._control = None
-        if self._receive is not None:
-            self._receive.disconnect()
-            self._receive = None
+        """Stop any motion, then close RTDE and the gripper (idempotent, bounded time).
+
+        Each call goes out on its own thread with a short wait, whatever is stuck: a hung
+        ``moveL`` does not hold back ``stopL``, and a failed ``stopL`` does not skip
+        ``stopScript``. Failures are logged; there is nothing more to send.
+        """
+        control, self._control = self._control, None
+        receive, self._receive = self._receive, None
+        if control is not None:
+            self._send_quietly("stopL", control.stopL, ACCELERATION)
+            self._send_quietly("stopScript", control.stopScript)
+            self._send_quietly("control disconnect", control.disconnect)
+        if receive is not None:
+            self._send_quietly("receive disconnect", receive.disconnect)
         self.gripper.close()
-        self._pool.shutdown(wait=False, cancel_futures=True)
+
+    def _send_quietly(self, what: str, fn: Callable[..., Any], *args: Any) -> None:
+        try:
+            self._guard.call(what, fn, *args, deadline=min(self.deadline, CLOSE_DEADLINE))
+        except CallFailed as e:
+            log.error("while closing: %s", e)
 
     # --------------------------------------------------------------- guarded calls
     def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> Any:
-        """Run a blocking driver call under the deadline; any failure faults the robot."""
-        future = self._pool.submit(fn, *args)
+        """A driver call under the deadline; any exception or a timeout faults the robot."""
         try:
-            return future.result(timeout=self.deadline)
-        except concurrent.futures.TimeoutError:
-            self._fault = f"{what} did not return within {self.deadline} s"
-        except RuntimeError as e:  # ur_rtde raises RuntimeError on a lost connection
-            self._fault = f"{what} failed: {e}"
+            return self._guard.call(what, fn, *args)
+        except CallFailed as e:
+            self._fault = str(e)
+        except BaseException:  # Ctrl-C while waiting: the call's outcome is unknown
+            self._fault = f"{what} was interrupted before it returned"
+            raise
         raise RobotError(f"{self._fault}; the robot accepts no commands until recover()")
+
+    def _latch(self, fault: str, advice: str) -> RobotError:
+        self._fault = fault
+        return RobotError(f"{fault}; {advice}")
 
     def _check(self, ok: bool, what: str) -> None:
         """ur_rtde answers a refused or interrupted motion with False, not an exception."""
         if ok:
             return
-        stopped = self._receive.isProtectiveStopped() or self._receive.isEmergencyStopped()
-        self._fault = f"{what} returned False" + (" (protective/emergency stop)" if stopped else "")
-        raise RobotError(f"{self._fault}; clear it on the pendant, then call recover()")
+        fault = f"{what} returned False"
+        try:
+            if self._stopped():
+                fault += " (protective/emergency stop)"
+        except RobotError:
+            fault += f"; then {self._fault}"
+        raise self._latch(fault, "clear it on the pendant, then call recover()")
+
+    def _stopped(self) -> bool:
+        return bool(
+            self._call("isProtectiveStopped", self._receive.isProtectiveStopped)
+            or self._call("isEmergencyStopped", self._receive.isEmergencyStopped)
+        )
+
+    def _check_links(self) -> None:
+        """ur_rtde's receive getters return the last values after a link drops: ask first."""
+        links = [("receive", self._receive)]
+        if self._control is not None:
+            links.append(("control", self._control))
+        for name, interface in links:
+            if not self._call(f"{name} isConnected", interface.isConnected):
+                raise self._latch(
+                    f"the RTDE {name} link is down (isConnected() is False)",
+                    "reconnect the cell, then call recover()",
+                )
 
     def _ready(self) -> None:
         if self._receive is None:
             raise RobotError("robot not connected: call connect() first")
         if self._fault is not None:
             raise RobotError(f"robot faulted ({self._fault}); call recover() after clearing it")
-        if self._receive.isProtectiveStopped() or self._receive.isEmergencyStopped():
-            self._fault = "protective or emergency stop"
-            raise RobotError("the robot is stopped (protective or emergency); call recover()")
+        self._check_links()
+        if self._stopped():
+            raise self._latch(
+                "protective or emergency stop",
+                "the robot is stopped (protective or emergency); call recover()",
+            )
         if self._control is not None:
-            self._control.kickWatchdog()
+            self._check(self._call("kickWatchdog", self._control.kickWatchdog), "kickWatchdog")
 
     def recover(self) -> None:
         """Operator-initiated recovery after the cause of a fault has been cleared.
 
         A protective stop must be unlocked on the pendant (or the Dashboard server, at least
-        5 s after the stop); this only checks that the arm is no longer stopped, re-uploads
-        ur_rtde's control script and clears the fault.
+        5 s after the stop); this checks that no abandoned call is still inside the driver,
+        that both links are up and the arm is no longer stopped (each read under the
+        deadline), re-uploads ur_rtde's control script, re-arms and kicks the watchdog, and
+        only then clears the fault. Any failure on the way keeps the robot faulted.
         """
-        if self._receive.isProtectiveStopped() or self._receive.isEmergencyStopped():
+        if self._receive is None:
+            raise RobotError("robot not connected: call connect() first")
+        stuck = self._guard.still_running()
+        if stuck:
+            raise RobotError(
+                f"{', '.join(stuck)} from before is still running in the driver: "
+                "close() and connect again"
+            )
+        self._check_links()
+        if self._stopped():
             raise RobotError("still stopped: unlock the protective / emergency stop first")
         if self._control is not None:
+            ok = self._call("reuploadScript", self._control.reuploadScript)
+            self._check(ok, "reuploadScript")
             self._check(
-                self._call("reuploadScript", self._control.reuploadScript), "reuploadScript"
+                self._call("setWatchdog", self._control.setWatchdog, WATCHDOG_HZ), "setWatchdog"
             )
-            self._control.setWatchdog(WATCHDOG_HZ)
+            self._check(self._call("kickWatchdog", self._control.kickWatchdog), "kickWatchdog")
+        planned = self._actual_target()
         self._fault = None
-        self._planned = self._actual_target()
+        self._planned = planned
 
     # ----------------------------------------------------------------------- state
     def _actual_target(self) -> CartesianTarget:
@@ -200,7 +263,11 @@ class UR5Robot(Robot):
         return CartesianTarget(x, y, z, yaw)
 
     def current_target(self) -> CartesianTarget:
-        """The TCP now (dry run: where the plan has put it)."""
+        """The TCP now (dry run: where the plan has put it); refused while faulted."""
+        self._ready()
+        return self._here()
+
+    def _here(self) -> CartesianTarget:
         if not self.execute and self._planned is not None:
             return self._planned
         return self._actual_target()
@@ -208,7 +275,7 @@ class UR5Robot(Robot):
     def state(self) -> RobotState:
         """TCP pose (table frame), joints and gripper opening."""
         self._ready()
-        t = self.current_target()
+        t = self._here()
         joints = tuple(float(q) for q in self._call("getActualQ", self._receive.getActualQ))
         return RobotState(ObjectPose(t.x, t.y, t.yaw), t.z, joints, self.gripper.status().width)
 
@@ -223,13 +290,13 @@ class UR5Robot(Robot):
     def move_by(self, dx: float, dy: float, dyaw: float, dz: float = 0.0) -> MoveReport:
         """Relative step, clamped to the step caps and the workspace."""
         self._ready()
-        target, clamped = self.limits.clamp_step(self.current_target(), dx, dy, dyaw, dz)
+        target, clamped = self.limits.clamp_step(self._here(), dx, dy, dyaw, dz)
         self.limits.check_target(target)
         return self._move(target, self.speed, clamped)
 
     def _move(self, target: CartesianTarget, speed: float, clamped: tuple[str, ...]) -> MoveReport:
         self._ready()
-        start = self.current_target()
+        start = self._here()
         pose = self.frame.tcp_pose(target.x, target.y, target.z, target.yaw)
         self.planned_motions.append(f"moveL {np.round(pose, 4).tolist()} v={speed}")
         if not self.execute:
