@@ -5,13 +5,26 @@ from dataclasses import asdict
 
 import numpy as np
 import pytest
+import torch
 from typer.testing import CliRunner
 
 from decograsp.cli import app
-from decograsp.errors import ConfigError
-from decograsp.experiments.end_to_end import EndToEndConfig, compare, outcome, train_and_track
+from decograsp.errors import CheckpointError, ConfigError
+from decograsp.experiments.end_to_end import (
+    EndToEndConfig,
+    _build,
+    _checkpoint,
+    _read_checkpoint,
+    _restore,
+    checkpoint_path,
+    compare,
+    outcome,
+    train_and_track,
+)
 from decograsp.experiments.report import END_TO_END, build_report
+from decograsp.policy.env import GraspEnv
 from decograsp.policy.pixels import PIXELS, PixelGraspEnv
+from decograsp.runs import load_torch, save_torch
 
 
 def test_pixel_env_shows_the_scene_and_keeps_the_task() -> None:
@@ -34,7 +47,7 @@ def test_pixel_training_records_an_evaluation_curve_and_cleans_up(tmp_path) -> N
     assert len(curve) == 1 and curve[0]["timesteps"] >= 512
     state = json.loads((tmp_path / "end_to_end_pixels.json").read_text())
     assert state["done"] and state["curve"] == curve
-    assert not (tmp_path / "end_to_end_pixels.zip").exists()  # the checkpoint is gone
+    assert not checkpoint_path(tmp_path, "pixels").exists()  # the checkpoint is gone
 
 
 @pytest.mark.slow
@@ -48,13 +61,51 @@ def test_an_interrupted_agent_resumes_from_its_last_evaluation(tmp_path) -> None
         train_and_track("poses", cfg, tmp_path, interrupt)
     state = json.loads((tmp_path / "end_to_end_poses.json").read_text())
     assert not state["done"] and len(state["curve"]) == 1
-    assert (tmp_path / "end_to_end_poses.zip").is_file()
+    saved = load_torch(checkpoint_path(tmp_path, "poses"))  # safetensors: never unpickled
+    assert saved["state"] == state and saved["num_timesteps"] == state["timesteps"]
+    assert saved["optimizer"]["param_groups"]  # Adam's state, kept beside the weights
+    assert not list(tmp_path.glob("*.zip"))
     seen = []
     curve = train_and_track("poses", cfg, tmp_path, lambda obs, entry: seen.append(entry))
     assert curve[0] == state["curve"][0] and len(curve) == 2 and seen == curve[1:]
     assert curve[1]["timesteps"] >= 1024 and curve[1]["episodes"] > curve[0]["episodes"]
     with pytest.raises(ConfigError, match="other settings"):
         train_and_track("poses", EndToEndConfig(timesteps=2048, eval_every=512), tmp_path)
+
+
+def test_a_resumed_trainer_gets_back_weights_adam_state_and_step_count(tmp_path) -> None:
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    cfg = EndToEndConfig(timesteps=64, eval_every=32, eval_episodes=1)
+    env = DummyVecEnv([GraspEnv])
+    model = _build("poses", cfg, env)
+    loss = sum(p.square().sum() for p in model.policy.parameters())
+    loss.backward()
+    model.policy.optimizer.step()  # Adam state to keep
+    model.num_timesteps = 32
+    state = {"config": asdict(cfg), "timesteps": 32, "episodes": 2, "wall_seconds": 1.0}
+    path = checkpoint_path(tmp_path, "poses")
+    save_torch(path, _checkpoint(model, "poses", cfg, {**state, "curve": [], "done": False}))
+    saved = _read_checkpoint(path, "poses", cfg)
+    fresh = _build("poses", EndToEndConfig(seed=5), env)
+    _restore(fresh, saved, path)
+    assert fresh.num_timesteps == 32
+    theirs = fresh.policy.state_dict()
+    for name, ours in model.policy.state_dict().items():
+        assert torch.equal(ours, theirs[name]), name
+    want, got = model.policy.optimizer.state_dict(), fresh.policy.optimizer.state_dict()
+    assert got["param_groups"] == want["param_groups"] and len(got["state"]) == len(want["state"])
+    for i, moments in want["state"].items():
+        for key, value in moments.items():
+            assert torch.equal(got["state"][i][key], value), (i, key)
+    with pytest.raises(CheckpointError, match="another agent or other settings"):
+        _read_checkpoint(path, "pixels", cfg)
+    with pytest.raises(CheckpointError, match="another agent or other settings"):
+        _read_checkpoint(path, "poses", EndToEndConfig(seed=1))
+    pixels = _build("pixels", cfg, DummyVecEnv([PixelGraspEnv]))
+    with pytest.raises(CheckpointError, match="does not fit"):
+        _restore(pixels, saved, path)  # the pose agent's weights in the pixel network
+    env.close()
 
 
 @pytest.mark.parametrize(
@@ -94,7 +145,8 @@ def test_the_cli_refuses_bad_settings_with_a_clear_error(tmp_path) -> None:
     result = CliRunner().invoke(
         app, ["experiments", "end-to-end", "--out", str(tmp_path), "--timesteps", "0"]
     )
-    assert result.exit_code != 0 and "timesteps must be at least 1" in result.output
+    # Refused at the option (exit 2) or by EndToEndConfig.check: either names the setting.
+    assert result.exit_code == 2 and "timesteps" in result.output
     assert not any(tmp_path.iterdir())
 
 

@@ -11,17 +11,20 @@ ratio of episodes each needed to first reach ``level`` success: the paper's
 data-efficiency claim, measured. Where the pixel agent never gets there, the ratio is
 only bounded below, by the episodes it trained for over the episodes ours needed.
 
-A run in a folder is resumable: each agent's curve and a checkpoint of its trainer (SB3's
-own zip, optimizer included) are written atomically at every evaluation, and a run
-started again with the same settings continues from there. A resumed agent's curve is
-not bit-identical to an uninterrupted one (the rollout restarts), but it is reproducible
-from the same interruption point. The checkpoints are deleted once the agent finishes.
+A run in a folder is resumable: each agent's curve and a checkpoint of its trainer are
+written atomically at every evaluation, and a run started again with the same settings
+continues from there. The checkpoint is one safetensors file (policy and Adam state, with
+the counters and curve as JSON in its metadata: :func:`decograsp.runs.save_torch`); a
+resume rebuilds PPO from the settings and loads the state into it, optimizer included.
+Never SB3's own zip: it holds pickled objects, so loading one can run code, and a zip
+found where a checkpoint goes (``end_to_end_<observation>.zip``, an older run's or a
+planted one) is refused, never opened. A resumed agent's curve is not bit-identical to an
+uninterrupted one (the rollout restarts), but it is reproducible from the same
+interruption point. The checkpoints are deleted once the agent finishes.
 """
 
 from __future__ import annotations
 
-import io
-import json
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -34,15 +37,17 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from decograsp.errors import ConfigError
+from decograsp.errors import CheckpointError, ConfigError
 from decograsp.experiments.report import END_TO_END
+from decograsp.inputs import read_json
 from decograsp.policy.checkpoint import LoadedPolicy
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.pixels import PixelGraspEnv
 from decograsp.policy.train import PRESETS, first_reaching, learning_rate
-from decograsp.storage import atomic_write_bytes, atomic_write_json
+from decograsp.runs import fit_state, load_torch, save_torch
+from decograsp.storage import atomic_write_json
 
 OBSERVATIONS = ("poses", "pixels")
 EVAL_SEED = 777  # the evaluation episodes of the shipped policy's training
@@ -127,53 +132,50 @@ def train_and_track(
     """Train one agent (``"pixels"`` or ``"poses"``) and return its evaluation curve.
 
     With ``folder``, the agent's state is kept in ``folder/end_to_end_<observation>.json``
-    (and a checkpoint beside it) and an interrupted agent resumes from its last
-    evaluation. ``report(observation, entry)`` is called after every evaluation.
+    (and a checkpoint beside it, :func:`checkpoint_path`) and an interrupted agent resumes
+    from its last evaluation. ``report(observation, entry)`` is called after every
+    evaluation.
 
     Raises:
-        ConfigError: unknown observation, bad settings, or ``folder`` holds an agent
-            trained with other settings.
+        ConfigError: unknown observation, bad settings, ``folder`` holds an agent trained
+            with other settings, or its state JSON is damaged.
+        CheckpointError: a pickled SB3 zip where the checkpoint goes (never loaded), or a
+            checkpoint that is damaged or does not fit the agent.
     """
     if observation not in OBSERVATIONS:
         raise ConfigError(
             f"observation must be one of {', '.join(OBSERVATIONS)}, got {observation!r}"
         )
     cfg.check()
+    if folder is not None:
+        refuse_pickles(folder)
     make_env: Callable[[], Any] = PixelGraspEnv if observation == "pixels" else GraspEnv
-    policy: Any = "CnnPolicy" if observation == "pixels" else PaperPolicy
     state_path = None if folder is None else folder / f"end_to_end_{observation}.json"
-    checkpoint = None if folder is None else folder / f"end_to_end_{observation}.zip"
+    checkpoint = None if folder is None else checkpoint_path(folder, observation)
     state = _resume(state_path, cfg)
     if state["done"]:
         return state["curve"]
+    saved = None if checkpoint is None else _read_checkpoint(checkpoint, observation, cfg)
+    if saved is None:
+        state.update(timesteps=0, episodes=0, wall_seconds=0.0, curve=[])
+    else:
+        state = saved["state"]  # the one its weights belong to (the JSON may lag a step)
     env = DummyVecEnv([lambda: Monitor(make_env())])
     env.seed(cfg.seed)
-    preset = PRESETS["fast"]
-    if checkpoint is not None and checkpoint.is_file() and state["timesteps"] > 0:
-        model = PPO.load(checkpoint, env=env, device="cpu")
+    model = _build(observation, cfg, env)
+    if saved is not None and checkpoint is not None:
+        _restore(model, saved, checkpoint)
         model.set_random_seed(cfg.seed + state["timesteps"])  # reproducible from here
-    else:
-        state.update(timesteps=0, episodes=0, wall_seconds=0.0, curve=[])
-        model = PPO(
-            policy,
-            env,
-            seed=cfg.seed,
-            device="cpu",
-            verbose=0,
-            **{**preset, "learning_rate": learning_rate(preset)},
-        )
 
     def save(model: PPO, state: dict[str, Any]) -> None:
         if state_path is not None and checkpoint is not None:
-            buf = io.BytesIO()
-            model.save(buf)
-            atomic_write_bytes(checkpoint, buf.getvalue())  # before the state naming it
-            atomic_write_json(state_path, state)
+            save_torch(checkpoint, _checkpoint(model, observation, cfg, state))
+            atomic_write_json(state_path, state)  # after the checkpoint that holds it too
 
     callback = _Evaluations(make_env, cfg, state, save, report, observation)
     remaining = cfg.timesteps - model.num_timesteps
     if remaining > 0:
-        model.learn(remaining, callback=callback, reset_num_timesteps=state["timesteps"] == 0)
+        model.learn(remaining, callback=callback, reset_num_timesteps=saved is None)
     env.close()
     if callback.env is not None:
         callback.env.close()  # the evaluation env (a renderer, for pixels)
@@ -182,6 +184,92 @@ def train_and_track(
         atomic_write_json(state_path, state)
         checkpoint.unlink(missing_ok=True)
     return state["curve"]
+
+
+def checkpoint_path(folder: Path, observation: str) -> Path:
+    """Where the trainer checkpoint of the ``observation`` agent goes in ``folder``."""
+    return folder / f"end_to_end_{observation}.safetensors"
+
+
+def refuse_pickles(folder: Path) -> None:
+    """Refuse a folder holding an SB3 zip where an agent's checkpoint goes; open nothing.
+
+    Older versions checkpointed with SB3's ``save`` (a zip of cloudpickled objects), and a
+    zip planted there would run its code if loaded; neither is ever opened.
+
+    Raises:
+        CheckpointError: ``end_to_end_<observation>.zip`` exists for either agent.
+    """
+    for observation in OBSERVATIONS:
+        zipped = folder / f"end_to_end_{observation}.zip"
+        if zipped.exists():
+            raise CheckpointError(
+                f"{zipped} is an SB3 zip (pickled objects: loading it could run code), "
+                "which decograsp never loads; delete it to train that agent afresh"
+            )
+
+
+def _build(observation: str, cfg: EndToEndConfig, env: DummyVecEnv) -> PPO:
+    """A fresh PPO agent of ``observation`` with the shipped policy's ``fast`` settings."""
+    policy: Any = "CnnPolicy" if observation == "pixels" else PaperPolicy
+    preset = PRESETS["fast"]
+    return PPO(
+        policy,
+        env,
+        seed=cfg.seed,
+        device="cpu",
+        verbose=0,
+        **{**preset, "learning_rate": learning_rate(preset)},
+    )
+
+
+def _checkpoint(
+    model: PPO, observation: str, cfg: EndToEndConfig, state: dict[str, Any]
+) -> dict[str, Any]:
+    """What a resume needs: the agent's weights, its Adam state, counters and curve."""
+    return {
+        "observation": observation,
+        "config": asdict(cfg),
+        "state": state,
+        "num_timesteps": model.num_timesteps,
+        "policy": model.policy.state_dict(),
+        "optimizer": model.policy.optimizer.state_dict(),
+    }
+
+
+def _read_checkpoint(path: Path, observation: str, cfg: EndToEndConfig) -> dict[str, Any] | None:
+    """The checkpoint at ``path`` (None if there is none), checked to be this agent's.
+
+    Raises:
+        CheckpointError: damaged, not a checkpoint of this agent, or of other settings.
+    """
+    saved = load_torch(path)
+    if saved is None:
+        return None
+    fix = "delete it to train that agent afresh"
+    keys = ("observation", "config", "state", "num_timesteps", "policy", "optimizer")
+    fields = ("timesteps", "episodes", "wall_seconds", "curve")
+    if any(k not in saved for k in keys) or not (
+        isinstance(saved["state"], dict) and all(k in saved["state"] for k in fields)
+    ):
+        raise CheckpointError(f"{path} is not an end-to-end trainer checkpoint; {fix}")
+    if saved["observation"] != observation or saved["config"] != asdict(cfg):
+        raise CheckpointError(f"{path} belongs to another agent or other settings; {fix}")
+    return saved
+
+
+def _restore(model: PPO, saved: dict[str, Any], path: Path) -> None:
+    """Load a checkpoint's weights, optimizer state and step count into a fresh ``model``.
+
+    Raises:
+        CheckpointError: the weights or the optimizer state do not fit the agent.
+    """
+    fit_state(model.policy, saved["policy"], f"{path} (the agent's policy)")
+    try:
+        model.policy.optimizer.load_state_dict(saved["optimizer"])
+    except (ValueError, KeyError, TypeError, RuntimeError) as e:
+        raise CheckpointError(f"{path}: the optimizer state does not fit the agent: {e}") from None
+    model.num_timesteps = int(saved["num_timesteps"])
 
 
 def _resume(path: Path | None, cfg: EndToEndConfig) -> dict[str, Any]:
@@ -195,7 +283,7 @@ def _resume(path: Path | None, cfg: EndToEndConfig) -> dict[str, Any]:
     }
     if path is None or not path.is_file():
         return fresh
-    old = json.loads(path.read_text())
+    old = read_json(path, "end-to-end agent state", "delete it to train that agent again")
     if old.get("config") != fresh["config"]:
         raise ConfigError(
             f"{path} holds a run with other settings ({old.get('config')}); "
@@ -215,9 +303,11 @@ def compare(
     """
     finished = None if folder is None else folder / END_TO_END
     if finished is not None and finished.is_file():
-        old = json.loads(finished.read_text())
+        old = read_json(finished, "end-to-end result", "delete it to run the comparison again")
         if old.get("config") == asdict(cfg):
             return old
+    if folder is not None:
+        refuse_pickles(folder)  # before either agent trains
     result = outcome({obs: train_and_track(obs, cfg, folder, report) for obs in OBSERVATIONS}, cfg)
     if folder is not None:
         atomic_write_json(folder / END_TO_END, result)
