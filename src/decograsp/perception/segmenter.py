@@ -281,6 +281,9 @@ def load_init_weights(model: nn.Module, path: str | Path) -> tuple[int, int]:
 
             state = load_file(path)
         else:
+            # A torchvision checkpoint the user points at exists only as a torch file, so
+            # it is read by torch's restricted unpickler (tensors and plain containers
+            # only, no code); decograsp's own weights go through safetensors above.
             state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # torch and safetensors raise many types for bad files
         raise CheckpointError(f"cannot read init weights {path}: {e}") from None
