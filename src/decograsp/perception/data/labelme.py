@@ -13,13 +13,19 @@ instance (the union of their masks), as LabelMe's instance export does.
 
 Nothing is dropped silently: a file that cannot be used is *skipped* with a reason, a shape
 that cannot be used is *dropped* with a reason, and both lists are in the returned
-:class:`ImportReport` and in ``import_report.json`` next to the dataset.
+:class:`ImportReport` and in ``import_report.json`` next to the dataset. One bad file never
+aborts an import, and a LabelMe file can only name images inside the LabelMe folder.
+
+Images are written to a staging folder (``.import-partial/``) and moved into ``images/``
+only once every file is converted, then ``annotations.json`` is written: an import stopped
+midway leaves no half-made ``images/``, and rerunning it starts cleanly.
 """
 
 from __future__ import annotations
 
-import json
+import hashlib
 import os
+import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
@@ -29,17 +35,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.errors import ConfigError
+from decograsp.inputs import check_writable_folder
 from decograsp.perception.data import coco
 from decograsp.perception.data.labelme_shapes import (
     Drop,
     Skip,
     load_image,
+    load_json,
     png_ready,
     rasterise,
 )
 from decograsp.storage import atomic_write_image, atomic_write_json
 
 REPORT = "import_report.json"
+STAGING = ".import-partial"  # images of an import under way; removed when it ends
+MAX_NAME = 120  # characters of an image name taken from its JSON file's path
 BACKGROUND_NAMES = ("__background__", "_background_")
 
 
@@ -166,38 +176,11 @@ def _find_json_files(src: Path, exclude: Path | None) -> list[Path]:
     return [p for _, p in sorted(found)]
 
 
-def _load_json(path: Path) -> dict[str, Any]:
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise Skip(f"cannot read file: {e.strerror or e}") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise Skip(f"not UTF-8 text ({e.reason} at byte {e.start})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise Skip(f"invalid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
-    except RecursionError:
-        raise Skip("invalid JSON: nested too deeply") from None
-    if not isinstance(data, dict):
-        raise Skip(f"not a LabelMe file: top level is a {type(data).__name__}, not an object")
-    missing = [k for k in ("shapes", "imagePath", "imageHeight", "imageWidth") if k not in data]
-    if missing:
-        raise Skip(f"not a LabelMe file: missing key(s) {', '.join(map(repr, missing))}")
-    if not isinstance(data["shapes"], list):
-        raise Skip("'shapes' is not a list")
-    for key in ("imageHeight", "imageWidth"):
-        value = data[key]
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
-            raise Skip(f"{key!r} is {value!r}, not a positive integer")
-    return data
-
-
 def _unique_name(rel: str, used: set[str]) -> str:
     """``sub/dir/x.json`` -> ``sub__dir__x``, made unique (case-insensitively) in ``used``."""
     base = "__".join(PurePosixPath(rel).with_suffix("").parts)
+    if len(base) > MAX_NAME:  # a file name has at most 255 bytes: keep it short, and unique
+        base = f"{base[:MAX_NAME]}-{hashlib.sha1(rel.encode()).hexdigest()[:10]}"
     name, n = base, 1
     while name.lower() in used:
         n += 1
@@ -255,13 +238,48 @@ def _instances(
     return out
 
 
+def _convert(
+    path: Path, src: Path, class_ids: dict[str, int]
+) -> tuple[dict[str, Any], Any, list[tuple[int, NDArray[np.bool_]]], list[tuple[str, str]]]:
+    """One LabelMe file's JSON, image, instances and dropped shapes (:class:`Skip`: unusable)."""
+    if not path.resolve().is_relative_to(src.resolve()):
+        raise Skip("links to a file outside the LabelMe folder")
+    data = load_json(path)
+    image = load_image(data, path, src)
+    h, w = data["imageHeight"], data["imageWidth"]
+    if image.size != (w, h):
+        raise Skip(
+            f"imageWidth x imageHeight {w}x{h} disagree with the image's "
+            f"{image.width}x{image.height}"
+        )
+    drops: list[tuple[str, str]] = []
+    return data, image, _instances(data["shapes"], class_ids, w, h, drops), drops
+
+
+def _check_out(out: Path) -> None:
+    """Refuse an output folder that holds a dataset, or images from something else."""
+    check_writable_folder(out)
+    if (out / coco.ANNOTATIONS).exists():
+        raise ConfigError(
+            f"{out} already holds a dataset ({coco.ANNOTATIONS}); refusing to overwrite it:"
+            " choose a new output folder or remove the old dataset first"
+        )
+    images = out / coco.IMAGES
+    if images.exists() and (not images.is_dir() or any(images.iterdir())):
+        raise ConfigError(
+            f"{images} already exists but {out} has no {coco.ANNOTATIONS} (other data, or an"
+            " import stopped while it was finishing): remove it or choose a new output folder"
+        )
+
+
 def import_labelme(src: Path, classes: Sequence[str], out: Path) -> ImportReport:
     """Convert a folder of LabelMe JSON files into a dataset folder at ``out``.
 
     Files are found recursively and processed in sorted path order, so the same input gives
     the same dataset. Each converted image is written as ``out/images/<name>.png`` where
     ``<name>`` is the JSON file's path relative to ``src`` with ``__`` for the separators
-    (made unique). Images without any usable instance are still written (as negatives).
+    (made unique, shortened with a hash past :data:`MAX_NAME` characters). Images without
+    any usable instance are still written (as negatives).
 
     Args:
         src: The LabelMe folder.
@@ -274,25 +292,18 @@ def import_labelme(src: Path, classes: Sequence[str], out: Path) -> ImportReport
 
     Raises:
         ConfigError: if the class list is invalid, ``src`` is missing or has no ``.json``
-            file, ``out`` already holds a dataset, or no file at all could be converted
-            (the report with every reason is still written).
+            file, ``out`` already holds a dataset or cannot be written, or no file at all
+            could be converted (the report with every reason is still written).
 
     """
     names = _check_classes(classes)
     src, out = Path(src), Path(out)
     if not src.is_dir():
         raise ConfigError(f"LabelMe folder {src} does not exist or is not a folder")
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"output {out} exists and is not a folder")
-    if (out / coco.ANNOTATIONS).exists():
-        raise ConfigError(
-            f"{out} already holds a dataset ({coco.ANNOTATIONS}); refusing to overwrite it:"
-            " choose a new output folder or remove the old dataset first"
-        )
-    out_resolved = out.resolve()
-    if out_resolved == src.resolve():
+    if out.resolve() == src.resolve():
         raise ConfigError(f"output folder {out} must not be the LabelMe folder itself")
-    files = _find_json_files(src, out_resolved)
+    _check_out(out)
+    files = _find_json_files(src, out.resolve())
     if not files:
         raise ConfigError(f"LabelMe folder {src} contains no .json files (searched recursively)")
 
@@ -303,43 +314,55 @@ def import_labelme(src: Path, classes: Sequence[str], out: Path) -> ImportReport
     dropped: list[tuple[str, str, str]] = []
     versions: set[str] = set()
     used_names: set[str] = set()
-    for path in files:
-        rel = path.relative_to(src).as_posix()
-        try:
-            data = _load_json(path)
-            image = load_image(data, path)
-            h, w = data["imageHeight"], data["imageWidth"]
-            if image.size != (w, h):
-                raise Skip(
-                    f"imageWidth x imageHeight {w}x{h} disagree with the image's "
-                    f"{image.width}x{image.height}"
+    stage = out / STAGING
+    shutil.rmtree(stage, ignore_errors=True)  # an import stopped midway: start again
+    try:
+        for path in files:
+            rel = path.relative_to(src).as_posix()
+            try:
+                data, image, instances, file_drops = _convert(path, src, class_ids)
+                ready = png_ready(image)
+            except Skip as e:
+                skipped.append((rel, str(e)))
+                continue
+            except Exception as e:  # one bad file never aborts the import
+                skipped.append((rel, f"unexpected error: {type(e).__name__}: {e}"))
+                continue
+            if isinstance(data.get("version"), str):
+                versions.add(data["version"])
+            dropped.extend((rel, label, reason) for label, reason in file_drops)
+            image_id = len(images) + 1
+            file_name = f"{coco.IMAGES}/{_unique_name(rel, used_names)}.png"
+            try:
+                atomic_write_image(stage / file_name, ready)
+            except OSError as e:  # the output, not the file: nothing is kept
+                raise ConfigError(f"cannot write {out / file_name}: {e.strerror or e}") from None
+            w, h = data["imageWidth"], data["imageHeight"]
+            images.append(
+                {
+                    "id": image_id,
+                    "file_name": file_name,
+                    "width": w,
+                    "height": h,
+                    "labelme_file": rel,
+                }
+            )
+            for category_id, mask in instances:
+                annotations.append(
+                    coco.annotation(len(annotations) + 1, image_id, category_id, mask)
                 )
-        except Skip as e:
-            skipped.append((rel, str(e)))
-            continue
-        if isinstance(data.get("version"), str):
-            versions.add(data["version"])
-        file_drops: list[tuple[str, str]] = []
-        instances = _instances(data["shapes"], class_ids, w, h, file_drops)
-        dropped.extend((rel, label, reason) for label, reason in file_drops)
 
-        image_id = len(images) + 1
-        file_name = f"{coco.IMAGES}/{_unique_name(rel, used_names)}.png"
-        atomic_write_image(out / file_name, png_ready(image))
-        images.append(
-            {"id": image_id, "file_name": file_name, "width": w, "height": h, "labelme_file": rel}
-        )
-        for category_id, mask in instances:
-            annotations.append(coco.annotation(len(annotations) + 1, image_id, category_id, mask))
-
-    report = ImportReport(len(images), len(annotations), skipped, dropped)
-    atomic_write_json(out / REPORT, report.to_json())
-    if not images:
-        first = "; ".join(f"{f}: {r}" for f, r in skipped[:3])
-        raise ConfigError(
-            f"no LabelMe file in {src} could be converted ({len(skipped)} skipped, e.g. {first});"
-            f" every reason is in {out / REPORT}"
-        )
+        report = ImportReport(len(images), len(annotations), skipped, dropped)
+        atomic_write_json(out / REPORT, report.to_json())
+        if not images:
+            first = "; ".join(f"{f}: {r}" for f, r in skipped[:3])
+            raise ConfigError(
+                f"no LabelMe file in {src} could be converted ({len(skipped)} skipped, e.g. "
+                f"{first}); every reason is in {out / REPORT}"
+            )
+        os.replace(stage / coco.IMAGES, out / coco.IMAGES)  # over an empty images/ at most
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
     info = {
         "source": "labelme",
         "labelme_folder": str(src),

@@ -1,17 +1,22 @@
 """LabelMe files' parts: shapes as masks, drawn the way LabelMe's exporters draw them; images.
 
 PIL ``ImageDraw``, fill and outline: a rectangle from ``(x0, y0)`` to ``(x1, y1)`` covers
-``(x1 - x0 + 1) * (y1 - y0 + 1)`` pixels. A shape that cannot be used raises :class:`Drop`
-with the reason, a file :class:`Skip` (:mod:`decograsp.perception.data.labelme` records both).
+``(x1 - x0 + 1) * (y1 - y0 + 1)`` pixels. Coordinates outside the image are clipped to it
+first (PIL would wrap or overflow far-out vertices into a stray pixel); a shape with no area
+left inside the image is dropped. A shape that cannot be used raises :class:`Drop` with the
+reason, a file :class:`Skip` (:mod:`decograsp.perception.data.labelme` records both).
+
+Images are read with :func:`decograsp.inputs.open_image` (size-checked before decoding), and
+only from inside the LabelMe folder: an ``imagePath`` that leads out of it is skipped.
 """
 
 from __future__ import annotations
 
 import base64
 import binascii
-import io
+import json
 import math
-import struct
+import re
 from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any
 
@@ -19,17 +24,16 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw, ImageOps
 
+from decograsp.errors import ConfigError
+from decograsp.inputs import open_image
+
 AREA_SHAPES = ("polygon", "rectangle", "circle", "mask")
 NO_AREA_SHAPES = ("line", "linestrip", "point", "points")
 PNG_MODES = ("1", "L", "LA", "P", "RGB", "RGBA", "I", "I;16")
-IMAGE_ERRORS = (
-    OSError,
-    SyntaxError,
-    ValueError,
-    EOFError,
-    struct.error,
-    Image.DecompressionBombError,
-)
+# PIL's ellipse drawing time grows with the radius (33 s at 1e6 px): beyond this many image
+# sizes, a circle is filled from its equation instead.
+BIG_CIRCLE = 2
+CLIP_MARGIN = 2  # image sizes around the image within which shapes are drawn unclipped
 
 
 class Skip(Exception):
@@ -38,6 +42,36 @@ class Skip(Exception):
 
 class Drop(Exception):
     """One shape cannot be used."""
+
+
+def load_json(path: Path) -> dict[str, Any]:
+    """A LabelMe file's JSON, checked for the keys an import needs; :class:`Skip` if not."""
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise Skip(f"cannot read file: {e.strerror or e}") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise Skip(f"not UTF-8 text ({e.reason} at byte {e.start})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise Skip(f"invalid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+    except RecursionError:
+        raise Skip("invalid JSON: nested too deeply") from None
+    if not isinstance(data, dict):
+        raise Skip(f"not a LabelMe file: top level is a {type(data).__name__}, not an object")
+    missing = [k for k in ("shapes", "imagePath", "imageHeight", "imageWidth") if k not in data]
+    if missing:
+        raise Skip(f"not a LabelMe file: missing key(s) {', '.join(map(repr, missing))}")
+    if not isinstance(data["shapes"], list):
+        raise Skip("'shapes' is not a list")
+    for key in ("imageHeight", "imageWidth"):
+        value = data[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+            raise Skip(f"{key!r} is {value!r}, not a positive integer")
+    return data
 
 
 def b64decode(text: str) -> bytes:
@@ -60,7 +94,10 @@ def shape_points(shape: dict[str, Any]) -> list[tuple[float, float]]:
             or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in p)
         ):
             raise Drop(f"point {p!r} is not an [x, y] pair of numbers")
-        x, y = float(p[0]), float(p[1])
+        try:
+            x, y = float(p[0]), float(p[1])
+        except OverflowError:  # a JSON integer past the float range
+            raise Drop(f"coordinate too large in point {p!r:.60}") from None
         if not (math.isfinite(x) and math.isfinite(y)):
             raise Drop(f"non-finite coordinate in point {p!r}")
         out.append((x, y))
@@ -80,15 +117,90 @@ def decode_mask_png(shape: dict[str, Any]) -> NDArray[np.bool_]:
     if not isinstance(text, str) or not text:
         raise Drop("mask shape has no base64 'mask'")
     try:
-        with Image.open(io.BytesIO(b64decode(text))) as im:
-            im.load()
+        blob = b64decode(text)
+    except (binascii.Error, ValueError) as e:
+        raise Drop(f"'mask' is not valid base64: {e}") from None
+    try:
+        with open_image(blob, what="'mask'") as im:
             if im.mode in ("RGBA", "LA", "PA") or (im.mode == "P" and "transparency" in im.info):
                 arr = np.asarray(im.convert("RGBA"))[..., 3] > 0
             else:
                 arr = np.asarray(im.convert("L")) > 0
-    except (binascii.Error, *IMAGE_ERRORS) as e:
-        raise Drop(f"'mask' is not a readable base64 image: {e}") from None
+    except ConfigError as e:
+        raise Drop(_plain(str(e))) from None
     return arr
+
+
+def _plain(message: str) -> str:
+    """``message`` without PIL's ``<_io.BytesIO object at 0x...>`` (a report is reproducible)."""
+    return re.sub(r" ?<_io\.BytesIO object at 0x[0-9a-fA-F]+>", "", message)
+
+
+def draw_box(width: int, height: int) -> tuple[float, float, float, float]:
+    """``(x0, y0, x1, y1)``: the image and a margin of :data:`CLIP_MARGIN` image sizes.
+
+    Vertices within it are drawn as given, exactly as LabelMe draws them (a shape dragged
+    a little past the border is common); shapes reaching beyond it are clipped to it.
+    """
+    m = CLIP_MARGIN * (width + height)
+    return (-m, -m, width + m, height + m)
+
+
+def clip_polygon(
+    pts: list[tuple[float, float]], width: int, height: int
+) -> list[tuple[float, float]]:
+    """``pts`` clipped to :func:`draw_box` (Sutherland-Hodgman; ``pts`` if all inside).
+
+    The polygon's part inside the box is kept exactly, concave ones too (the extra edges
+    run along the box, outside the image); only the outline's pixels along edges that
+    crossed the box may move by one, as their drawn end points changed.
+    """
+    x0, y0, x1, y1 = draw_box(width, height)
+    if all(x0 <= x <= x1 and y0 <= y <= y1 for x, y in pts):
+        return list(pts)
+    edges = ((0, x0, 1), (0, x1, -1), (1, y0, 1), (1, y1, -1))
+    out = list(pts)
+    for axis, bound, sign in edges:
+        if not out:
+            break
+        src, out = out, []
+        for k, cur in enumerate(src):
+            prev = src[k - 1]
+            cur_in = sign * (cur[axis] - bound) >= 0
+            prev_in = sign * (prev[axis] - bound) >= 0
+            if cur_in != prev_in:
+                out.append(_crossing(prev, cur, axis, bound))
+            if cur_in:
+                out.append(cur)
+    return out
+
+
+def _crossing(
+    a: tuple[float, float], b: tuple[float, float], axis: int, bound: float
+) -> tuple[float, float]:
+    """Where segment ``a``-``b`` crosses ``coord[axis] == bound`` (halved: no overflow)."""
+    t = (bound / 2 - a[axis] / 2) / (b[axis] / 2 - a[axis] / 2)
+    other = 1 - axis
+    value = a[other] + t * (b[other] / 2 - a[other] / 2) * 2
+    return (bound, value) if axis == 0 else (value, bound)
+
+
+def _outside(width: int, height: int) -> Drop:
+    return Drop(f"empty mask: the shape has no area inside the {width}x{height} image")
+
+
+def _circle(
+    draw: ImageDraw.ImageDraw, cx: float, cy: float, r: float, width: int, height: int
+) -> NDArray[np.bool_] | None:
+    """Draw a circle on ``draw``, or return its mask where PIL would be slow (huge radius)."""
+    if cx + r < -1 or cx - r > width or cy + r < -1 or cy - r > height:
+        raise _outside(width, height)
+    if r <= BIG_CIRCLE * (width + height):
+        draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=1, outline=1)
+        return None
+    # Pixel centres within the radius plus half a pixel (PIL's outline adds about that).
+    ys, xs = np.mgrid[0:height, 0:width]
+    return np.hypot(xs - cx, ys - cy) <= r + 0.5
 
 
 def rasterise(shape: dict[str, Any], width: int, height: int) -> NDArray[np.bool_]:
@@ -105,24 +217,38 @@ def rasterise(shape: dict[str, Any], width: int, height: int) -> NDArray[np.bool
     if kind == "polygon":
         if len(pts) < 3:
             raise Drop(f"polygon needs at least 3 points, got {len(pts)}")
-        if polygon_area(pts) <= 0:
+        # A power of two: the area test is exact as before, and cannot overflow.
+        scale = math.ldexp(1.0, math.frexp(max(1.0, *(abs(c) for p in pts for c in p)))[1])
+        if polygon_area([(x / scale, y / scale) for x, y in pts]) <= 0:
             raise Drop("polygon has zero area")
-        draw.polygon(pts, fill=1, outline=1)
+        inside = clip_polygon(pts, width, height)
+        if len(inside) < 3 or polygon_area(inside) <= 0:
+            raise _outside(width, height)
+        draw.polygon(inside, fill=1, outline=1)
     elif kind == "rectangle":
         if len(pts) != 2:
             raise Drop(f"rectangle needs 2 corner points, got {len(pts)}")
         (xa, ya), (xb, yb) = pts
         if xa == xb or ya == yb:
             raise Drop("rectangle has zero area")
-        draw.rectangle([min(xa, xb), min(ya, yb), max(xa, xb), max(ya, yb)], fill=1, outline=1)
+        bx0, by0, bx1, by1 = draw_box(width, height)
+        x0, x1 = max(min(xa, xb), bx0), min(max(xa, xb), bx1)
+        y0, y1 = max(min(ya, yb), by0), min(max(ya, yb), by1)
+        if x0 >= x1 or y0 >= y1 or x1 < 0 or y1 < 0 or x0 > width - 1 or y0 > height - 1:
+            raise _outside(width, height)
+        draw.rectangle([x0, y0, x1, y1], fill=1, outline=1)
     elif kind == "circle":
         if len(pts) != 2:
             raise Drop(f"circle needs a centre and a point on it, got {len(pts)} points")
         (cx, cy), (px, py) = pts
-        r = math.hypot(px - cx, py - cy)
+        r = math.hypot(px - cx, py - cy)  # hypot scales: no overflow on far-out points
         if r <= 0:
             raise Drop("circle has zero radius")
-        draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=1, outline=1)
+        if not math.isfinite(r):
+            raise Drop("circle radius overflows (points near the float limit)")
+        big = _circle(draw, cx, cy, r, width, height)
+        if big is not None:
+            return big
     else:  # mask
         if len(pts) != 2:
             raise Drop(f"mask needs 2 bbox points, got {len(pts)}")
@@ -143,50 +269,73 @@ def rasterise(shape: dict[str, Any], width: int, height: int) -> NDArray[np.bool
     return np.asarray(canvas) > 0
 
 
-def image_file(json_path: Path, image_path: str) -> Path:
-    """Where ``imagePath`` points, with Windows separators and absolute paths handled."""
+def image_file(json_path: Path, image_path: str, root: Path) -> Path:
+    """Where ``imagePath`` points, inside the LabelMe folder ``root`` only.
+
+    Windows separators and absolute paths from another machine are handled (LabelMe keeps
+    the image next to its JSON file). Links are followed, then the target must still lie
+    under ``root``: a LabelMe file may not make the import read or copy files elsewhere.
+
+    Raises:
+        Skip: the image is missing, or lies outside ``root``.
+    """
     norm = image_path.replace("\\", "/")
-    candidate = json_path.parent / norm
-    if candidate.is_file():
-        return candidate
-    if PureWindowsPath(image_path).is_absolute() or PurePosixPath(norm).is_absolute():
-        # Made on another machine: LabelMe keeps the image next to its JSON file.
-        beside = json_path.parent / PurePosixPath(norm).name
-        if beside.is_file():
-            return beside
+    top = root.resolve()
+    try:
+        candidate = (json_path.parent / norm).resolve()
+        if not candidate.is_file() and (
+            PureWindowsPath(image_path).is_absolute() or PurePosixPath(norm).is_absolute()
+        ):
+            candidate = (json_path.parent / PurePosixPath(norm).name).resolve()
+    except (OSError, RuntimeError) as e:  # a name too long, a link loop
+        raise Skip(f"imagePath {_short(image_path)} cannot be used: {e.strerror or e}") from None
+    if not candidate.is_relative_to(top):
+        raise Skip(f"imagePath {_short(image_path)} points outside the LabelMe folder")
+    try:
+        found = candidate.is_file()
+    except OSError as e:
+        raise Skip(f"imagePath {_short(image_path)} cannot be used: {e.strerror or e}") from None
+    if not found:
+        raise Skip(f"image not found: {_short(image_path)} (looked for {candidate})")
     return candidate
 
 
-def load_image(data: dict[str, Any], json_path: Path) -> Image.Image:
-    """A LabelMe file's image (embedded or beside it), upright as LabelMe shows it."""
+def _short(text: str, limit: int = 80) -> str:
+    """``repr(text)``, shortened for a report line."""
+    return repr(text) if len(text) <= limit else repr(text[: limit - 3] + "...")
+
+
+def load_image(data: dict[str, Any], json_path: Path, root: Path) -> Image.Image:
+    """A LabelMe file's image (embedded, or a file inside ``root``), upright as LabelMe shows it.
+
+    Raises:
+        Skip: no usable image: missing, outside ``root``, unreadable, truncated or too large.
+    """
     image_data = data.get("imageData")
     image_path = data["imagePath"]
+    source: Path | bytes
     if image_data is not None:
         if not isinstance(image_data, str):
             raise Skip("'imageData' is neither base64 text nor null")
         try:
-            blob = b64decode(image_data)
+            source = b64decode(image_data)
         except (binascii.Error, ValueError):
             raise Skip("'imageData' is not valid base64") from None
         where = "embedded imageData"
     else:
         if not isinstance(image_path, str) or not image_path.strip():
             raise Skip("no imageData and no imagePath")
-        path = image_file(json_path, image_path)
-        if not path.is_file():
-            raise Skip(f"image not found: {image_path!r} (looked for {path})")
-        try:
-            blob = path.read_bytes()
-        except OSError as e:
-            raise Skip(f"cannot read image {image_path!r}: {e.strerror or e}") from None
-        where = f"image {image_path!r}"
+        source = image_file(json_path, image_path, root)
+        where = f"image {_short(image_path)}"
     try:
-        opened = Image.open(io.BytesIO(blob))
-        opened.load()  # decodes the pixels: catches truncated and corrupt files
+        opened = open_image(source, what=where)  # decoded: truncated and corrupt files fail
+    except ConfigError as e:
+        raise Skip(_plain(str(e))) from None
+    try:
         # LabelMe shows (and so annotates) images turned upright by their EXIF orientation.
         return ImageOps.exif_transpose(opened)
-    except IMAGE_ERRORS as e:
-        raise Skip(f"{where} is unreadable or truncated: {e}") from None
+    except (OSError, ValueError, SyntaxError) as e:  # a malformed EXIF block
+        raise Skip(f"{where} has unreadable EXIF orientation: {e}") from None
 
 
 def png_ready(image: Image.Image) -> Image.Image:
