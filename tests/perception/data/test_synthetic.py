@@ -9,10 +9,11 @@ from typer.testing import CliRunner
 
 from decograsp.cli import app
 from decograsp.errors import ConfigError, JobsFailed
+from decograsp.inputs import open_image
 from decograsp.jobs.executor import Backend, BackendKind
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.data.coco import decode_mask, load_dataset
-from decograsp.perception.data.synthetic import PARTS, generate
+from decograsp.perception.data.synthetic import PARTS, GeneratorSettings, generate
 from decograsp.sim.randomize import is_test_colour
 
 SIZE = 160
@@ -44,7 +45,14 @@ def test_test_backgrounds_are_kept_out_of_the_randomisation(tmp_path) -> None:
         assert not is_test_colour(rgb, 0.2)
 
 
-def test_generation_killed_midway_resumes_to_identical_bytes(tmp_path) -> None:
+def _files(root) -> list[str]:
+    return sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
+
+
+def test_reference_row_generation_killed_midrun_no_half_written_files_rerun_resumes(
+    tmp_path,
+) -> None:
+    """REFERENCE.md: data | generation killed mid-run | no half-written files; rerun resumes."""
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     generate(ref, 6, seed=7, width=SIZE, height=SIZE, progress=False)
     code = (
@@ -58,13 +66,80 @@ def test_generation_killed_midway_resumes_to_identical_bytes(tmp_path) -> None:
     proc.kill()
     proc.wait()
     assert not (cut / "annotations.json").exists()
-    # Nothing half-written: no temp files survive as data.
-    assert all(
-        not p.name.endswith(".png") or p.stat().st_size > 0 for p in (cut / "images").iterdir()
-    )
+    # Nothing half-written: every image there decodes whole, every part is complete JSON.
+    for png in (cut / "images").glob("*.png"):
+        open_image(png)
+    for part in (cut / PARTS).glob("*.json"):
+        assert json.loads(part.read_text())["image"]["file_name"]
     generate(cut, 6, seed=7, width=SIZE, height=SIZE, progress=False)
+    assert _files(cut) == _files(ref)  # no temp file of the killed write is left either
     for name in ["annotations.json", *[f"images/{i:06d}.png" for i in range(6)]]:
         assert (cut / name).read_bytes() == (ref / name).read_bytes(), name
+
+
+def test_bad_sizes_and_seeds_are_refused_before_anything_is_written(tmp_path) -> None:
+    out = tmp_path / "ds"
+    for kwargs, match in (
+        ({"seed": -1}, "--seed -1"),
+        ({"width": 5}, "--width 5: image sizes are 32 .. 4096 px"),
+        ({"height": 5000}, "--height 5000"),
+        ({"width": 64.5}, "whole number"),
+        ({"images": 0}, "--images"),
+    ):
+        with pytest.raises(ConfigError, match=match):
+            generate(out, **{"images": 1, "seed": 0, "width": 64, "height": 64, **kwargs})
+        assert not out.exists(), kwargs
+
+
+def test_a_refused_width_does_not_block_the_folder(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="image sizes"):
+        generate(tmp_path, 1, seed=0, width=5, height=64, progress=False)
+    generate(tmp_path, 1, seed=0, width=64, height=64, progress=False)  # not "width differ"
+    assert load_dataset(tmp_path).images[0]["width"] == 64
+
+
+def _settings_json(images: int = 1) -> dict:
+    return GeneratorSettings(images, 0, 64, 64, class_names(ObjectSet.world)).as_json()
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [('{"images": 1, "se', "is damaged \\(not JSON"), ("[]", "holds a JSON list")],
+)
+def test_a_damaged_generator_json_is_reported_never_overwritten(tmp_path, text, match) -> None:
+    (tmp_path / "generator.json").write_text(text)
+    with pytest.raises(ConfigError, match=match) as e:
+        generate(tmp_path, 1, seed=0, width=64, height=64, progress=False)
+    assert "delete the folder" in str(e.value)
+    assert (tmp_path / "generator.json").read_text() == text
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["generator.json"]
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ('{"image": {"id": 0, "fi', "is damaged \\(not JSON"),
+        ('{"image": {"id": 3}, "annotations": []}', "not image 0's record"),
+        ('{"image": {"id": 0}, "annotations": [1]}', "not an object"),
+    ],
+)
+def test_a_damaged_part_file_is_reported_before_any_rendering(tmp_path, text, match) -> None:
+    (tmp_path / "generator.json").write_text(json.dumps(_settings_json(2)))
+    (tmp_path / "images").mkdir()
+    (tmp_path / "images" / "000000.png").write_bytes(b"")
+    (tmp_path / PARTS).mkdir()
+    (tmp_path / PARTS / "000000.json").write_text(text)
+    with pytest.raises(ConfigError, match=match) as e:
+        generate(tmp_path, 2, seed=0, width=64, height=64, progress=False)
+    assert "000000.json" in str(e.value) and "images/000000.png" in str(e.value)
+    assert (tmp_path / PARTS / "000000.json").read_text() == text
+    assert not (tmp_path / "images" / "000001.png").exists()  # nothing rendered
+
+
+def test_an_output_under_a_file_is_refused_before_anything_is_written(tmp_path) -> None:
+    (tmp_path / "afile").write_text("")
+    with pytest.raises(ConfigError, match="afile is a file"):
+        generate(tmp_path / "afile" / "ds", 1, seed=0, width=64, height=64, progress=False)
 
 
 def test_a_folder_made_with_other_settings_is_refused(tmp_path) -> None:

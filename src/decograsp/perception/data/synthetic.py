@@ -5,12 +5,13 @@ Image ``i`` depends only on ``(seed, i)``, so an interrupted run resumes exactly
 stopped and produces the same bytes as an uninterrupted one. Each image is written
 atomically, then its annotations as ``parts/<i>.json``; ``annotations.json`` is assembled
 last. Rerunning a finished folder does nothing; a folder made with other settings is
-refused instead of mixed.
+refused instead of mixed. Settings are checked (and the folder probed for writing) before
+``generator.json`` is written; a damaged ``generator.json`` or part file is reported as such,
+never overwritten.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -22,6 +23,7 @@ from tqdm import tqdm
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError, JobsFailed, LayoutError, UnreachableError
+from decograsp.inputs import check_writable_folder, read_json
 from decograsp.jobs.executor import Backend, JobFailure, drop_cached, run_jobs, worker_cache
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.objects.mask_area import full_mask_area
@@ -41,6 +43,8 @@ SETTINGS = "generator.json"
 PARTS = "parts"
 MIN_VISIBLE_RATIO = 0.05  # instances hidden more than this are not labelled
 MIN_VISIBLE_PIXELS_600 = 30  # at 600x600; scaled with the image area
+IMAGE_SIZES = range(32, 4097)  # px, width and height: below 32 nothing is recognisable
+MAX_IMAGES = 1_000_000  # files are named by six digits
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,21 @@ class GeneratorSettings:
     classes: tuple[str, ...]
     version: int = GENERATOR_VERSION
 
+    def __post_init__(self) -> None:
+        for name in ("images", "seed", "width", "height"):
+            if not isinstance(getattr(self, name), int) or isinstance(getattr(self, name), bool):
+                raise ConfigError(f"--{name} {getattr(self, name)!r}: a whole number")
+        if not 1 <= self.images <= MAX_IMAGES:
+            raise ConfigError(f"--images must be 1 .. {MAX_IMAGES}, got {self.images}")
+        if self.seed < 0:
+            raise ConfigError(f"--seed {self.seed}: a seed is 0 or more")
+        for name in ("width", "height"):
+            if getattr(self, name) not in IMAGE_SIZES:
+                raise ConfigError(
+                    f"--{name} {getattr(self, name)}: image sizes are "
+                    f"{IMAGE_SIZES.start} .. {IMAGE_SIZES.stop - 1} px"
+                )
+
     def as_json(self) -> dict[str, Any]:
         """JSON-ready fields."""
         d = asdict(self)
@@ -64,7 +83,7 @@ class GeneratorSettings:
 def _check_settings(out: Path, settings: GeneratorSettings) -> None:
     path = out / SETTINGS
     if path.exists():
-        old = json.loads(path.read_text())
+        old = read_json(path, SETTINGS, _DAMAGED)
         mine = settings.as_json()
         diff = [k for k in mine if k != "images" and old.get(k) != mine[k]]
         if diff:
@@ -74,6 +93,12 @@ def _check_settings(out: Path, settings: GeneratorSettings) -> None:
             )
     else:
         atomic_write_json(path, settings.as_json())
+
+
+_DAMAGED = (
+    "the folder cannot be resumed: delete the folder (or this file, to re-render every image)"
+    " and run again"
+)
 
 
 class SceneSampler:
@@ -179,17 +204,27 @@ def generate(
     With a parallel ``backend`` each image is one job; the bytes are the serial run's.
 
     Raises:
+        ConfigError: bad settings (sizes :data:`IMAGE_SIZES`, a negative seed), an output
+            folder that cannot be written, or one made with other settings or damaged;
+            all before anything is written.
         JobsFailed: some images failed on their workers (the others are kept).
     """
-    if images < 1:
-        raise ConfigError(f"--images must be at least 1, got {images}")
     out = Path(out)
     settings = GeneratorSettings(images, seed, width, height, class_names(ObjectSet.world))
-    out.mkdir(parents=True, exist_ok=True)
+    check_writable_folder(out)
     _check_settings(out, settings)
-    (out / IMAGES).mkdir(exist_ok=True)
-    (out / PARTS).mkdir(exist_ok=True)
-    todo = [i for i in range(images) if not (out / PARTS / f"{i:06d}.json").exists()]
+    for folder in (check_writable_folder(out / IMAGES), check_writable_folder(out / PARTS)):
+        for tmp in folder.glob(".??????.*.tmp"):  # an atomic write a kill cut short
+            tmp.unlink(missing_ok=True)
+    # Done: the part is there (written after its image), and so is the image (else redone).
+    done = [
+        i
+        for i in range(images)
+        if (out / PARTS / f"{i:06d}.json").exists() and (out / IMAGES / f"{i:06d}.png").exists()
+    ]
+    for i in done:  # a damaged part is refused now, not after rendering the rest
+        _read_part(out, i)
+    todo = sorted(set(range(images)) - set(done))
     bar = tqdm(
         desc="rendering",
         unit="img",
@@ -271,12 +306,30 @@ def close_sampler() -> None:
         sampler.close()
 
 
+def _read_part(out: Path, i: int) -> dict[str, Any]:
+    """Part ``i``, checked for the fields :func:`_assemble` uses.
+
+    Raises:
+        ConfigError: a part that is not JSON or not of this shape (an edit, a disk fault;
+            parts are written atomically), naming the file and what to do.
+    """
+    path = out / PARTS / f"{i:06d}.json"
+    fix = f"delete it and {IMAGES}/{i:06d}.png, then rerun the same command to render it again"
+    part = read_json(path, "part file", fix)
+    image, anns = part.get("image"), part.get("annotations")
+    if not isinstance(image, dict) or image.get("id") != i or not isinstance(anns, list):
+        raise ConfigError(f"part file {path} is damaged (not image {i}'s record); {fix}")
+    if not all(isinstance(a, dict) for a in anns):
+        raise ConfigError(f"part file {path} is damaged (an annotation is not an object); {fix}")
+    return part
+
+
 def _assemble(out: Path, settings: GeneratorSettings) -> Path:
     """Merge the per-image parts into ``annotations.json`` (atomic, last)."""
+    parts = [_read_part(out, i) for i in range(settings.images)]  # all checked, then written
     imgs: list[dict[str, Any]] = []
     anns: list[dict[str, Any]] = []
-    for i in range(settings.images):
-        part = json.loads((out / PARTS / f"{i:06d}.json").read_text())
+    for part in parts:
         imgs.append(part["image"])
         for a in part["annotations"]:
             anns.append({**a, "id": len(anns) + 1})
