@@ -9,11 +9,13 @@ Category ids are 1..K in the order of the dataset's fixed class list; 0 is the b
 (as torchvision's Mask R-CNN expects). Masks are compressed RLE (pycocotools), ``bbox`` is
 ``[x, y, w, h]`` in pixels, ``area`` the mask's pixel count. ``annotations.json`` is
 written last and atomically, so a folder with one is complete.
+
+:func:`check_images` reads every image and mask header of a dataset before a long job uses
+it, so that a bad file is one line at the start, not a crash hours into training.
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +26,7 @@ from numpy.typing import NDArray
 from pycocotools import mask as mask_utils
 
 from decograsp.errors import ConfigError
+from decograsp.inputs import open_image, read_json
 from decograsp.storage import atomic_write_json
 
 ANNOTATIONS = "annotations.json"
@@ -128,16 +131,63 @@ def load_dataset(root: str | Path) -> CocoDataset:
     path = root / ANNOTATIONS
     if not path.is_file():
         raise ConfigError(f"{root} is not a dataset: {ANNOTATIONS} is missing (unfinished?)")
+    data = read_json(path, "COCO file", "rebuild the dataset (or restore the file)")
     try:
-        data = json.loads(path.read_text())
         cats = sorted(data["categories"], key=lambda c: c["id"])
         if [c["id"] for c in cats] != list(range(1, len(cats) + 1)):
             raise ValueError("category ids must be 1..K")
         grouped: dict[int, list[dict[str, Any]]] = {im["id"]: [] for im in data["images"]}
         for ann in data["annotations"]:
             grouped[ann["image_id"]].append(ann)
-    except (ValueError, KeyError, TypeError) as e:
-        raise ConfigError(f"{path} is not a valid COCO file: {e}") from None
+    except (ValueError, KeyError, TypeError, AttributeError) as e:
+        raise ConfigError(f"{path} is not a valid COCO file: {e!r}") from None
     return CocoDataset(
         root, tuple(c["name"] for c in cats), data["images"], grouped, data.get("info", {})
     )
+
+
+def _check_image(ds: CocoDataset, record: Any) -> None:
+    """One image record: its file decodes, at its stated size, and its masks match it."""
+    if not isinstance(record, dict) or not isinstance(record.get("file_name"), str):
+        raise ConfigError(f"image record {record!r:.80} has no file_name")
+    name = record["file_name"]
+    w, h = record.get("width"), record.get("height")
+    with open_image(ds.image_path(record), what=f"image {name!r}") as im:
+        if im.size != (w, h):
+            raise ConfigError(
+                f"image {name!r} is {im.width}x{im.height} px, its record says {w}x{h}"
+            )
+    for ann in ds.annotations.get(record["id"], []):
+        rle = ann.get("segmentation") if isinstance(ann, dict) else None
+        if not isinstance(rle, dict) or "counts" not in rle or rle.get("size") != [h, w]:
+            raise ConfigError(
+                f"annotation {ann.get('id') if isinstance(ann, dict) else ann!r} of image "
+                f"{name!r} is not an RLE mask of the image's {w}x{h} px"
+            )
+        if ann.get("category_id") not in range(1, len(ds.classes) + 1):
+            raise ConfigError(
+                f"annotation {ann.get('id')} of image {name!r} has category_id "
+                f"{ann.get('category_id')!r}, not one of 1..{len(ds.classes)}"
+            )
+
+
+def check_images(ds: CocoDataset) -> None:
+    """Check every image of ``ds`` decodes at its record's size, with masks to match.
+
+    Run before training starts (a full decode: about 5 ms a 600x600 PNG), so that a
+    missing, truncated or non-image file is refused before a run folder exists.
+
+    Raises:
+        ConfigError: naming the first bad image and how many there are.
+    """
+    bad: list[str] = []
+    for record in ds.images:
+        try:
+            _check_image(ds, record)
+        except ConfigError as e:
+            bad.append(str(e))
+    if bad:
+        raise ConfigError(
+            f"{len(bad)} of {len(ds.images)} images of the dataset {ds.root} cannot be used"
+            f" (first: {bad[0]}): fix or replace them, or remove them from {ANNOTATIONS}"
+        )

@@ -13,12 +13,12 @@ from typing import Any
 
 import numpy as np
 import torch
-from PIL import Image
 from torch.utils.data import Dataset
 from torchvision import tv_tensors
 from torchvision.transforms import v2
 
 from decograsp.errors import ConfigError
+from decograsp.inputs import read_rgb
 from decograsp.perception.data.coco import CocoDataset, decode_mask
 
 
@@ -57,9 +57,14 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
 
     def __getitem__(self, index: int) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         record = self.coco.images[index]
-        with Image.open(self.coco.image_path(record)) as im:
-            im.load()  # a truncated file fails here, not later as a partial image
-            rgb = np.array(im.convert("RGB"))  # a writable copy for torch
+        path = self.coco.image_path(record)
+        try:
+            rgb = read_rgb(path)  # a writable copy for torch; a truncated file fails here
+        except ConfigError as e:  # checked before training: the file changed since
+            raise ConfigError(
+                f"{e} (image {record.get('id')} of the dataset {self.coco.root}, changed"
+                " since training started?): fix it, then rerun with --resume"
+            ) from None
         h, w = rgb.shape[:2]
         anns = self.coco.annotations.get(record["id"], [])
         masks = (

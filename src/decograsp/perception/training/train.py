@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from decograsp.errors import ConfigError
 from decograsp.perception.checkpoint import save_segmenter
-from decograsp.perception.data.coco import load_dataset
+from decograsp.perception.data.coco import check_images, load_dataset
 from decograsp.perception.data.dataset import SegmentationDataset, collate
 from decograsp.perception.segmenter import build_model, load_init_weights, preset
 from decograsp.runs import load_torch, open_run, save_torch
@@ -74,6 +74,18 @@ class TrainResult:
     stopped_by: str  # "done", "time budget", "nan"
     wall_seconds: float
     bad_steps: int
+
+
+def _check_config(cfg: TrainConfig) -> None:
+    """Refuse settings no run can use, before the dataset is read or a run folder made."""
+    if cfg.iterations < 1 or cfg.batch_size < 1 or cfg.checkpoint_every < 1:
+        raise ConfigError("iterations, batch size and checkpoint interval must be at least 1")
+    if cfg.warmup < 0:
+        raise ConfigError(f"--warmup {cfg.warmup}: a number of steps, 0 or more")
+    if not 0 < cfg.lr <= 1:  # NaN fails too
+        raise ConfigError(f"--lr {cfg.lr}: a learning rate in (0, 1]")
+    if not 0 <= cfg.weight_decay <= 1:
+        raise ConfigError(f"weight decay {cfg.weight_decay}: a number in [0, 1]")
 
 
 def _lr_factor(step: int, cfg: TrainConfig) -> float:
@@ -132,11 +144,11 @@ def train(
         on_step: Called after each step with the step index and its losses (tests).
     """
     run = Path(run)
-    if cfg.iterations < 1 or cfg.batch_size < 1:
-        raise ConfigError("iterations and batch size must be at least 1")
+    _check_config(cfg)
     coco = load_dataset(cfg.data)
     if not coco.images:
         raise ConfigError(f"dataset {cfg.data} has no images")
+    check_images(coco)  # a bad image is refused here, not hours in with a run left behind
     seg_config = preset(cfg.config, coco.classes)
     resuming = open_run(
         run, TRAIN_CONFIG, asdict(cfg), resume, may_change=("iterations", "checkpoint_every")
