@@ -8,9 +8,10 @@ from typer.testing import CliRunner
 
 from decograsp.cameras.board_capture import ImageSource, SimSource, capture
 from decograsp.cli import app
-from decograsp.objects.board import MarkerBoard
+from decograsp.errors import ConfigError
+from decograsp.objects.board import DICTIONARIES, MarkerBoard
 from decograsp.perception.calibrate import calibrate_from
-from decograsp.perception.calibration import load_calibration
+from decograsp.perception.calibration import intrinsics_from_json, load_calibration
 
 runner = CliRunner()
 
@@ -41,3 +42,40 @@ def test_calibrate_from_a_photo_matches_the_simulator(tmp_path) -> None:
     assert result.exit_code == 0, result.output
     assert "against the simulator" not in result.output and f"wrote {out}" in result.output
     assert load_calibration(out).T_table_camera.shape == (4, 4)
+
+
+def test_an_unknown_aruco_dictionary_is_refused_where_the_board_is_made() -> None:
+    with pytest.raises(ConfigError, match=r"unknown ArUco dictionary 'DICT_FOO': one of .*"):
+        MarkerBoard(dictionary="DICT_FOO")
+    with pytest.raises(ConfigError, match="DICT_4X4_50, DICT_4X4_100") as e:
+        MarkerBoard.from_json({"dictionary": "DICT_9X9_5"})
+    assert "DICT_APRILTAG_36h11" in str(e.value)
+    with pytest.raises(ConfigError, match="do not fit DICT_4X4_50, which has 50 markers"):
+        MarkerBoard(first_id=40)
+    for fields, match in (
+        ({"rows": "3"}, "rows '3'"),
+        ({"marker_size": float("nan")}, "marker_size nan"),
+        ({"pitch": [0.2]}, "pitch"),
+        ({"dictionary": 4}, "unknown ArUco dictionary 4"),
+    ):
+        with pytest.raises(ConfigError, match=match):
+            MarkerBoard.from_json(fields)
+    with pytest.raises(ConfigError, match="JSON object"):
+        MarkerBoard.from_json([1])  # type: ignore[arg-type]
+    pytest.importorskip("cv2")
+    board = MarkerBoard(dictionary="dict_apriltag_36H11")  # OpenCV's own spellings vary
+    assert board.aruco_dictionary().bytesList.shape[0] == DICTIONARIES["DICT_APRILTAG_36h11"]
+
+
+def test_intrinsics_no_camera_has_are_refused() -> None:
+    good = {"width": 640, "height": 480, "fx": 600.0, "fy": 600.0, "cx": 320.0, "cy": 240.0}
+    assert intrinsics_from_json(good).fx == 600.0
+    for change, match in (
+        ({"fx": -1.0}, "fx -1.0: a focal length above 0"),
+        ({"cy": float("nan")}, "cy nan"),
+        ({"width": 5}, "width 5"),
+        ({"height": 480.5}, "height 480.5"),
+        ({"skew": 0.0}, "exactly width, height"),
+    ):
+        with pytest.raises(ConfigError, match=match):
+            intrinsics_from_json({**good, **change})

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
+
+from decograsp.errors import ConfigError
 
 if TYPE_CHECKING:
     from decograsp.cameras.board_capture import CalibrationSource
@@ -58,44 +59,52 @@ def calibrate(
     See docs/real-robot.md.
     """
     from decograsp.cameras.board_capture import capture
+    from decograsp.inputs import check_writable
     from decograsp.objects.board import MarkerBoard
     from decograsp.perception.calibrate import calibrate_from, write_board
 
     layout = MarkerBoard() if board is None else _read_json("--board", board, MarkerBoard.from_json)
     if print_board is not None:
+        check_writable(print_board)
         w, h = write_board(print_board, layout)
         typer.echo(f"wrote {print_board}: {w * 1000:.0f} x {h * 1000:.0f} mm at 100 % scale")
         return
     source = _source(image, intrinsics, realsense, serial, sim)
+    if not 0 < max_reprojection_px < float("inf"):  # NaN fails too
+        raise ConfigError(f"--max-reprojection-px {max_reprojection_px}: a number above 0")
+    check_writable(out)  # before a camera is opened or a board rendered
     _echo(calibrate_from(capture(source, layout), layout, out, max_reprojection_px))
 
 
 def _source(
     image: Path | None, intrinsics: Path | None, realsense: bool, serial: str | None, sim: bool
 ) -> CalibrationSource:
-    """The one source the options name (a usage error for none, several, or a bad file)."""
+    """The one source the options name (a ConfigError for none, several, or a bad file)."""
     from decograsp.cameras.board_capture import ImageSource, RealSenseSource, SimSource
-    from decograsp.types import CameraIntrinsics
+    from decograsp.perception.calibration import intrinsics_from_json
 
     if sum((image is not None, realsense, sim)) != 1:
-        raise typer.BadParameter("give exactly one of --image, --realsense, --sim")
+        raise ConfigError("give exactly one of --image, --realsense, --sim")
     if sim:
         return SimSource()
     if realsense:
         return RealSenseSource(serial)
     assert image is not None
     if intrinsics is None:
-        raise typer.BadParameter("--image needs --intrinsics (the camera's JSON)")
-    k = _read_json("--intrinsics", intrinsics, lambda d: CameraIntrinsics(**d))
+        raise ConfigError("--image needs --intrinsics (the camera's JSON)")
+    k = _read_json("--intrinsics", intrinsics, intrinsics_from_json)
     return ImageSource(image, k)
 
 
 def _read_json(flag: str, path: Path, parse: Callable[[Any], T]) -> T:
-    """``parse`` of the JSON file an option names (a usage error naming the option if bad)."""
+    """``parse`` of the JSON object an option names; a ConfigError naming the option if bad."""
+    from decograsp.inputs import read_json
+
+    d = read_json(path, f"{flag} file", "give a JSON object of the fields (see --help)")
     try:
-        return parse(json.loads(path.read_text()))
-    except (OSError, ValueError, TypeError) as e:
-        raise typer.BadParameter(f"{flag} {path}: {e}") from None
+        return parse(d)
+    except (ValueError, TypeError) as e:  # ConfigError is a ValueError; TypeError: bad fields
+        raise ConfigError(f"{flag} {path}: {e}") from None
 
 
 def _echo(result: CalibrationResult) -> None:

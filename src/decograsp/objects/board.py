@@ -16,6 +16,7 @@ OpenCV is imported lazily: it comes with the ``real`` (and ``test``) extra.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -25,6 +26,18 @@ from numpy.typing import NDArray
 from decograsp.errors import ConfigError, MissingDependency
 
 QUIET_ZONE = 0.5  # white margin around each marker, in marker sizes (detection needs one)
+# OpenCV's predefined ArUco dictionaries and their marker counts (OpenCV 4.10; also spelt
+# with a capital H in the AprilTag names, which OpenCV accepts too).
+DICTIONARIES: dict[str, int] = {
+    **{f"DICT_{b}X{b}_{n}": n for b in (4, 5, 6, 7) for n in (50, 100, 250, 1000)},
+    "DICT_ARUCO_ORIGINAL": 1024,
+    "DICT_APRILTAG_16h5": 30,
+    "DICT_APRILTAG_25h9": 35,
+    "DICT_APRILTAG_36h10": 2320,
+    "DICT_APRILTAG_36h11": 587,
+    "DICT_ARUCO_MIP_36h12": 250,
+}
+_BY_UPPER = {name.upper(): name for name in DICTIONARIES}
 
 
 def import_cv2() -> Any:
@@ -62,14 +75,36 @@ class MarkerBoard:
     first_id: int = 0
 
     def __post_init__(self) -> None:
-        if not self.dictionary.startswith("DICT_"):
-            raise ConfigError(f"{self.dictionary!r} is not an OpenCV ArUco dictionary name")
+        name = self.dictionary
+        if not isinstance(name, str) or name.upper() not in _BY_UPPER:
+            raise ConfigError(
+                f"unknown ArUco dictionary {name!r}: one of {', '.join(DICTIONARIES)}"
+            )
+        for field in ("columns", "rows", "first_id"):
+            value = getattr(self, field)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ConfigError(f"marker board {field} {value!r}: a whole number, 0 or more")
         if self.columns < 1 or self.rows < 1 or self.columns * self.rows < 4:
             raise ConfigError("a marker board needs at least 4 markers")
+        size = DICTIONARIES[_BY_UPPER[name.upper()]]
+        if self.first_id + self.columns * self.rows > size:
+            raise ConfigError(
+                f"marker ids {self.first_id} .. {self.first_id + self.columns * self.rows - 1}"
+                f" do not fit {name}, which has {size} markers (0 .. {size - 1})"
+            )
+        _check_numbers("marker_size", (self.marker_size,))
+        _check_numbers("pitch", self.pitch, 2)
+        _check_numbers("centre", self.centre, 2)
         if not (0.005 <= self.marker_size <= 0.5):
             raise ConfigError(f"marker size {self.marker_size} m outside 5 mm..0.5 m")
         if min(self.pitch) < self.marker_size * (1 + QUIET_ZONE):
             raise ConfigError("marker pitch leaves no white margin between markers")
+
+    def aruco_dictionary(self) -> Any:
+        """OpenCV's dictionary object for :attr:`dictionary`."""
+        cv2 = import_cv2()
+        name = _BY_UPPER[self.dictionary.upper()]
+        return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> MarkerBoard:
@@ -78,6 +113,8 @@ class MarkerBoard:
         Raises:
             ConfigError: unknown fields or an impossible layout.
         """
+        if not isinstance(d, dict):
+            raise ConfigError(f"a marker board is a JSON object of fields, not {d!r:.40}")
         unknown = set(d) - set(cls.__dataclass_fields__)
         if unknown:
             raise ConfigError(f"unknown marker board fields: {', '.join(sorted(unknown))}")
@@ -125,7 +162,7 @@ class MarkerBoard:
         calibration error.
         """
         cv2 = import_cv2()
-        dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, self.dictionary))
+        dictionary = self.aruco_dictionary()
         w, h = self.sheet_size()
         width, height = round(w * pixels_per_metre), round(h * pixels_per_metre)
         sheet = np.full((height, width), 255, np.uint8)
@@ -139,3 +176,17 @@ class MarkerBoard:
                 dictionary, marker_id, side
             )
         return sheet
+
+
+def _check_numbers(name: str, values: Any, count: int = 1) -> None:
+    """``values``: ``count`` finite numbers (metres), or a :class:`ConfigError` naming them."""
+    ok = (
+        isinstance(values, tuple | list)
+        and len(values) == count
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+        and all(math.isfinite(v) for v in values)
+    )
+    if not ok:
+        shape = "a finite number" if count == 1 else f"{count} finite numbers"
+        shown = values[0] if count == 1 else values
+        raise ConfigError(f"marker board {name} {shown!r}: {shape} (metres)")

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from decograsp.cameras.model import PinholeCamera
-from decograsp.errors import CalibrationError
+from decograsp.errors import CalibrationError, ConfigError
 from decograsp.geometry import wrap_half_turn
 from decograsp.objects.board import MarkerBoard, import_cv2
 from decograsp.objects.catalog import CATALOG
@@ -185,13 +185,48 @@ def fit_camera(
     return camera, report
 
 
+def check_intrinsics(k: CameraIntrinsics) -> CameraIntrinsics:
+    """``k``, or a :class:`ConfigError` for an image size or focal length no camera has."""
+    for name in ("width", "height"):
+        v = getattr(k, name)
+        if isinstance(v, bool) or not isinstance(v, int) or not 16 <= v <= 16384:
+            raise ConfigError(f"intrinsics {name} {v!r}: a whole number of pixels, 16 .. 16384")
+    for name in ("fx", "fy", "cx", "cy"):
+        v = getattr(k, name)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise ConfigError(f"intrinsics {name} {v!r}: a finite number of pixels")
+        if name in ("fx", "fy") and v <= 0:
+            raise ConfigError(f"intrinsics {name} {v!r}: a focal length above 0 px")
+    return k
+
+
+def intrinsics_from_json(d: Any) -> CameraIntrinsics:
+    """Intrinsics from a JSON object ``{width, height, fx, fy, cx, cy}``, checked.
+
+    Raises:
+        ConfigError: not an object, fields missing or unknown, or values no camera has.
+    """
+    names = ("width", "height", "fx", "fy", "cx", "cy")
+    if not isinstance(d, dict) or set(d) != set(names):
+        raise ConfigError(f"intrinsics must be a JSON object with exactly {', '.join(names)}")
+    return check_intrinsics(CameraIntrinsics(**d))
+
+
 def calibrate_image(
     rgb: NDArray[np.uint8],
     board: MarkerBoard,
     intrinsics: CameraIntrinsics,
     max_reprojection_px: float = MAX_REPROJECTION_PX,
 ) -> tuple[PinholeCamera, CalibrationReport, BoardObservation]:
-    """Find the board in one image and fit the camera to it (see :func:`fit_camera`)."""
+    """Find the board in one image and fit the camera to it (see :func:`fit_camera`).
+
+    Raises:
+        ConfigError: intrinsics no camera has, or a threshold that is not a positive number.
+        CalibrationError: an image of another size, or a fit that cannot be trusted.
+    """
+    check_intrinsics(intrinsics)
+    if not 0 < max_reprojection_px < math.inf:  # NaN fails too
+        raise ConfigError(f"--max-reprojection-px {max_reprojection_px}: a number above 0")
     if rgb.shape[:2] != (intrinsics.height, intrinsics.width):
         raise CalibrationError(
             f"image is {rgb.shape[1]}x{rgb.shape[0]} but the intrinsics are for "
