@@ -7,11 +7,11 @@ in by hand.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from decograsp.inputs import read_json
 from decograsp.perception.checkpoint import (
     CONFIG,
     SEGMENTER,
@@ -153,7 +153,11 @@ def ship(
     data_dir = Path(manifest.get("training", {}).get("data", ""))
     gen = data_dir / "generator.json"
     # The card can be rewritten (recard) once the data are gone.
-    manifest["dataset"] = json.loads(gen.read_text()) if gen.is_file() else {}
+    manifest["dataset"] = (
+        read_json(gen, "generator.json", "restore it, or move the dataset away to ship without")
+        if gen.is_file()
+        else {}
+    )
     manifest["run"] = str(run)
     manifest["metrics"] = _metrics(reports)
     manifest["machine"] = machine
