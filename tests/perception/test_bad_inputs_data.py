@@ -254,3 +254,14 @@ def test_an_import_with_bad_files_skips_them_and_reports(tmp_path) -> None:
     reasons = {s["file"]: s["reason"] for s in report["skipped"]}
     assert "outside the LabelMe folder" in reasons["passwd.json"]
     assert "cannot be used" in reasons["long.json"]
+
+
+def test_the_image_count_option_has_the_generators_bound(tmp_path) -> None:
+    from decograsp.cli import data
+    from decograsp.perception.data import synthetic
+
+    assert data.MAX_IMAGES == synthetic.MAX_IMAGES
+    args = ["data", "generate", "--out", str(tmp_path / "g")]
+    result = runner.invoke(app, [*args, "--images", str(data.MAX_IMAGES + 1)])
+    assert result.exit_code == 2 and "Invalid value for '--images'" in result.output
+    assert not (tmp_path / "g").exists()

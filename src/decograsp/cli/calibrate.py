@@ -47,7 +47,8 @@ def calibrate(
         Path | None, typer.Option(help="Write the printable board (PNG, 2 px/mm) and stop.")
     ] = None,
     max_reprojection_px: Annotated[
-        float, typer.Option(help="Largest RMS reprojection error accepted, px.")
+        float,
+        typer.Option(min=0.001, max=100.0, help="Largest RMS reprojection error accepted, px."),
     ] = 1.0,
 ) -> None:
     """Fit the camera to the table from an ArUco marker board; write the calibration file.
@@ -70,7 +71,7 @@ def calibrate(
         typer.echo(f"wrote {print_board}: {w * 1000:.0f} x {h * 1000:.0f} mm at 100 % scale")
         return
     source = _source(image, intrinsics, realsense, serial, sim)
-    if not 0 < max_reprojection_px < float("inf"):  # NaN fails too
+    if not 0 < max_reprojection_px < float("inf"):  # NaN passes click's range check
         raise ConfigError(f"--max-reprojection-px {max_reprojection_px}: a number above 0")
     check_writable(out)  # before a camera is opened or a board rendered
     _echo(calibrate_from(capture(source, layout), layout, out, max_reprojection_px))

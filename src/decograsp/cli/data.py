@@ -21,6 +21,8 @@ from decograsp.cli.options import (
 )
 from decograsp.jobs.executor import BackendKind
 
+MAX_IMAGES = 1_000_000  # synthetic.MAX_IMAGES (not imported here: it pulls in the simulator)
+
 app = typer.Typer(
     help="Perception datasets: synthetic renders and LabelMe imports.", no_args_is_help=True
 )
@@ -30,7 +32,7 @@ app = typer.Typer(
 def data_generate(
     ctx: typer.Context,
     out: Annotated[Path, typer.Option(help="Dataset folder to write (or resume).")],
-    images: Annotated[int, typer.Option(help="Number of images.")] = 1000,
+    images: Annotated[int, typer.Option(min=1, max=MAX_IMAGES, help="Number of images.")] = 1000,
     seed: TrainingSeed = 0,
     width: Width = 600,
     height: Height = 600,
