@@ -58,5 +58,44 @@ def test_older_files_read_with_the_missing_fields_as_none_and_others_are_refused
     assert again.trials[0].planned_motions is None and again.trials[0].left_classes is None
     assert again.failures == [] and again.executions == []
     (tmp_path / "other.json").write_text('{"config": {}}')
-    with pytest.raises(ConfigError, match="not a readable run file"):
+    with pytest.raises(ConfigError, match=r"other\.json is not a run.s records"):
         read_run(tmp_path / "other.json")
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ('{"experiment": "multi-object", "tri', "is damaged (not JSON"),
+        ("[]", "holds a JSON list"),
+        ('{"experiment": "multi-object", "trials": [{"trial": 0}]}', "not a run's records"),
+        ('{"experiment": "multi-object", "trials": 5}', "not a run's records"),
+        (b"\xff\xfe{", "cannot read"),
+    ],
+    ids=["truncated", "a list", "a record missing fields", "trials not a list", "not text"],
+)
+def test_a_damaged_run_file_is_one_line_naming_it_and_what_to_do(tmp_path, content, message):
+    path = tmp_path / "run.json"
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    with pytest.raises(ConfigError) as raised:
+        read_run(path)
+    text = str(raised.value)
+    assert message in text and str(path) in text and "--json" in text
+    assert len(text.splitlines()) == 1
+
+
+def test_resuming_refuses_a_damaged_or_unwritable_results_file_and_leaves_it_alone(tmp_path):
+    from decograsp.experiments.runner import resume_report
+    from decograsp.experiments.settings import RunSettings
+
+    spec, settings = SPECS["transfer"], RunSettings(trials=1, seed=0)
+    damaged = tmp_path / "run.json"
+    damaged.write_text('{"experiment": "transfer", "trials": [')
+    with pytest.raises(ConfigError, match="is damaged"):
+        resume_report(damaged, spec, settings, spec.backgrounds)
+    assert damaged.read_text() == '{"experiment": "transfer", "trials": ['
+    (tmp_path / "afile").write_text("")
+    with pytest.raises(ConfigError, match="is a file, not a folder"):
+        resume_report(tmp_path / "afile" / "run.json", spec, settings, spec.backgrounds)
+    fresh = resume_report(tmp_path / "new" / "run.json", spec, settings, spec.backgrounds)
+    assert fresh.trials == [] and (tmp_path / "new").is_dir()  # its folder made, no file yet
+    assert not (tmp_path / "new" / "run.json").exists()

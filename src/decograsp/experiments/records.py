@@ -12,13 +12,13 @@ know the file layout: the header, summary and latency fields at the top level be
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, TypeVar
 
 from decograsp.errors import ConfigError
+from decograsp.inputs import read_json
 from decograsp.storage import atomic_write_json
 from decograsp.types import Attempt
 
@@ -253,16 +253,32 @@ def headline(report: RunReport) -> dict[str, JSON]:
     return {k: v for k, v in d.items() if k not in ("trials", "settings")}
 
 
-def read_run(path: str | Path) -> RunReport:
+RESUME_FIX = "move it away (or delete it) to start the run over, or give another --json path"
+
+
+def read_run(path: str | Path, fix: str = RESUME_FIX) -> RunReport:
     """Load a run file.
 
+    Args:
+        path: The file.
+        fix: What the user can do about a damaged one (for the message).
+
     Raises:
-        ConfigError: unreadable, or not a run file.
+        ConfigError: one line naming the file, what is wrong and ``fix``: unreadable, not
+            JSON (a truncated copy, an edit), not an object, or not a run's records.
     """
+    return parse_run(read_json(path, "results JSON", fix), path, fix)
+
+
+def parse_run(d: Mapping[str, Any], path: str | Path, fix: str = RESUME_FIX) -> RunReport:
+    """The run file ``path``'s content ``d`` as a :class:`RunReport` (see :func:`read_run`)."""
     try:
-        return run_from_json(json.loads(Path(path).read_text()))
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        raise ConfigError(f"{path}: not a readable run file ({e})") from None
+        return run_from_json(d)
+    except KeyError as e:
+        problem = f"a record without its {e} field"
+    except (ConfigError, TypeError, ValueError, AttributeError) as e:
+        problem = str(e)  # a field of the wrong type, or not a run file at all
+    raise ConfigError(f"results JSON {path} is not a run's records ({problem}); {fix}")
 
 
 def write_run(path: str | Path, report: RunReport) -> Path:

@@ -2,18 +2,17 @@
 
 ``build_report(folder)`` reads every ``NAME.json`` the runner wrote into ``folder`` and
 writes ``folder/REPORT.md`` plus its figures; rerunning it after more trials refreshes
-everything. Nothing in the report is typed in by hand except the paper's own figures,
+everything. A damaged JSON there is refused in one line naming it, never left out of the
+report in silence. Nothing in the report is typed in by hand except the paper's own figures,
 which live in the protocols (:mod:`decograsp.experiments.specs`).
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from decograsp.errors import ConfigError
 from decograsp.experiments.breakdown import (
     end_to_end_lines,
     end_to_end_plot,
@@ -26,14 +25,16 @@ from decograsp.experiments.breakdown import (
     ratio,
     speed_plot,
 )
-from decograsp.experiments.records import Rates, RunReport, Summary, TrialRecord, read_run
+from decograsp.experiments.records import Rates, RunReport, Summary, TrialRecord, parse_run
 from decograsp.experiments.scoring import DEFINITIONS, FATE_MEANINGS, cleared, summarise
 from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
 from decograsp.experiments.specs import LATENCY_TARGET_MS, SPECS
+from decograsp.inputs import read_json
 from decograsp.storage import atomic_write_bytes
 
 REPORT = "REPORT.md"
 END_TO_END = "end_to_end.json"  # the end-to-end baseline's result, when it was run
+DAMAGED = "rerun the command that wrote it (it resumes), or move it out of the folder"
 
 
 def _paper(p: dict[str, Any], key: str) -> str:
@@ -53,11 +54,11 @@ def load_runs(folder: Path) -> dict[str, RunReport]:
     """
     runs = {}
     for path in sorted(folder.glob("*.json")):
-        try:
-            run = read_run(path)
-        except ConfigError:
-            continue  # another file (the end-to-end result)
-        if run.experiment in SPECS and run.trials:
+        d = read_json(path, "JSON", DAMAGED)
+        if str(d.get("experiment")) not in SPECS:
+            continue  # another file (the end-to-end result or an agent's state)
+        run = parse_run(d, path, DAMAGED)
+        if run.trials:
             spec = SPECS[run.experiment]
             run.summary = summarise(run.trials, replace(spec, speeds=run.speeds or spec.speeds))
             runs[path.stem] = run
@@ -300,7 +301,7 @@ def build_report(folder: str | Path) -> Path:
     folder = Path(folder)
     runs = load_runs(folder)
     path = folder / END_TO_END
-    baseline = json.loads(path.read_text()) if path.is_file() else None
+    baseline = read_json(path, "end-to-end result", DAMAGED) if path.is_file() else None
     lines = [
         "# decograsp experiment report",
         "",

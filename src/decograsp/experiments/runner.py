@@ -35,6 +35,7 @@ from decograsp.experiments.records import (
 from decograsp.experiments.scoring import grasps, summarise, target_lifted, trial_goal
 from decograsp.experiments.settings import RealRunSettings, RunSettings
 from decograsp.experiments.specs import MAX_FAILURES, ExperimentSpec, Ordering, Task
+from decograsp.inputs import check_writable
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.choose import largest_mask_ratio, named
 from decograsp.splits import job_seed
@@ -247,10 +248,12 @@ def resume_report(
     """The run to continue: ``out``'s if it holds this very run, else a fresh one.
 
     The header records the split and the seeds of its scenes (a simulated run), the
-    backgrounds and the speeds.
+    backgrounds and the speeds. Called before the first trial, it also checks that ``out``
+    can be written (creating its folders), so no finished trial is lost to a bad path.
 
     Raises:
-        ConfigError: ``out`` holds another experiment or other settings.
+        ConfigError: ``out`` cannot be written, is damaged (never overwritten: one line
+            says which file and what to do), or holds another experiment or settings.
     """
     fresh = RunReport(
         experiment=spec.name,
@@ -265,7 +268,10 @@ def resume_report(
         last = job_seed(settings.split, settings.seed, n - 1)
         fresh.split = str(settings.split)
         fresh.layout_seeds = (job_seed(settings.split, settings.seed, 0), last)
-    if out is None or not out.is_file():
+    if out is None:
+        return fresh
+    check_writable(out)
+    if not out.is_file():
         return fresh
     old = read_run(out)
     if (old.experiment, old.settings, old.speeds, old.backgrounds) != (

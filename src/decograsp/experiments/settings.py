@@ -1,7 +1,14 @@
-"""What a run uses besides its experiment spec: recorded in the run file, matched on resume."""
+"""What a run uses besides its experiment spec: recorded in the run file, matched on resume.
+
+Both kinds refuse, on construction, values no run can use (no trials, a seed outside its
+split, a latency that is not a finite number of milliseconds in range), with a
+:class:`~decograsp.errors.ConfigError`: a library caller gets the typed error the command
+line turns into one line.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
@@ -9,8 +16,17 @@ from typing import Any
 from decograsp.errors import ConfigError
 from decograsp.experiments.specs import Ordering
 from decograsp.loop.build import ControllerKind, PerceptionKind
-from decograsp.splits import Split
+from decograsp.splits import Split, job_seed, trial_seed
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
+
+# A fixed loop latency above this leaves a moving object seconds of travel per step (off
+# the table at any belt speed) and makes each step simulate that long.
+MAX_LATENCY_MS = 2000.0
+
+
+def _check_trials(trials: int) -> None:
+    if not isinstance(trials, int) or trials < 1:
+        raise ConfigError(f"--trials must be at least 1, got {trials!r}")
 
 
 @dataclass(frozen=True)
@@ -44,6 +60,16 @@ class RunSettings:
     perception_model: str = SHIPPED_PERCEPTION
     policy_model: str = SHIPPED_POLICY
 
+    def __post_init__(self) -> None:
+        """Raises ConfigError on trials, seed, split or latency no run can use."""
+        _check_trials(self.trials)
+        job_seed(self.split, self.seed, 0)
+        ms = self.latency_ms
+        if ms is not None and not (
+            isinstance(ms, int | float) and math.isfinite(ms) and 0.0 <= ms <= MAX_LATENCY_MS
+        ):
+            raise ConfigError(f"--latency-ms {ms!r}: give 0 .. {MAX_LATENCY_MS:g} ms")
+
 
 @dataclass(frozen=True)
 class RealRunSettings:
@@ -76,6 +102,11 @@ class RealRunSettings:
     ordering = Ordering.mask_ratio
     aim = True
     descend = False
+
+    def __post_init__(self) -> None:
+        """Raises ConfigError on trials or a seed no run can use."""
+        _check_trials(self.trials)
+        trial_seed(self.seed, 0)
 
 
 def settings_from_json(d: Mapping[str, object]) -> RunSettings | RealRunSettings:

@@ -18,6 +18,7 @@ from decograsp.errors import ConfigError, JobsFailed
 from decograsp.experiments import specs
 from decograsp.experiments.end_to_end import EndToEndConfig, compare
 from decograsp.experiments.parallel import timing_sensitive
+from decograsp.experiments.runner import resume_report
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.sim_cell import run_sim
 from decograsp.experiments.specs import ExperimentSpec, Ordering, Task
@@ -25,7 +26,7 @@ from decograsp.jobs.executor import Backend
 from decograsp.loop.build import ControllerKind, PerceptionKind
 from decograsp.sim.layouts import MAX_SLIDE_SPEED
 from decograsp.sim.scene import parse_colour
-from decograsp.splits import Split, job_seed
+from decograsp.splits import JOBS_PER_SEED, Split, job_seed
 
 # (run file stem, spec, settings that differ from the shipped defaults)
 ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
@@ -89,7 +90,14 @@ def check_run(spec: ExperimentSpec, settings: RunSettings) -> None:
     """
     if settings.trials < 1:
         raise ConfigError("--trials must be at least 1")
-    job_seed(settings.split, settings.seed, settings.trials * max(1, len(spec.speeds)) - 1)
+    n = settings.trials * max(1, len(spec.speeds))
+    if n > JOBS_PER_SEED:
+        per_speed = f" x {len(spec.speeds)} speeds = {n}" if spec.speeds else ""
+        raise ConfigError(
+            f"--trials {settings.trials}{per_speed} trials per table: one --seed holds "
+            f"at most {JOBS_PER_SEED}"
+        )
+    job_seed(settings.split, settings.seed, n - 1)
 
 
 def run_suite(
@@ -105,20 +113,31 @@ def run_suite(
     Each run resumes from its file in ``out``; the end-to-end baseline from its own. With
     a parallel ``backend`` the static runs' trials run as its jobs; the runs that time
     their loop (moving, measured latency) and the baseline's training run alone here.
+    Before the first trial of the first run, every run's settings and its file in ``out``
+    (writable; if there, undamaged and of this run) are checked, and the videos folder.
 
     Raises:
+        ConfigError: settings no run can use, an ``out`` that cannot be written, or a run
+            file there that is damaged or holds another run.
         JobsFailed: trials failed on their workers (the report, built anyway, lists them).
     """
     from decograsp.experiments.breakdown import write_figures
     from decograsp.experiments.report import build_report
+    from decograsp.inputs import check_writable_folder
     from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
-    failed = 0
+    check_writable_folder(out)
+    check_writable_folder(out / "videos")
+    runs = []
     for stem, name, extra in ALL_RUNS:
         spec = specs.get(name)
-        base = RunSettings(trials=trials or spec.trials, seed=seed, split=Split.test)
+        base = RunSettings(spec.trials if trials is None else trials, seed, split=Split.test)
         settings = replace(base, **extra)
         check_run(spec, settings)
+        resume_report(out / f"{stem}.json", spec, settings, spec.backgrounds)
+        runs.append((stem, spec, settings))
+    failed = 0
+    for stem, spec, settings in runs:
         alone = timing_sensitive(spec, settings)
         run_on = Backend() if alone else backend
         echo(f"== {stem}" + (" (times its loop: alone, one trial at a time)" if alone else ""))

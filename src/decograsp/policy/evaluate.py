@@ -8,6 +8,10 @@ the same objects, poses and initial arm configurations. Policies act determinist
 ``path_efficiency`` is the mean over successful episodes of ``optimal_steps /
 steps_taken``, where ``optimal_steps`` is the straight-line number of control steps at
 full action plus the trigger's steps (what the scripted controller takes).
+
+The episode count and seed are checked before the first episode
+(:func:`check_episodes`): no episodes, or more than one seed holds, is a
+:class:`~decograsp.errors.ConfigError`, not a division by zero at the end.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 from tqdm import tqdm
 
+from decograsp.errors import ConfigError
 from decograsp.jobs.executor import Backend, gather, worker_cache
 from decograsp.objects.catalog import ObjectSet
 from decograsp.policy.action import TRIGGER_STEPS, Controller
@@ -29,6 +34,17 @@ from decograsp.splits import Split, job_seed
 
 if TYPE_CHECKING:
     from decograsp.loop.build import ControllerKind
+
+
+def check_episodes(episodes: int, seed: int, split: Split) -> None:
+    """Refuse an evaluation no seed plan holds, before any episode.
+
+    Raises:
+        ConfigError: fewer than 1 episode, more than a seed's jobs, a bad seed or split.
+    """
+    if episodes < 1:
+        raise ConfigError(f"--episodes must be at least 1, got {episodes}")
+    job_seed(split, seed, episodes - 1)
 
 
 def evaluate(
@@ -43,7 +59,11 @@ def evaluate(
     """Run ``episodes`` seeded episodes of ``split``: success, steps and path efficiency.
 
     Dev episodes are for choosing (a checkpoint, a preset); test ones for a model card.
+
+    Raises:
+        ConfigError: see :func:`check_episodes`.
     """
+    check_episodes(episodes, seed, split)
     env = env or GraspEnv(objects=objects)
     t0 = time.perf_counter()
     records = [
@@ -68,8 +88,10 @@ def evaluate_on(
     Each worker loads ``controller`` from ``model`` once and keeps one environment.
 
     Raises:
+        ConfigError: see :func:`check_episodes`.
         JobsFailed: episodes failed on their workers.
     """
+    check_episodes(episodes, seed, split)
     jobs = [EpisodeJob(controller, model, objects, split, seed, i) for i in range(episodes)]
     t0 = time.perf_counter()
     records = gather(run_episode_job, jobs, backend, "episodes", progress)
