@@ -51,7 +51,7 @@ def test_scene_command_same_seed_same_bytes(tmp_path) -> None:
         (["scene", "--background", "purple"], "unknown colour"),
         (["scene", "--n-objects", "60"], "holds only"),
         (["scene", "--layout", "moving", "--speed", "3"], "speed"),
-        (["scene", "--width", "5"], "image size"),
+        (["scene", "--width", "5"], "'--width'"),
     ],
 )
 def test_user_mistakes_give_one_line_and_exit_code_2(tmp_path, args, message) -> None:

@@ -1,4 +1,9 @@
-"""``decograsp experiment NAME`` and ``decograsp experiments``: the paper's experiments."""
+"""``decograsp experiment NAME`` and ``decograsp experiments``: the paper's experiments.
+
+Every option is range-checked as it is parsed, and every output (results JSON, video and
+run folders) is checked writable before the first trial: a run cannot finish and then
+lose its results to a bad path.
+"""
 
 from __future__ import annotations
 
@@ -18,11 +23,17 @@ from decograsp.cli.options import (
     SplitOption,
     SplitSeed,
     Threads,
+    TrainingSeed,
     Workers,
     backend_of,
+    check_colour,
+    finite,
+    job_count,
+    steps,
 )
 from decograsp.errors import JobsFailed
 from decograsp.experiments.records import RunReport, headline
+from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
 from decograsp.jobs.executor import BackendKind
 from decograsp.loop.build import ControllerKind, PerceptionKind
@@ -50,16 +61,17 @@ def experiment(
         str,
         typer.Argument(help="transfer, disturbance, multi-object, clutter, semantic or moving."),
     ],
-    trials: Annotated[
-        int | None, typer.Option(help="Trials per condition (default: the protocol's).")
-    ] = None,
+    trials: Annotated[int | None, job_count("Trials per condition (default: the protocol's).")] = (
+        None
+    ),
     seed: SplitSeed = 0,
     split: SplitOption = Split.dev,
     background: Annotated[
         str | None,
         typer.Option(
+            callback=check_colour,
             help="Table colour for every trial: white, brown, green or 'r,g,b' in [0, 1] "
-            "(default: the protocol's tables)."
+            "(default: the protocol's tables).",
         ),
     ] = None,
     json_out: Annotated[
@@ -76,7 +88,8 @@ def experiment(
         Ordering, typer.Option(help="Clearing order: mask_ratio (paper) or none (random).")
     ] = Ordering.mask_ratio,
     latency_ms: Annotated[
-        float | None, typer.Option(help="Moving: fixed loop latency; default the measured one.")
+        float | None,
+        finite(0.0, MAX_LATENCY_MS, "Moving: fixed loop latency, ms; default the measured one."),
     ] = None,
     descend: Annotated[
         bool,
@@ -134,9 +147,20 @@ def experiment(
     )
     check_run(spec, settings)
     scale = backend_of(ctx, workers, backend, address, job_timeout)
+    _check_outputs(json_out, video)
     report = run_sim(spec, settings, json_out, video, backend=scale, share_cores=share_cores)
     typer.echo(json.dumps(headline(report), indent=2))
     _check_failures(report)
+
+
+def _check_outputs(json_out: Path | None, video: Path | None) -> None:
+    """Refuse a results file or video folder that cannot be written, before any trial."""
+    from decograsp.inputs import check_writable, check_writable_folder
+
+    if json_out is not None:
+        check_writable(json_out)
+    if video is not None:
+        check_writable_folder(video)
 
 
 def _check_failures(report: RunReport) -> None:
@@ -156,10 +180,9 @@ def run_all(
         bool, typer.Option("--all", help="Run every experiment (required).")
     ] = False,
     trials: Annotated[
-        int | None,
-        typer.Option(help="Trials per condition for every run (default: each protocol's)."),
+        int | None, job_count("Trials per condition for every run (default: each protocol's).")
     ] = None,
-    seed: Annotated[int, typer.Option(help="Seed of the scenes (test split).")] = 0,
+    seed: SplitSeed = 0,
     threads: Threads = THREADS,
     workers: Workers = 1,
     backend: BackendOption = BackendKind.local,
@@ -187,16 +210,12 @@ def run_all(
 def end_to_end(
     out: Annotated[Path, typer.Option(help="Folder for end_to_end.json (resumed if there).")],
     timesteps: Annotated[
-        int | None,
-        typer.Option(help="Training steps of each agent [default: 40000, the shipped policy's]."),
+        int | None, steps("Training steps of each agent [default: 40000, the shipped policy's].")
     ] = None,
-    seed: Annotated[int, typer.Option(help="Seed of both agents' training.")] = 0,
-    eval_every: Annotated[
-        int | None, typer.Option(help="Steps between evaluations [default: 4096].")
-    ] = None,
+    seed: TrainingSeed = 0,
+    eval_every: Annotated[int | None, steps("Steps between evaluations [default: 4096].")] = None,
     eval_episodes: Annotated[
-        int | None,
-        typer.Option(help="Fixed episodes per evaluation, the same for both [default: 30]."),
+        int | None, job_count("Fixed episodes per evaluation, the same for both [default: 30].")
     ] = None,
     threads: Threads = THREADS,
 ) -> None:
@@ -209,10 +228,12 @@ def end_to_end(
     """
     from decograsp.experiments.end_to_end import EndToEndConfig, compare
     from decograsp.experiments.report import END_TO_END
+    from decograsp.inputs import check_writable_folder
 
     given = {"timesteps": timesteps, "eval_every": eval_every, "eval_episodes": eval_episodes}
     cfg = EndToEndConfig(seed=seed, **{k: v for k, v in given.items() if v is not None})
     cfg.check()
+    check_writable_folder(out)
     result = compare(cfg, out, _echo_evaluation)
     typer.echo(f"wrote {out / END_TO_END}: episodes to 80 %: {result['episodes_to_level']}")
 
@@ -228,7 +249,9 @@ def _echo_evaluation(observation: str, entry: dict[str, object]) -> None:
 def report(folder: Annotated[Path, typer.Argument(help="Folder holding the run JSONs.")]) -> None:
     """Rebuild FOLDER/REPORT.md from the run JSONs in it."""
     from decograsp.experiments.report import build_report
+    from decograsp.inputs import check_writable_folder
 
     if not folder.is_dir():
         raise typer.BadParameter(f"{folder} is not a folder")
+    check_writable_folder(folder)
     typer.echo(f"wrote {build_report(folder)}")

@@ -1,23 +1,59 @@
 """Options shared by several commands, declared once; ``--threads`` applied in one place.
 
-Each alias is a whole option (name, type, help); a command gives it its default. The
-vocabularies are the library's own enums (:class:`~decograsp.splits.Split`,
+Each alias is a whole option (name, type, range, help); a command gives it its default.
+The vocabularies are the library's own enums (:class:`~decograsp.splits.Split`,
 :class:`~decograsp.sim.layouts.LayoutKind`, ...), used directly as option types.
+
+Every number has a range (``min``/``max``, shown in ``--help``); a float option is made
+by :func:`finite`, which also refuses ``inf`` and ``nan`` in so many words. A value
+outside is a usage error naming the option, exit code 2, before the command runs. The
+commands check their output paths with :func:`decograsp.inputs.check_writable` before
+any work.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
-from decograsp.errors import CheckpointError
+from decograsp.errors import CheckpointError, ConfigError
 from decograsp.jobs.executor import Backend, BackendKind
 from decograsp.sim.layouts import LayoutKind
-from decograsp.splits import Split
+from decograsp.sim.scene import parse_colour
+from decograsp.splits import JOBS_PER_SEED, SEEDS_PER_SPLIT, TRAINING_SEEDS, Split
 from decograsp.storage import model_folder
+
+# ------------------------------------------------------------------ ranges
+MAX_THREADS = 256
+MAX_WORKERS = 256  # jobs at once; a local run beyond the cores only slows down
+MAX_JOB_TIMEOUT_S = 7 * 24 * 3600.0  # a week: longer is no timeout at all
+MIN_IMAGE_PX, MAX_IMAGE_PX = 32, 4096  # the synthetic data generator's bounds too
+MAX_SCENE_SEED = 2**32 - 1
+MAX_STEPS = 10**9  # training steps or iterations
+
+
+def finite(lo: float, hi: float, help: str, *names: str) -> Any:
+    """A float option in ``[lo, hi]``: ``inf``, ``nan`` and values outside are refused.
+
+    Typer's ``min``/``max`` alone would say "should be less than or equal to" of a NaN;
+    they are kept for ``--help``, where they show the range.
+    """
+
+    def parse(text: str | float) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise typer.BadParameter(f"{text!r} is not a number") from None
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise typer.BadParameter(f"{text} is not a finite number in [{lo:g}, {hi:g}]")
+        return value
+
+    return typer.Option(*names, min=lo, max=hi, parser=parse, help=help)
+
 
 # ------------------------------------------------------------------ torch threads
 POLICY_THREADS = 1  # a 6-512-512 MLP: threads cost more than they give
@@ -37,6 +73,7 @@ Threads = Annotated[
     int,
     typer.Option(
         min=0,
+        max=MAX_THREADS,
         callback=_apply_threads,
         help="Torch CPU threads (0: torch's default, one per core); per worker with "
         "--workers or --backend ray.",
@@ -49,6 +86,7 @@ Workers = Annotated[
     int,
     typer.Option(
         min=1,
+        max=MAX_WORKERS,
         help="Jobs at once: local worker processes, or Ray tasks with --backend ray "
         "(1: one at a time in this process).",
     ),
@@ -68,8 +106,11 @@ Address = Annotated[
 ]
 JobTimeout = Annotated[
     float | None,
-    typer.Option(
-        "--job-timeout", help="Seconds before a parallel job is stopped and recorded as failed."
+    finite(
+        0.0,
+        MAX_JOB_TIMEOUT_S,
+        "Seconds before a parallel job is stopped and recorded as failed.",
+        "--job-timeout",
     ),
 ]
 
@@ -103,12 +144,25 @@ def backend_of(
 
 
 # ------------------------------------------------------------------ seeds and splits
-SceneSeed = Annotated[int, typer.Option(help="Seed of the layout; same seed, same scene.")]
+SceneSeed = Annotated[
+    int,
+    typer.Option(min=0, max=MAX_SCENE_SEED, help="Seed of the layout; same seed, same scene."),
+]
 TrainingSeed = Annotated[
-    int, typer.Option(help="Training seed, 0-999999 (the dev and test splits lie above).")
+    int,
+    typer.Option(
+        min=TRAINING_SEEDS.start,
+        max=TRAINING_SEEDS.stop - 1,
+        help="Training seed (the dev and test splits lie above).",
+    ),
 ]
 SplitSeed = Annotated[
-    int, typer.Option(help="Seed of the scored scenes or episodes, 0-999 (decograsp.splits).")
+    int,
+    typer.Option(
+        min=0,
+        max=SEEDS_PER_SPLIT - 1,
+        help="Seed of the scored scenes or episodes (decograsp.splits).",
+    ),
 ]
 SplitOption = Annotated[
     Split,
@@ -118,13 +172,37 @@ SplitOption = Annotated[
     ),
 ]
 
+
+def job_count(what: str) -> Any:
+    """A count of trials, scenes or episodes: 1 .. what one ``--seed`` holds."""
+    return typer.Option(min=1, max=JOBS_PER_SEED, help=what)
+
+
+def steps(what: str, least: int = 1) -> Any:
+    """A count of training steps (or steps between evaluations)."""
+    return typer.Option(min=least, max=MAX_STEPS, help=what)
+
+
 # ------------------------------------------------------------------ scenes
+def check_colour(value: str | None) -> str | None:
+    """A table colour option, refused as a usage error where the library would refuse it."""
+    if value is not None:
+        try:
+            parse_colour(value)
+        except ConfigError as e:
+            raise typer.BadParameter(str(e)) from None
+    return value
+
+
 Background = Annotated[
-    str, typer.Option(help="Table colour: white, brown, green, or 'r,g,b' in [0, 1].")
+    str,
+    typer.Option(
+        callback=check_colour, help="Table colour: white, brown, green, or 'r,g,b' in [0, 1]."
+    ),
 ]
 Layout = Annotated[LayoutKind, typer.Option(help="Scene layout to sample.")]
-Width = Annotated[int, typer.Option(help="Image width, px.")]
-Height = Annotated[int, typer.Option(help="Image height, px.")]
+Width = Annotated[int, typer.Option(min=MIN_IMAGE_PX, max=MAX_IMAGE_PX, help="Image width, px.")]
+Height = Annotated[int, typer.Option(min=MIN_IMAGE_PX, max=MAX_IMAGE_PX, help="Image height, px.")]
 Viewer = Annotated[
     bool, typer.Option("--viewer", help="Open MuJoCo's interactive viewer (needs a display).")
 ]
@@ -137,7 +215,7 @@ PolicyModel = Annotated[Path, typer.Option("--model", help="Policy folder.")]
 SegmenterFolder = Annotated[Path, typer.Option(help="Segmenter folder.")]
 PolicyFolder = Annotated[Path, typer.Option(help="Policy folder.")]
 ShipTo = Annotated[Path, typer.Option("--out", help="Model folder to write.")]
-Score = Annotated[float, typer.Option(help="Detection score threshold (as deployed).")]
+Score = Annotated[float, finite(0.0, 1.0, "Detection score threshold (as deployed).")]
 JsonOut = Annotated[Path | None, typer.Option("--json", help="Write the report here.")]
 Evals = Annotated[
     list[Path], typer.Option("--eval", help="Test-split evaluation JSONs to record (repeatable).")

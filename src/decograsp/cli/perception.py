@@ -1,4 +1,8 @@
-"""``decograsp perception``: the segmenter, train, evaluate, show, ship."""
+"""``decograsp perception``: the segmenter, train, evaluate, show, ship.
+
+Options are range-checked as they are parsed; output folders and files are checked
+writable before any training step, scene or image is processed.
+"""
 
 from __future__ import annotations
 
@@ -25,10 +29,15 @@ from decograsp.cli.options import (
     SplitOption,
     SplitSeed,
     Threads,
+    TrainingSeed,
     Workers,
     backend_of,
+    finite,
+    job_count,
     ship_path,
+    steps,
 )
+from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.jobs.executor import BackendKind
 from decograsp.sim.layouts import LayoutKind
 from decograsp.splits import Split
@@ -36,19 +45,21 @@ from decograsp.storage import SHIPPED_PERCEPTION
 
 app = typer.Typer(help="The segmenter: train, evaluate, show.", no_args_is_help=True)
 
+MAX_BUDGET_MIN = 7 * 24 * 60.0  # a week of training
+
 
 @app.command("train")
 def perception_train(
     data: Annotated[Path, typer.Option(help="Dataset folder (COCO format).")],
     out: Annotated[Path, typer.Option(help="Run folder (checkpoints, TensorBoard, model/).")],
     config: Annotated[str, typer.Option(help="Segmenter preset: lite (CPU) or paper.")] = "lite",
-    iterations: Annotated[int, typer.Option(help="Optimizer steps.")] = 6000,
-    batch_size: Annotated[int, typer.Option(help="Images per step.")] = 4,
-    lr: Annotated[float, typer.Option(help="Peak learning rate (AdamW).")] = 6e-4,
-    warmup: Annotated[int, typer.Option(help="Linear warm-up steps before the cosine.")] = 300,
-    seed: Annotated[int, typer.Option(help="Seed of batches, augmentation, init.")] = 0,
+    iterations: Annotated[int, steps("Optimizer steps.")] = 6000,
+    batch_size: Annotated[int, typer.Option(min=1, max=256, help="Images per step.")] = 4,
+    lr: Annotated[float, finite(1e-8, 1.0, "Peak learning rate (AdamW).")] = 6e-4,
+    warmup: Annotated[int, steps("Linear warm-up steps before the cosine.", least=0)] = 300,
+    seed: TrainingSeed = 0,
     time_budget: Annotated[
-        float | None, typer.Option(help="Stop cleanly after this many minutes.")
+        float | None, finite(0.0, MAX_BUDGET_MIN, "Stop cleanly after this many minutes.")
     ] = None,
     resume: Resume = False,
     init_weights: Annotated[
@@ -76,6 +87,7 @@ def perception_train(
         init_weights=str(init_weights) if init_weights else None,
     )
     budget = None if time_budget is None else time_budget * 60
+    check_writable_folder(out)
     result = train(cfg, out, resume=resume, time_budget=budget)
     typer.echo(
         f"{result.stopped_by}: {result.iteration} steps in {result.wall_seconds / 60:.1f} "
@@ -89,7 +101,7 @@ def perception_train(
 def perception_eval(
     ctx: typer.Context,
     model: PerceptionModel = Path(SHIPPED_PERCEPTION),
-    scenes: Annotated[int, typer.Option(help="Held-out scenes to render.")] = 20,
+    scenes: Annotated[int, job_count("Held-out scenes to render.")] = 20,
     seed: SplitSeed = 0,
     split: SplitOption = Split.dev,
     background: Background = "white",
@@ -114,6 +126,8 @@ def perception_eval(
 
     job_seed(split, seed, scenes - 1)  # bad --seed or --scenes: no work
     scale = backend_of(ctx, workers, backend, address, job_timeout)
+    if json_out is not None:
+        check_writable(json_out)
     segmenter = load_segmenter(model)
     segmenter.score_threshold = score
     if scale.serial:
@@ -143,6 +157,7 @@ def perception_show(
     from decograsp.storage import atomic_write_image
 
     rgb = read_rgb(image)
+    check_writable(out)
     segmenter = load_segmenter(model)
     segmenter.score_threshold = score
     found = segmenter.predict(rgb)
@@ -158,13 +173,14 @@ def perception_ship(
     out: ShipTo = Path(SHIPPED_PERCEPTION),
     machine: Machine = "2 CPU cores",
     time_budget: Annotated[
-        float | None, typer.Option(help="The --time-budget the run used (minutes).")
+        float | None, finite(0.0, MAX_BUDGET_MIN, "The --time-budget the run used (minutes).")
     ] = None,
 ) -> None:
     """Copy a run's model into a model folder with its metrics and a model card."""
     from decograsp.perception.training.model_card import ship
 
-    typer.echo(f"shipped {ship(run, eval_json, ship_path(out), machine, time_budget)}")
+    out = check_writable_folder(ship_path(out))
+    typer.echo(f"shipped {ship(run, eval_json, out, machine, time_budget)}")
 
 
 @app.command("card")

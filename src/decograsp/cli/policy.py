@@ -1,4 +1,8 @@
-"""``decograsp policy``: the PPO policy, train, evaluate, ship."""
+"""``decograsp policy``: the PPO policy, train, evaluate, ship.
+
+Options are range-checked as they are parsed; output folders and files are checked
+writable before any training step or episode.
+"""
 
 from __future__ import annotations
 
@@ -25,8 +29,12 @@ from decograsp.cli.options import (
     TrainingSeed,
     Workers,
     backend_of,
+    finite,
+    job_count,
     ship_path,
+    steps,
 )
+from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.jobs.executor import BackendKind
 from decograsp.objects.catalog import ObjectSet
 from decograsp.splits import Split
@@ -39,15 +47,18 @@ app = typer.Typer(help="The PPO policy: train, evaluate, ship.", no_args_is_help
 def policy_train(
     out: Annotated[Path, typer.Option(help="Run folder (checkpoints, curves, model/).")],
     preset: Annotated[str, typer.Option(help="PPO preset: fast (CPU-tuned) or paper.")] = "fast",
-    timesteps: Annotated[int, typer.Option(help="Environment steps in total.")] = 30_000,
+    timesteps: Annotated[int, steps("Environment steps in total.")] = 30_000,
     seed: TrainingSeed = 0,
-    eval_every: Annotated[int, typer.Option(help="Steps between evaluations.")] = 2048,
-    eval_episodes: Annotated[int, typer.Option(help="Episodes per evaluation.")] = 30,
+    eval_every: Annotated[int, steps("Steps between evaluations.")] = 2048,
+    eval_episodes: Annotated[int, job_count("Episodes per evaluation.")] = 30,
     stop_at: Annotated[
-        float | None, typer.Option(help="Stop once an evaluation reaches this success rate.")
+        float | None, finite(0.0, 1.0, "Stop once an evaluation reaches this success rate.")
     ] = None,
     envs: Annotated[
-        int, typer.Option(help="Environments (>1: worker processes; 1 is fastest on 2 cores).")
+        int,
+        typer.Option(
+            min=1, max=64, help="Environments (>1: worker processes; 1 is fastest on 2 cores)."
+        ),
     ] = 1,
     resume: Resume = False,
     threads: Threads = POLICY_THREADS,
@@ -69,6 +80,7 @@ def policy_train(
         stop_at=stop_at,
         n_envs=envs,
     )
+    check_writable_folder(out)
     result = train_policy(cfg, out, resume=resume)
     last = result.evals[-1]["success_rate"] if result.evals else None
     typer.echo(
@@ -82,7 +94,7 @@ def policy_train(
 def policy_eval(
     ctx: typer.Context,
     model: Annotated[str, typer.Option(help="Policy folder, or 'scripted'.")] = SHIPPED_POLICY,
-    episodes: Annotated[int, typer.Option(help="Episodes.")] = 200,
+    episodes: Annotated[int, job_count("Episodes.")] = 200,
     seed: SplitSeed = 0,
     split: SplitOption = Split.dev,
     objects: Annotated[
@@ -102,11 +114,12 @@ def policy_eval(
     import json
 
     from decograsp.loop.build import ControllerKind, load_controller
-    from decograsp.policy.evaluate import evaluate, evaluate_on
-    from decograsp.splits import job_seed
+    from decograsp.policy.evaluate import check_episodes, evaluate, evaluate_on
     from decograsp.storage import atomic_write_json
 
-    job_seed(split, seed, episodes - 1)  # bad --seed or --episodes: no work
+    check_episodes(episodes, seed, split)  # bad --seed or --episodes: no work
+    if json_out is not None:
+        check_writable(json_out)
     kind = ControllerKind.scripted if model == ControllerKind.scripted else ControllerKind.policy
     scale = backend_of(ctx, workers, backend, address, job_timeout)
     if scale.serial:
@@ -137,7 +150,8 @@ def policy_ship(
     """
     from decograsp.policy.model_card import ship
 
-    typer.echo(f"shipped {ship(run, eval_json, ship_path(out), machine, checkpoint)}")
+    out = check_writable_folder(ship_path(out))
+    typer.echo(f"shipped {ship(run, eval_json, out, machine, checkpoint)}")
 
 
 @app.command("card")

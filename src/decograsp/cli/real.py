@@ -9,8 +9,16 @@ from typing import Annotated
 
 import typer
 
-from decograsp.cli.options import THREADS, PolicyFolder, SegmenterFolder, Threads
+from decograsp.cli.options import (
+    THREADS,
+    PolicyFolder,
+    SegmenterFolder,
+    Threads,
+    job_count,
+)
 from decograsp.experiments.records import headline
+from decograsp.inputs import check_writable
+from decograsp.splits import SEEDS_PER_SPLIT
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
 
@@ -28,10 +36,15 @@ def run_real(
     json_out: Annotated[
         Path, typer.Option("--json", help="Results file (resumed if it exists).")
     ] = Path("real_run.json"),
-    trials: Annotated[
-        int | None, typer.Option(help="Trials per condition (default: the protocol's).")
-    ] = None,
-    seed: Annotated[int, typer.Option(help="Seed of the semantic targets and orders.")] = 0,
+    trials: Annotated[int | None, job_count("Trials per condition (default: the protocol's).")] = (
+        None
+    ),
+    seed: Annotated[
+        int,
+        typer.Option(
+            min=0, max=SEEDS_PER_SPLIT - 1, help="Seed of the semantic targets and orders."
+        ),
+    ] = 0,
     execute: Annotated[
         bool,
         typer.Option(
@@ -70,12 +83,12 @@ def run_real(
         perception_model=str(perception_model),
         policy_model=str(policy_model),
     )
-    if settings.trials < 1:
-        raise typer.BadParameter("--trials must be at least 1")
-    log_to(json_out.with_suffix(".log"))
+    cell_config = CellConfig.load(cell)
+    check_writable(json_out)  # before the log, the camera and the arm
+    log_to(check_writable(json_out.with_suffix(".log")))
     mode = "EXECUTING: the robot will move" if execute else "dry run: nothing will move"
     typer.secho(f"{task} on {robot_ip} ({mode})", fg="red" if execute else "green")
-    report = run(protocol, settings, CellConfig.load(cell), json_out, _prompt(wait=not yes))
+    report = run(protocol, settings, cell_config, json_out, _prompt(wait=not yes))
     typer.echo(json.dumps(headline(report), indent=2))
 
 

@@ -1,4 +1,8 @@
-"""The simulated cell: ``decograsp scene``, ``catalog`` and ``demo``."""
+"""The simulated cell: ``decograsp scene``, ``catalog`` and ``demo``.
+
+Each command checks its output (the PNG, the demo's folder) is writable before it builds
+a world, so a bad ``--out`` costs nothing.
+"""
 
 from __future__ import annotations
 
@@ -17,10 +21,14 @@ from decograsp.cli.options import (
     Threads,
     Viewer,
     Width,
+    finite,
 )
+from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.loop.build import ControllerKind, PerceptionKind
 from decograsp.objects.catalog import CATALOG_COLUMNS, ObjectSet, catalog_rows
-from decograsp.sim.layouts import LayoutKind, PathKind
+from decograsp.sim.layouts import MAX_SLIDE_SPEED, LayoutKind, PathKind
+
+MAX_OBJECTS = 100  # far above what a table holds: the layout says how many fit
 
 
 def scene(
@@ -31,9 +39,14 @@ def scene(
         Path("scene.png")
     ),
     n_objects: Annotated[
-        int | None, typer.Option(help="Objects to place (default: 10-13 scattered, 6-10 cluster).")
+        int | None,
+        typer.Option(
+            min=1,
+            max=MAX_OBJECTS,
+            help="Objects to place (default: 10-13 scattered, 6-10 cluster).",
+        ),
     ] = None,
-    speed: Annotated[float, typer.Option(help="Moving layout: speed in m/s.")] = 0.05,
+    speed: Annotated[float, finite(0.0, MAX_SLIDE_SPEED, "Moving layout: speed in m/s.")] = 0.05,
     path: Annotated[PathKind, typer.Option(help="Moving layout: path shape.")] = PathKind.straight,
     width: Width = 600,
     height: Height = 600,
@@ -42,6 +55,8 @@ def scene(
     """Sample a seeded scene, render the overhead camera, and overlay the ground-truth masks."""
     if viewer and not os.environ.get("DISPLAY"):
         raise typer.BadParameter("--viewer needs a display (DISPLAY is not set)")
+    if not viewer:
+        check_writable(out)
     import numpy as np
 
     from decograsp.cameras.snapshot import render_scene_png
@@ -103,7 +118,9 @@ def catalog(
 
 
 def demo(
-    objects: Annotated[int, typer.Option(help="Objects to scatter on the table.")] = 10,
+    objects: Annotated[
+        int, typer.Option(min=1, max=MAX_OBJECTS, help="Objects to scatter on the table.")
+    ] = 10,
     seed: SceneSeed = 0,
     background: Background = "white",
     out: Annotated[Path, typer.Option(help="Folder for demo.gif and summary.json.")] = Path(
@@ -115,7 +132,7 @@ def demo(
     controller: Annotated[
         ControllerKind, typer.Option(help="policy (shipped PPO) or scripted.")
     ] = ControllerKind.policy,
-    gif_size: Annotated[int, typer.Option(help="GIF frame size, px.")] = 240,
+    gif_size: Annotated[int, typer.Option(min=32, max=1024, help="GIF frame size, px.")] = 240,
     viewer: Viewer = False,
     threads: Threads = THREADS,
 ) -> None:
@@ -126,8 +143,7 @@ def demo(
     """
     from decograsp.demo import DemoSettings, run_demo
 
-    if objects < 1:
-        raise typer.BadParameter("--objects must be at least 1")
+    check_writable_folder(out)
     settings = DemoSettings(
         objects=objects,
         seed=seed,

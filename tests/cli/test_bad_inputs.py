@@ -1,0 +1,232 @@
+"""Bad inputs to every command: one clear line, exit code 2, nothing written, no work done.
+
+Each row is a command line and a fragment of the message it must give. A row fails if the
+command exits otherwise, prints a traceback, gives more than one line of error, or leaves
+any file behind or changed in its folder (a results file it would resume stays as it was).
+Every row must fail before any trial, episode, render or training step: where a row's
+outputs are valid, missed validation would write them (and take minutes), so the
+rows double as the check of validation order.
+
+Placeholders in a row: ``{tmp}`` (the row's folder), ``{afile}`` (a plain file there, so
+``{afile}/x.json`` lies under a file), ``{ro}`` (a folder nothing can be written in),
+``{cell}`` (a valid cell file) and ``{image}`` (a small PNG).
+"""
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import pytest
+from PIL import Image
+from typer.testing import CliRunner
+
+from decograsp.cli import app
+
+runner = CliRunner()
+UNDER_A_FILE = "is a file, not a folder"
+SCRIPTED = ["--model", "scripted", "--episodes", "1"]
+REAL = ["run-real", "transfer", "--robot-ip", "ur", "--gripper-ip", "box"]
+REAL += ["--calibration", "{tmp}/calibration.json", "--cell", "{cell}", "--yes"]
+TRUNCATED_RUN = '{"experiment": "transfer", "title": "Tra'
+
+# (command line, fragment of the one error line; for usage errors the option named)
+ROWS: list[tuple[list[str], str]] = [
+    # issue 20 item 5: outputs under a file or in a read-only folder, refused before work
+    (["experiment", "transfer", "--trials", "1", "--json", "{afile}/x.json"], UNDER_A_FILE),
+    (["experiment", "transfer", "--json", "{ro}/x.json"], "cannot write"),
+    (["experiment", "transfer", "--json", "{tmp}/ok.json", "--video", "{afile}/v"], UNDER_A_FILE),
+    (["policy", "eval", *SCRIPTED, "--json", "{afile}/r.json"], UNDER_A_FILE),
+    (["policy", "eval", *SCRIPTED, "--json", "{ro}/r.json"], "cannot write"),
+    (["policy", "eval", *SCRIPTED, "--json", "{tmp}"], "is a folder"),
+    (["scene", "--out", "{afile}/x.png", "--width", "64", "--height", "64"], UNDER_A_FILE),
+    (["scene", "--out", "{ro}/x.png", "--width", "64", "--height", "64"], "cannot write"),
+    (["demo", "--objects", "1", "--out", "{afile}/demo"], UNDER_A_FILE),
+    (["perception", "eval", "--scenes", "1", "--json", "{afile}/r.json"], UNDER_A_FILE),
+    (["perception", "show", "--image", "{image}", "--out", "{afile}/f.png"], UNDER_A_FILE),
+    (["perception", "train", "--data", "{tmp}", "--out", "{afile}/run"], UNDER_A_FILE),
+    (
+        ["perception", "ship", "--run", "{tmp}", "--eval", "{tmp}/e.json", "--out", "{afile}/m"],
+        UNDER_A_FILE,
+    ),
+    (["policy", "train", "--out", "{afile}/run"], UNDER_A_FILE),
+    (
+        ["policy", "ship", "--run", "{tmp}", "--eval", "{tmp}/e.json", "--out", "{afile}/m"],
+        UNDER_A_FILE,
+    ),
+    (["experiments", "run", "--all", "--trials", "1", "--out", "{afile}/suite"], UNDER_A_FILE),
+    (["experiments", "end-to-end", "--out", "{afile}/e2e"], UNDER_A_FILE),
+    (["experiments", "report", "{afile}"], "is not a folder"),
+    ([*REAL, "--json", "{afile}/r.json"], UNDER_A_FILE),
+    # item 6: latency, seeds, counts
+    (["experiment", "moving", "--latency-ms", "inf", "--json", "{tmp}/m.json"], "'--latency-ms'"),
+    (["experiment", "moving", "--latency-ms", "1e7", "--json", "{tmp}/m.json"], "'--latency-ms'"),
+    (["experiment", "moving", "--latency-ms", "-5", "--json", "{tmp}/m.json"], "'--latency-ms'"),
+    (["experiment", "moving", "--latency-ms", "nan", "--json", "{tmp}/m.json"], "'--latency-ms'"),
+    (["scene", "--seed", "-1", "--out", "{tmp}/s.png"], "'--seed'"),
+    (["demo", "--seed", "-1", "--out", "{tmp}/demo"], "'--seed'"),
+    (["data", "generate", "--seed", "-1", "--out", "{tmp}/data", "--images", "1"], "'--seed'"),
+    (["data", "generate", "--seed", "1000000", "--out", "{tmp}/data"], "'--seed'"),
+    (["experiment", "transfer", "--seed", "1000", "--json", "{tmp}/t.json"], "'--seed'"),
+    (["experiments", "run", "--all", "--seed", "-1", "--out", "{tmp}/suite"], "'--seed'"),
+    (["experiments", "end-to-end", "--seed", "-3", "--out", "{tmp}/e2e"], "'--seed'"),
+    (["policy", "eval", "--model", "scripted", "--seed", "-1"], "'--seed'"),
+    (["policy", "train", "--seed", "-1", "--out", "{tmp}/run"], "'--seed'"),
+    (["perception", "train", "--seed", "-1", "--data", "{tmp}", "--out", "{tmp}/run"], "'--seed'"),
+    ([*REAL, "--seed", "-1", "--json", "{tmp}/r.json"], "'--seed'"),
+    (["policy", "eval", "--model", "scripted", "--episodes", "0"], "'--episodes'"),
+    (["policy", "eval", "--model", "scripted", "--episodes", "1001"], "'--episodes'"),
+    (["perception", "eval", "--scenes", "0", "--json", "{tmp}/r.json"], "'--scenes'"),
+    (["experiment", "transfer", "--trials", "0", "--json", "{tmp}/t.json"], "'--trials'"),
+    (["experiment", "moving", "--trials", "400", "--json", "{tmp}/t.json"], "7 speeds = 2800"),
+    (["experiments", "run", "--all", "--trials", "0", "--out", "{tmp}/suite"], "'--trials'"),
+    ([*REAL, "--trials", "0", "--json", "{tmp}/r.json"], "'--trials'"),
+    (["policy", "train", "--eval-episodes", "0", "--out", "{tmp}/run"], "'--eval-episodes'"),
+    (["policy", "train", "--timesteps", "0", "--out", "{tmp}/run"], "'--timesteps'"),
+    (["policy", "train", "--stop-at", "1.5", "--out", "{tmp}/run"], "'--stop-at'"),
+    (["policy", "train", "--envs", "0", "--out", "{tmp}/run"], "'--envs'"),
+    (
+        ["experiments", "end-to-end", "--eval-episodes", "0", "--out", "{tmp}/e2e"],
+        "'--eval-episodes'",
+    ),
+    (["experiments", "end-to-end", "--timesteps", "0", "--out", "{tmp}/e2e"], "'--timesteps'"),
+    (["perception", "train", "--lr", "nan", "--data", "{tmp}", "--out", "{tmp}/run"], "'--lr'"),
+    (
+        ["perception", "train", "--batch-size", "0", "--data", "{tmp}", "--out", "{tmp}/run"],
+        "'--batch-size'",
+    ),
+    (
+        ["perception", "train", "--time-budget", "-1", "--data", "{tmp}", "--out", "{tmp}/run"],
+        "'--time-budget'",
+    ),
+    # item 6: damaged results files on resume: one line, the file left as it was
+    (["experiment", "transfer", "--json", "{tmp}/truncated.json"], "is damaged (not JSON"),
+    (["experiment", "transfer", "--json", "{tmp}/list.json"], "holds a JSON list"),
+    (["experiment", "transfer", "--json", "{tmp}/other.json"], "not a run's records"),
+    (["experiments", "run", "--all", "--trials", "1", "--out", "{tmp}/suite"], "is damaged"),
+    (["experiments", "report", "{tmp}/suite"], "is damaged"),
+    # item 6: scores, timeouts, workers, threads
+    (["perception", "eval", "--score", "1.5"], "'--score'"),
+    (
+        ["perception", "show", "--image", "{image}", "--out", "{tmp}/f.png", "--score", "-0.1"],
+        "'--score'",
+    ),
+    (["policy", "eval", *SCRIPTED, "--workers", "2", "--job-timeout", "0"], "--job-timeout 0"),
+    (["policy", "eval", *SCRIPTED, "--workers", "2", "--job-timeout", "inf"], "'--job-timeout'"),
+    (["policy", "eval", *SCRIPTED, "--workers", "2", "--job-timeout", "nan"], "'--job-timeout'"),
+    (["policy", "eval", *SCRIPTED, "--workers", "2", "--job-timeout", "-1"], "'--job-timeout'"),
+    (["policy", "eval", *SCRIPTED, "--workers", "0"], "'--workers'"),
+    (["experiment", "transfer", "--workers", "100000", "--json", "{tmp}/t.json"], "'--workers'"),
+    (["policy", "eval", *SCRIPTED, "--threads", "100000"], "'--threads'"),
+    # item 6: image sizes, colours, speeds, object counts
+    (["scene", "--width", "5", "--out", "{tmp}/s.png"], "'--width'"),
+    (["scene", "--height", "5000", "--out", "{tmp}/s.png"], "'--height'"),
+    (["data", "generate", "--width", "5", "--out", "{tmp}/data", "--images", "1"], "'--width'"),
+    (["scene", "--background", "purple", "--out", "{tmp}/s.png"], "unknown colour"),
+    (["scene", "--background", "nan,0,0", "--out", "{tmp}/s.png"], "invalid colour"),
+    (["perception", "eval", "--background", "2,0,0", "--json", "{tmp}/r.json"], "'--background'"),
+    (
+        ["experiment", "transfer", "--background", "mauve", "--json", "{tmp}/t.json"],
+        "'--background'",
+    ),
+    (["demo", "--background", "1,1", "--out", "{tmp}/demo"], "'--background'"),
+    (["scene", "--layout", "moving", "--speed", "inf", "--out", "{tmp}/s.png"], "'--speed'"),
+    (["scene", "--layout", "moving", "--speed", "nan", "--out", "{tmp}/s.png"], "'--speed'"),
+    (["scene", "--layout", "moving", "--speed", "-0.1", "--out", "{tmp}/s.png"], "'--speed'"),
+    (["experiment", "moving", "--speeds", "0.05,inf", "--json", "{tmp}/m.json"], "--speeds"),
+    (["scene", "--n-objects", "0", "--out", "{tmp}/s.png"], "'--n-objects'"),
+    (["demo", "--objects", "0", "--out", "{tmp}/demo"], "'--objects'"),
+    (["demo", "--gif-size", "0", "--out", "{tmp}/demo"], "'--gif-size'"),
+    # REFERENCE.md, scene row: an impossible layout ends in one clear error, no render
+    (["scene", "--n-objects", "60", "--out", "{tmp}/s.png"], "holds only"),
+]
+
+
+@pytest.fixture()
+def folder(tmp_path: Path) -> dict[str, str]:
+    """A row's folder with the files the placeholders name, and resumable files to damage."""
+    (tmp_path / "afile").write_text("not a folder\n")
+    (tmp_path / "truncated.json").write_text(TRUNCATED_RUN)
+    (tmp_path / "list.json").write_text("[]\n")
+    (tmp_path / "other.json").write_text('{"experiment": "transfer", "trials": 5}\n')
+    (tmp_path / "suite").mkdir()
+    (tmp_path / "suite" / "transfer.json").write_text(TRUNCATED_RUN)
+    cell = {"table_in_base": {"x": 0.5, "y": 0, "z": 0, "yaw_deg": 0}, "home_q_deg": [0] * 6}
+    (tmp_path / "cell.json").write_text(json.dumps(cell))
+    Image.new("RGB", (48, 32), (200, 200, 200)).save(tmp_path / "image.png")
+    return {
+        "tmp": str(tmp_path),
+        "afile": str(tmp_path / "afile"),
+        "ro": str(read_only_folder(tmp_path)),
+        "cell": str(tmp_path / "cell.json"),
+        "image": str(tmp_path / "image.png"),
+    }
+
+
+def read_only_folder(tmp_path: Path) -> Path:
+    """A folder no file can be created in (as root, where permissions do not stop it, /sys)."""
+    ro = tmp_path / "read-only"
+    ro.mkdir()
+    ro.chmod(0o555)
+    for candidate in (ro, Path("/sys")):
+        try:
+            os.close(tempfile.mkstemp(dir=candidate)[0])
+        except OSError:
+            return candidate
+    pytest.skip("no folder here refuses writes")
+
+
+def usage_error(out: str) -> str:
+    """The text of the Error box of a usage error, its wrapped lines joined."""
+    lines = out.splitlines()
+    top = next(i for i, line in enumerate(lines) if "Error" in line and line.startswith("╭"))
+    body = [line.strip("│ ") for line in lines[top + 1 :] if line.startswith("│")]
+    return " ".join(body)
+
+
+def files(root: Path) -> dict[str, bytes]:
+    return {str(p): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("argv, message", ROWS, ids=[" ".join(r[0]) for r in ROWS])
+def test_a_bad_input_gives_one_line_exit_2_and_writes_nothing(
+    folder: dict[str, str], argv: list[str], message: str
+) -> None:
+    before = files(Path(folder["tmp"]))
+    result = runner.invoke(app, [a.format(**folder) for a in argv])
+    out = result.output
+    assert result.exit_code == 2, out
+    assert isinstance(result.exception, SystemExit) and "Traceback" not in out, out
+    if out.startswith("error: "):  # decograsp's own: one line
+        assert len(out.splitlines()) == 1, out
+        assert message in out, out
+    else:  # a usage error: click's usage block, then the problem in a box
+        assert out.startswith("Usage: "), out
+        problem = usage_error(out)
+        assert problem.startswith("Invalid value") and message in problem, out
+    assert files(Path(folder["tmp"])) == before  # nothing half-written, nothing resumed
+
+
+# Numeric options of commands another engineer is changing in issue 20 (cli/data.py and
+# cli/calibrate.py); remove each once it has its range.
+NOT_YET_RANGED = {"decograsp data generate --images", "decograsp calibrate --max-reprojection-px"}
+
+
+def test_every_option_with_a_number_has_a_range() -> None:
+    """A numeric option without min and max fails here (it would take -1, inf, or nan)."""
+    import typer.main
+
+    numbers, unranged = [], []
+
+    def walk(command, path: str) -> None:
+        for name, sub in getattr(command, "commands", {}).items():
+            walk(sub, f"{path} {name}")
+        for param in getattr(command, "params", ()):
+            if param.type_descriptor.annotation in (int, float):
+                numbers.append(param)
+                if param.min is None or param.max is None:
+                    unranged.append(f"{path} {param.opts[0]}")
+
+    walk(typer.main.get_command(app), "decograsp")
+    assert len(numbers) > 50  # the walk sees every command's options
+    assert set(unranged) <= NOT_YET_RANGED, unranged
