@@ -207,11 +207,6 @@ def test_a_bad_input_gives_one_line_exit_2_and_writes_nothing(
     assert files(Path(folder["tmp"])) == before  # nothing half-written, nothing resumed
 
 
-# Numeric options of commands another engineer is changing in issue 20 (cli/data.py and
-# cli/calibrate.py); remove each once it has its range.
-NOT_YET_RANGED = {"decograsp data generate --images", "decograsp calibrate --max-reprojection-px"}
-
-
 def test_every_option_with_a_number_has_a_range() -> None:
     """A numeric option without min and max fails here (it would take -1, inf, or nan)."""
     import typer.main
@@ -229,4 +224,4 @@ def test_every_option_with_a_number_has_a_range() -> None:
 
     walk(typer.main.get_command(app), "decograsp")
     assert len(numbers) > 50  # the walk sees every command's options
-    assert set(unranged) <= NOT_YET_RANGED, unranged
+    assert not unranged, unranged
