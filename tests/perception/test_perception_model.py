@@ -185,7 +185,7 @@ def test_show_and_eval_commands_run_on_a_model(tiny_model, tmp_path) -> None:
             str(tiny_model),
         ],
     )
-    assert bad.exit_code == 2 and "cannot read image" in bad.output
+    assert bad.exit_code == 2 and "cannot read" in bad.output and "nope.png" in bad.output
     report = tmp_path / "eval.json"
     args = ["perception", "eval", "--model", str(tiny_model), "--scenes", "1", "--json"]
     result = runner.invoke(app, [*args, str(report), "--split", "test", "--seed", "7"])
