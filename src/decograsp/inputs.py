@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -47,8 +48,10 @@ def open_image(source: str | os.PathLike[str] | bytes, what: str | None = None) 
     except Image.DecompressionBombError:  # PIL's own, larger limit, checked on open
         raise ConfigError(f"{too_big}: not decoded") from None
     except (OSError, SyntaxError, ValueError, EOFError) as e:
-        # PIL reports corrupt data as any of these (struct.error is a ValueError too)
-        raise ConfigError(f"cannot read {name}: {e}") from None
+        # PIL reports corrupt data as any of these (struct.error is a ValueError too); its
+        # message names a bytes source by its object address, which would make reports differ
+        reason = re.sub(r" ?<_io\.BytesIO object at 0x[0-9a-fA-F]+>", "", str(e))
+        raise ConfigError(f"cannot read {name}: {reason}") from None
     return im
 
 
@@ -90,6 +93,20 @@ def read_json(path: str | os.PathLike[str], what: str, fix: str, kind: type = di
     return value
 
 
+def _probe(folder: Path, shown: Path) -> None:
+    """Create ``folder`` and write and delete a file in it; errors name ``shown``."""
+    blocking = next((p for p in (folder, *folder.parents) if p.exists()), None)
+    if blocking is not None and not blocking.is_dir():
+        raise ConfigError(f"cannot write {shown}: {blocking} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".decograsp-", suffix=".probe")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as e:
+        raise ConfigError(f"cannot write {shown}: {e.strerror or e}") from None
+
+
 def check_writable(path: str | os.PathLike[str]) -> Path:
     """Create ``path``'s parent folders and check a file can be written there, before work.
 
@@ -101,23 +118,12 @@ def check_writable(path: str | os.PathLike[str]) -> Path:
     path = Path(path)
     if path.is_dir():
         raise ConfigError(f"{path} is a folder; give a file name")
-    blocking = next((p for p in path.parents if p.exists()), None)
-    if blocking is not None and not blocking.is_dir():
-        raise ConfigError(f"cannot write {path}: {blocking} is a file, not a folder")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".probe")
-        os.close(fd)
-        os.unlink(tmp)
-    except OSError as e:
-        raise ConfigError(f"cannot write {path}: {e.strerror or e}") from None
+    _probe(path.parent, path)
     return path
 
 
 def check_writable_folder(folder: str | os.PathLike[str]) -> Path:
     """Create ``folder`` and check files can be written in it (see :func:`check_writable`)."""
     folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise ConfigError(f"{folder} is a file, not a folder")
-    check_writable(folder / ".decograsp-probe")
+    _probe(folder, folder)
     return folder

@@ -16,7 +16,6 @@ import base64
 import binascii
 import json
 import math
-import re
 from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any
 
@@ -127,13 +126,8 @@ def decode_mask_png(shape: dict[str, Any]) -> NDArray[np.bool_]:
             else:
                 arr = np.asarray(im.convert("L")) > 0
     except ConfigError as e:
-        raise Drop(_plain(str(e))) from None
+        raise Drop(str(e)) from None
     return arr
-
-
-def _plain(message: str) -> str:
-    """``message`` without PIL's ``<_io.BytesIO object at 0x...>`` (a report is reproducible)."""
-    return re.sub(r" ?<_io\.BytesIO object at 0x[0-9a-fA-F]+>", "", message)
 
 
 def draw_box(width: int, height: int) -> tuple[float, float, float, float]:
@@ -330,7 +324,7 @@ def load_image(data: dict[str, Any], json_path: Path, root: Path) -> Image.Image
     try:
         opened = open_image(source, what=where)  # decoded: truncated and corrupt files fail
     except ConfigError as e:
-        raise Skip(_plain(str(e))) from None
+        raise Skip(str(e)) from None
     try:
         # LabelMe shows (and so annotates) images turned upright by their EXIF orientation.
         return ImageOps.exif_transpose(opened)
