@@ -3,7 +3,7 @@
 A run folder keeps everything together::
 
     train_config.json     the resolved settings (a resumed run must match them)
-    checkpoint.pt         model + optimizer + iteration, written atomically
+    checkpoint.safetensors  model + optimizer + iteration (no pickle), written atomically
     tb/                   TensorBoard scalars (losses, learning rate)
     model/                the exported model (weights.safetensors + config.json)
 
@@ -31,7 +31,7 @@ from decograsp.perception.data.dataset import SegmentationDataset, collate
 from decograsp.perception.segmenter import build_model, load_init_weights, preset
 from decograsp.runs import load_torch, open_run, save_torch
 
-CHECKPOINT = "checkpoint.pt"
+CHECKPOINT = "checkpoint.safetensors"
 TRAIN_CONFIG = "train_config.json"
 MAX_BAD_STEPS = 20  # consecutive non-finite losses before the run is stopped
 
