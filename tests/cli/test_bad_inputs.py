@@ -124,12 +124,15 @@ ROWS: list[tuple[list[str], str]] = [
     (["data", "generate", "--width", "5", "--out", "{tmp}/data", "--images", "1"], "'--width'"),
     (["scene", "--background", "purple", "--out", "{tmp}/s.png"], "unknown colour"),
     (["scene", "--background", "nan,0,0", "--out", "{tmp}/s.png"], "invalid colour"),
-    (["perception", "eval", "--background", "2,0,0", "--json", "{tmp}/r.json"], "'--background'"),
+    (
+        ["perception", "eval", "--background", "2,0,0", "--json", "{tmp}/r.json"],
+        "--background: invalid",
+    ),
     (
         ["experiment", "transfer", "--background", "mauve", "--json", "{tmp}/t.json"],
-        "'--background'",
+        "--background: unknown",
     ),
-    (["demo", "--background", "1,1", "--out", "{tmp}/demo"], "'--background'"),
+    (["demo", "--background", "1,1", "--out", "{tmp}/demo"], "--background: unknown"),
     (["scene", "--layout", "moving", "--speed", "inf", "--out", "{tmp}/s.png"], "'--speed'"),
     (["scene", "--layout", "moving", "--speed", "nan", "--out", "{tmp}/s.png"], "'--speed'"),
     (["scene", "--layout", "moving", "--speed", "-0.1", "--out", "{tmp}/s.png"], "'--speed'"),

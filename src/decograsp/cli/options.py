@@ -185,12 +185,16 @@ def steps(what: str, least: int = 1) -> Any:
 
 # ------------------------------------------------------------------ scenes
 def check_colour(value: str | None) -> str | None:
-    """A table colour option, refused as a usage error where the library would refuse it."""
+    """A table colour option, refused as it is parsed (one line) where the library would.
+
+    Raises:
+        ConfigError: an unknown name or a bad triple, naming ``--background``.
+    """
     if value is not None:
         try:
             parse_colour(value)
         except ConfigError as e:
-            raise typer.BadParameter(str(e)) from None
+            raise ConfigError(f"--background: {e}") from None
     return value
 
 

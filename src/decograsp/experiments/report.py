@@ -2,9 +2,10 @@
 
 ``build_report(folder)`` reads every ``NAME.json`` the runner wrote into ``folder`` and
 writes ``folder/REPORT.md`` plus its figures; rerunning it after more trials refreshes
-everything. A damaged JSON there is refused in one line naming it, never left out of the
-report in silence. Nothing in the report is typed in by hand except the paper's own figures,
-which live in the protocols (:mod:`decograsp.experiments.specs`).
+everything. A file there that is not JSON (a truncated copy), or a run file whose records
+are damaged, is refused in one line naming it, never left out of the report in silence;
+JSON that is not a run is ignored. Nothing in the report is typed in by hand except the
+paper's own figures, which live in the protocols (:mod:`decograsp.experiments.specs`).
 """
 
 from __future__ import annotations
@@ -54,9 +55,9 @@ def load_runs(folder: Path) -> dict[str, RunReport]:
     """
     runs = {}
     for path in sorted(folder.glob("*.json")):
-        d = read_json(path, "JSON", DAMAGED)
-        if str(d.get("experiment")) not in SPECS:
-            continue  # another file (the end-to-end result or an agent's state)
+        d = read_json(path, "JSON", DAMAGED, kind=object)  # not JSON at all: refused
+        if not isinstance(d, dict) or str(d.get("experiment")) not in SPECS:
+            continue  # another file (the end-to-end result, an agent's state, notes)
         run = parse_run(d, path, DAMAGED)
         if run.trials:
             spec = SPECS[run.experiment]
