@@ -20,6 +20,7 @@ from rich.live import Live
 from rich.table import Table
 
 from decograsp.cameras.sim import SimCamera
+from decograsp.errors import ConfigError
 from decograsp.experiments import specs
 from decograsp.experiments.records import TrialRecord
 from decograsp.experiments.scoring import REMOVED, in_image, object_fates, rates
@@ -59,6 +60,13 @@ class DemoSettings:
     policy_model: str = SHIPPED_POLICY
     gif_size: int = 240
     viewer: bool = False
+
+    def __post_init__(self) -> None:
+        if self.objects < 1 or self.seed < 0 or not (32 <= self.gif_size <= 1024):
+            raise ConfigError(
+                f"demo settings: objects >= 1, seed >= 0 and a GIF of 32-1024 px, got "
+                f"objects={self.objects}, seed={self.seed}, gif_size={self.gif_size}"
+            )
 
 
 def _table(attempts: list[Attempt], left: int) -> Table:

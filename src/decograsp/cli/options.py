@@ -21,7 +21,7 @@ from typing import Annotated, Any
 import typer
 
 from decograsp.errors import CheckpointError, ConfigError
-from decograsp.jobs.executor import Backend, BackendKind
+from decograsp.jobs.executor import MAX_TIMEOUT_S, Backend, BackendKind
 from decograsp.sim.layouts import LayoutKind
 from decograsp.sim.scene import parse_colour
 from decograsp.splits import JOBS_PER_SEED, SEEDS_PER_SPLIT, TRAINING_SEEDS, Split
@@ -30,7 +30,6 @@ from decograsp.storage import model_folder
 # ------------------------------------------------------------------ ranges
 MAX_THREADS = 256
 MAX_WORKERS = 256  # jobs at once; a local run beyond the cores only slows down
-MAX_JOB_TIMEOUT_S = 7 * 24 * 3600.0  # a week: longer is no timeout at all
 MIN_IMAGE_PX, MAX_IMAGE_PX = 32, 4096  # the synthetic data generator's bounds too
 MAX_SCENE_SEED = 2**32 - 1
 MAX_STEPS = 10**9  # training steps or iterations
@@ -108,7 +107,7 @@ JobTimeout = Annotated[
     float | None,
     finite(
         0.0,
-        MAX_JOB_TIMEOUT_S,
+        MAX_TIMEOUT_S,
         "Seconds before a parallel job is stopped and recorded as failed.",
         "--job-timeout",
     ),

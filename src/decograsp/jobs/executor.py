@@ -10,7 +10,6 @@ the other jobs go on.
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
@@ -26,6 +25,8 @@ from decograsp.errors import ConfigError, JobsFailed
 
 J = TypeVar("J")
 R = TypeVar("R")
+
+MAX_TIMEOUT_S = 7 * 24 * 3600.0  # a week: a longer limit is no limit (and may overflow a wait)
 
 _CACHE: dict[tuple[str, str], Any] = {}
 
@@ -62,8 +63,11 @@ class Backend:
             raise ConfigError(f"--workers {self.workers}: at least 1")
         if self.threads is not None and self.threads < 1:
             raise ConfigError(f"--threads {self.threads}: at least 1 per worker")
-        if self.timeout_s is not None and not 0 < self.timeout_s < math.inf:
-            raise ConfigError(f"--job-timeout {self.timeout_s}: a positive number of seconds")
+        if self.timeout_s is not None and not 0 < self.timeout_s <= MAX_TIMEOUT_S:
+            raise ConfigError(
+                f"--job-timeout {self.timeout_s}: a positive number of seconds, at most "
+                f"{MAX_TIMEOUT_S:g} (a week)"
+            )
         if self.address is not None and self.kind != BackendKind.ray:
             raise ConfigError("--address names a Ray cluster: use it with --backend ray")
 

@@ -100,6 +100,18 @@ class PolicyTrainConfig:
     n_envs: int = 1  # environments (worker processes when > 1)
 
 
+def _check_config(cfg: PolicyTrainConfig) -> None:
+    """Refuse settings that would fail (or mean nothing) only once training has started."""
+    counts = {k: getattr(cfg, k) for k in ("timesteps", "eval_every", "eval_episodes", "n_envs")}
+    bad = [f"{k}={v}" for k, v in counts.items() if v < 1]
+    if cfg.seed < 0 or cfg.eval_seed < 0:
+        bad.append(f"seed={cfg.seed}, eval_seed={cfg.eval_seed} (seeds are >= 0)")
+    if cfg.stop_at is not None and not (0.0 <= cfg.stop_at <= 1.0):  # False for NaN too
+        bad.append(f"stop_at={cfg.stop_at} (a success rate in [0, 1])")
+    if bad:
+        raise ConfigError(f"policy training settings: {'; '.join(bad)} (counts are >= 1)")
+
+
 def learning_rate(preset: dict[str, Any]) -> Any:
     """The learning rate SB3 is given for ``preset``: the fast preset decays linearly."""
     base = preset["learning_rate"]
@@ -218,8 +230,7 @@ def train_policy(
     """Train (or continue) a PPO policy in ``run`` and export it to ``run/model``."""
     if cfg.preset not in PRESETS:
         raise ConfigError(f"unknown preset {cfg.preset!r}; use one of {', '.join(PRESETS)}")
-    if cfg.timesteps < 1:
-        raise ConfigError("timesteps must be at least 1")
+    _check_config(cfg)
     run = Path(run)
     resuming = open_run(run, TRAIN_CONFIG, asdict(cfg), resume, may_change=("timesteps", "stop_at"))
     state = load_torch(run / "checkpoint" / TRAINER_STATE) if resuming else None

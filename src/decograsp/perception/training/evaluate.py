@@ -29,7 +29,7 @@ from pycocotools.cocoeval import COCOeval
 from tqdm import tqdm
 
 from decograsp.cameras.sim import SimCamera
-from decograsp.errors import LayoutError
+from decograsp.errors import ConfigError, LayoutError
 from decograsp.geometry import wrap_half_turn
 from decograsp.jobs.executor import Backend, gather, worker_cache
 from decograsp.objects.catalog import get_class
@@ -242,7 +242,13 @@ def merge_scores(
     split: Split,
     seed: int,
 ) -> dict[str, Any]:
-    """The evaluation report over the scenes' scores, in scene order."""
+    """The evaluation report over the scenes' scores, in scene order.
+
+    Raises:
+        ConfigError: no scenes (an AP over nothing would read as a model scoring 0).
+    """
+    if not scores:
+        raise ConfigError("no scenes to score: evaluate at least 1 scene")
     classes = segmenter.config.classes
     gts = [{**g, "id": k + 1} for k, g in enumerate(g for s in scores for g in s.gts)]
     dts = [d for s in scores for d in s.dts]
