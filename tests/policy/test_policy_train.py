@@ -143,3 +143,36 @@ def test_ship_writes_a_loadable_folder_with_metrics_and_card(smoke_run, tmp_path
         app, ["policy", "ship", "--run", str(smoke_run), "--out", str(out), *evals[2:]]
     )
     assert only_scripted.exit_code == 2 and "evaluation JSON of the policy" in only_scripted.output
+
+
+def test_diverged_weights_stop_the_run_and_the_last_good_checkpoint_stays(
+    tmp_path, monkeypatch
+) -> None:
+    # The second update gives NaN weights (as a diverging loss would): the run stops
+    # before they act or are saved, and the checkpoint of the evaluation before stays.
+    import torch
+    from stable_baselines3 import PPO
+
+    from decograsp.policy.train import PolicyTrainConfig, train_policy
+
+    updates = {"n": 0}
+    update = PPO.train
+
+    def diverging_update(self) -> None:
+        update(self)
+        updates["n"] += 1
+        if updates["n"] == 2:
+            with torch.no_grad():
+                next(self.policy.parameters()).fill_(float("nan"))
+
+    monkeypatch.setattr(PPO, "train", diverging_update)
+    run = tmp_path / "run"
+    cfg = PolicyTrainConfig(
+        preset="paper", timesteps=1024, eval_every=256, eval_episodes=1, seed=1
+    )  # 256 steps per update: an evaluation and checkpoint before each
+    result = train_policy(cfg, run, progress=False)
+    assert result.stopped_by == "nan" and result.timesteps == 512
+    assert not (run / "model").exists()  # nothing exported from the diverged weights
+    kept = load_policy(run / "checkpoint")  # refuses non-finite weights: these load
+    assert all(bool(torch.isfinite(p).all()) for p in kept.policy.parameters())
+    assert [e["timesteps"] for e in json.loads((run / "evals.json").read_text())] == [256, 512]

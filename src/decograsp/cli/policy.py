@@ -82,6 +82,13 @@ def policy_train(
     )
     check_writable_folder(out)
     result = train_policy(cfg, out, resume=resume)
+    if result.stopped_by == "nan":
+        typer.echo(
+            f"stopped at {result.timesteps} steps: an update gave non-finite weights; the "
+            f"last good checkpoint stays in {out}/checkpoint (resume it with --resume)",
+            err=True,
+        )
+        raise typer.Exit(1)
     last = result.evals[-1]["success_rate"] if result.evals else None
     typer.echo(
         f"{result.timesteps} steps, {result.episodes} episodes in "

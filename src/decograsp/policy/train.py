@@ -38,12 +38,14 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecCheckNan
 
 from decograsp.errors import ConfigError
+from decograsp.inputs import read_json
 from decograsp.objects.catalog import ObjectSet
 from decograsp.policy.checkpoint import LoadedPolicy, load_policy, save_policy
 from decograsp.policy.env import GraspEnv
@@ -143,6 +145,10 @@ def _make_env(run: Path, objects: str, seed: int, n_envs: int) -> VecCheckNan:
     return VecCheckNan(venv, raise_exception=True)
 
 
+class _Diverged(Exception):
+    """An update left non-finite weights: nothing more is trained or saved."""
+
+
 class _Progress(BaseCallback):
     """Periodic evaluation, checkpoints and early stop."""
 
@@ -165,6 +171,12 @@ class _Progress(BaseCallback):
 
     def wall(self) -> float:
         return self.wall_before + time.perf_counter() - self.t0
+
+    def _on_rollout_start(self) -> None:
+        # Runs after each update: NaN weights would act (VecCheckNan would raise mid-rollout)
+        # and be saved over the last good checkpoint.
+        if not all(bool(torch.isfinite(p).all()) for p in self.model.policy.parameters()):
+            raise _Diverged
 
     def _on_step(self) -> bool:
         self.episodes += int(np.sum(self.locals.get("dones", [])))
@@ -222,6 +234,7 @@ class PolicyTrainResult:
     episodes: int
     wall_seconds: float
     evals: list[dict[str, Any]]
+    stopped_by: str = "done"  # "done", or "nan": an update gave non-finite weights
 
 
 def train_policy(
@@ -253,16 +266,21 @@ def train_policy(
         model.num_timesteps = int(state["num_timesteps"])
         episodes, wall = int(state["episodes"]), float(state["wall_seconds"])
         if (run / EVALS).exists():
-            evals = json.loads((run / EVALS).read_text())
+            evals = read_json(run / EVALS, "evaluation log", "start the run again", list)
     callback = _Progress(run, cfg, wall, evals, episodes)
     remaining = cfg.timesteps - model.num_timesteps
-    if remaining > 0:
-        model.learn(
-            remaining,
-            callback=callback,
-            reset_num_timesteps=state is None,
-            progress_bar=progress,
-            tb_log_name="ppo",
+    try:
+        if remaining > 0:
+            model.learn(
+                remaining,
+                callback=callback,
+                reset_num_timesteps=state is None,
+                progress_bar=progress,
+                tb_log_name="ppo",
+            )
+    except _Diverged:  # the checkpoint of the last evaluation stays as it is
+        return PolicyTrainResult(
+            model.num_timesteps, callback.episodes, callback.wall(), evals, "nan"
         )
     wall = callback.wall()
     save_checkpoint(run, model, callback.episodes, wall)
