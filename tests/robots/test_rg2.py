@@ -32,25 +32,6 @@ def test_closing_on_nothing_is_no_grip() -> None:
         assert g.status().width == pytest.approx(0.0)
 
 
-@pytest.mark.parametrize(
-    ("fault", "message"),
-    [
-        ({"io_error": True}, "failed"),
-        ({"error_response": True}, "error"),
-        ({"stuck_busy": True}, "still busy"),
-        ({"safety_error": True}, "safety"),
-    ],
-)
-def test_faults_end_in_one_gripper_error_without_retries(fault, message) -> None:
-    box = FakeComputeBox(object_width=0.05)
-    g = RG2Gripper("h", client_factory=box, busy_timeout=0.2).connect()
-    for key, value in fault.items():
-        setattr(box, key, value)
-    with pytest.raises(GripperError, match=message):
-        g.grip()
-    assert box.write_count == 1  # the one command: nothing retried or re-sent
-
-
 FAULTS = [
     pytest.param({"io_error": True}, "failed", id="modbus-io-error"),
     pytest.param({"error_response": True}, "error", id="error-response"),
@@ -67,6 +48,7 @@ def test_after_any_fault_every_command_raises_without_a_modbus_request(fault, me
         setattr(box, key, value)
     with pytest.raises(GripperError, match=message):
         g.grip()
+    assert box.write_count == 1  # the one command: nothing retried or re-sent
     for key in fault:  # even with the box healthy again: only recover() clears the latch
         setattr(box, key, False)
     requests = len(box.requests)
