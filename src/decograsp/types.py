@@ -148,6 +148,9 @@ class Frame:
         instance_ids: Optional int32 array (H, W) of ground-truth instance indices, -1 for
             background; only the simulated camera provides it (free labels).
         instance_names: Names of the instances indexed by ``instance_ids``.
+        depth: Optional float32 array (H, W) aligned to ``rgb``: distance along the
+            optical axis in metres (the camera frame's z, not the ray length); 0 or NaN
+            where the camera has no depth (holes). None for a colour-only camera.
 
     """
 
@@ -156,6 +159,7 @@ class Frame:
     index: int
     instance_ids: NDArray[np.int32] | None = None
     instance_names: tuple[str, ...] = field(default_factory=tuple)
+    depth: NDArray[np.float32] | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)

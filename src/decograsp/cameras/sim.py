@@ -1,9 +1,14 @@
-"""The simulated overhead camera: MuJoCo RGB and segmentation renders of ``SimWorld``.
+"""The simulated overhead camera: MuJoCo RGB, segmentation and depth renders of ``SimWorld``.
 
 Rendering uses MuJoCo's offscreen OpenGL context; on a machine without a GPU set
 ``MUJOCO_GL=egl`` (Mesa's llvmpipe) before mujoco is first imported (the CLI does this).
 The renderer is created on the first ``read`` so that constructing a camera has no side
 effects and worker processes each make their own GL context.
+
+Depth (off by default, so frames cost what they did) is MuJoCo's depth buffer, which the
+installed ``mujoco.Renderer`` linearises to metres along the optical axis (the OpenCV
+camera frame's z, planar depth, not the length of the ray): exact and without holes, where
+a RealSense has noise and holes (:mod:`decograsp.perception.depth` allows for both).
 """
 
 from __future__ import annotations
@@ -37,6 +42,8 @@ class SimCamera(Camera):
         segmentation: Also render instance ids (ground-truth masks) with each frame.
             Without it, :meth:`instance_ids` still labels any of the last few frames on
             request, from the world state kept when the frame was taken.
+        depth: Also render depth (metres along the optical axis, aligned to the colour
+            image) into :attr:`Frame.depth`; a third render per frame.
 
     """
 
@@ -47,6 +54,7 @@ class SimCamera(Camera):
         height: int | None = None,
         camera: str = CAMERA_NAME,
         segmentation: bool = True,
+        depth: bool = False,
     ) -> None:
         self.world = world
         self.width = width or world.config.width
@@ -54,8 +62,10 @@ class SimCamera(Camera):
         self.camera = camera
         self.cam_id = world.model.camera(camera).id
         self.segmentation = segmentation
+        self.depth = depth
         self._rgb: mujoco.Renderer | None = None
         self._seg: mujoco.Renderer | None = None
+        self._depth: mujoco.Renderer | None = None
         self._index = 0
         self._states: dict[int, NDArray[np.float64]] = {}  # frame index -> qpos
         self._scratch: mujoco.MjData | None = None
@@ -79,6 +89,9 @@ class SimCamera(Camera):
             self._rgb = mujoco.Renderer(self.world.model, self.height, self.width)
             if self.segmentation:
                 self._seg_renderer()
+            if self.depth:
+                self._depth = mujoco.Renderer(self.world.model, self.height, self.width)
+                self._depth.enable_depth_rendering()
         return self._rgb, self._seg
 
     def _seg_renderer(self) -> mujoco.Renderer:
@@ -97,6 +110,10 @@ class SimCamera(Camera):
         if seg_r is not None:
             seg_r.update_scene(d, self.camera)
             ids = self._instance_ids(seg_r.render())
+        depth = None
+        if self._depth is not None:
+            self._depth.update_scene(d, self.camera)
+            depth = self._depth.render().astype(np.float32, copy=True)
         self._index += 1
         self._states[self._index] = d.qpos.copy()
         self._states.pop(self._index - _KEPT_STATES, None)
@@ -106,6 +123,7 @@ class SimCamera(Camera):
             index=self._index,
             instance_ids=ids,
             instance_names=self.world.object_names,
+            depth=depth,
         )
 
     def instance_ids(self, frame: Frame) -> NDArray[np.int32]:
@@ -142,7 +160,7 @@ class SimCamera(Camera):
 
     def close(self) -> None:
         """Free the GL contexts."""
-        for r in (self._rgb, self._seg):
+        for r in (self._rgb, self._seg, self._depth):
             if r is not None:
                 r.close()
-        self._rgb = self._seg = None
+        self._rgb = self._seg = self._depth = None

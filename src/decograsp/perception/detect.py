@@ -5,6 +5,10 @@ Two detectors share everything after the masks:
 - :class:`SegmenterDetector`: masks from the trained Mask R-CNN (the paper's perception);
 - :class:`OracleDetector`: the simulator's ground-truth instance masks (the same PCA and
   calibration), which separates perception errors from control errors in experiments.
+
+Either takes an optional :class:`~decograsp.perception.depth.DepthFilter`: on a frame with
+depth it drops detections with no height above the table (phantoms). Without a filter, or
+on a frame without depth, the detections are exactly what they were without one.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from numpy.typing import NDArray
 
 from decograsp.errors import PerceptionError
 from decograsp.perception.calibration import PixelToTable, mid_height, table_pose
+from decograsp.perception.depth import DepthFilter
 from decograsp.perception.pose import mask_ratio, pca_pose
 from decograsp.perception.segmenter import Segmenter
 from decograsp.types import Detection, Frame
@@ -62,17 +67,32 @@ def detections_from_masks(
     return out
 
 
+def _depth_stage(
+    detections: list[Detection], frame: Frame, depth_filter: DepthFilter | None
+) -> list[Detection]:
+    if depth_filter is None or frame.depth is None or not detections:
+        return detections
+    return depth_filter(detections, frame.depth)
+
+
 class SegmenterDetector:
     """The paper's perception: Mask R-CNN masks -> PCA -> calibration.
 
     Args:
         segmenter: A loaded segmenter (:func:`~decograsp.perception.checkpoint.load_segmenter`).
         mapping: The camera's pixel -> table mapping (pinhole model or fitted calibration).
+        depth_filter: Phantom rejection on frames with depth (None: off).
     """
 
-    def __init__(self, segmenter: Segmenter, mapping: PixelToTable) -> None:
+    def __init__(
+        self,
+        segmenter: Segmenter,
+        mapping: PixelToTable,
+        depth_filter: DepthFilter | None = None,
+    ) -> None:
         self.segmenter = segmenter
         self.mapping = mapping
+        self.depth_filter = depth_filter
 
     def detect(self, frame: Frame) -> list[Detection]:
         """Segment the frame and turn each instance into a table-frame detection.
@@ -83,11 +103,12 @@ class SegmenterDetector:
         instances = self.segmenter.predict(frame.rgb, full_masks=False)
         if not instances:
             return []
-        return detections_from_masks(
+        detections = detections_from_masks(
             ((i.class_name, i.score, i.mask) for i in instances),
             self.mapping,
             scale=instances[0].scale,
         )
+        return _depth_stage(detections, frame, self.depth_filter)
 
 
 class OracleDetector:
@@ -96,11 +117,19 @@ class OracleDetector:
     Args:
         class_of: Instance name -> class name (``SimWorld.class_of``).
         mapping: The camera's pixel -> table mapping.
+        depth_filter: Phantom rejection on frames with depth (None: off; true masks have
+            no phantoms, but the stage is the same for both detectors).
     """
 
-    def __init__(self, class_of: Callable[[str], str], mapping: PixelToTable) -> None:
+    def __init__(
+        self,
+        class_of: Callable[[str], str],
+        mapping: PixelToTable,
+        depth_filter: DepthFilter | None = None,
+    ) -> None:
         self.class_of = class_of
         self.mapping = mapping
+        self.depth_filter = depth_filter
 
     def detect(self, frame: Frame) -> list[Detection]:
         """Detections of every instance visible in the frame's ground-truth id image."""
@@ -108,7 +137,8 @@ class OracleDetector:
             raise PerceptionError("oracle perception needs a camera that renders instance ids")
         ids = frame.instance_ids
         present = np.unique(ids[ids >= 0])
-        return detections_from_masks(
+        detections = detections_from_masks(
             ((self.class_of(frame.instance_names[k]), 1.0, ids == k) for k in present),
             self.mapping,
         )
+        return _depth_stage(detections, frame, self.depth_filter)
