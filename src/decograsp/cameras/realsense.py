@@ -1,10 +1,16 @@
-"""Intel RealSense colour camera on pyrealsense2 (the ``real`` extra).
+"""Intel RealSense colour (and optionally depth) camera on pyrealsense2 (the ``real`` extra).
 
-Colour stream only (RGB8). Every read has a deadline (``try_wait_for_frames``): no frame
-in time raises :class:`~decograsp.errors.CameraTimeout`; the same frame number twice
-raises :class:`~decograsp.errors.StaleFrame`; an all-zero image (a sensor that has not
-started or a covered lens) raises :class:`~decograsp.errors.CameraError`. The loop moves
-nothing on any of them. Pixels are copied out of the SDK's buffer before it is reused.
+Colour stream (RGB8); with ``depth=True`` also the depth stream (Z16), aligned to the colour
+image by the SDK (``rs.align(rs.stream.color)``: depth reprojected into the colour camera,
+so that pixel (u, v) of both is the same ray and the colour intrinsics hold for both) and
+scaled to metres by the device's depth unit (``get_depth_scale``); holes stay 0.
+
+Every read has a deadline (``try_wait_for_frames``): no frame in time (or, with depth, a
+set without its depth frame) raises :class:`~decograsp.errors.CameraTimeout`; the same
+frame number twice raises :class:`~decograsp.errors.StaleFrame`; an all-zero image (a
+sensor that has not started or a covered lens) raises
+:class:`~decograsp.errors.CameraError`. The loop moves nothing on any of them. Pixels are
+copied out of the SDK's buffers before they are reused.
 
 The camera's pose on the table comes from ``decograsp calibrate`` (``T_table_camera``);
 the intrinsics from the device. Frames are not undistorted here: the RealSense colour
@@ -46,6 +52,9 @@ class RealSenseCamera(Camera):
         fps: Frame rate.
         timeout_ms: Deadline of one read.
         serial: Device serial number (None: the first camera found).
+        depth: Also stream depth, aligned to colour, into :attr:`Frame.depth`.
+        depth_width: Depth stream width, pixels (848x480 is the D4xx's best depth mode).
+        depth_height: Depth stream height, pixels.
         rs_module: The pyrealsense2 module (tests pass a fake).
     """
 
@@ -57,6 +66,9 @@ class RealSenseCamera(Camera):
         fps: int = 30,
         timeout_ms: int = 1000,
         serial: str | None = None,
+        depth: bool = False,
+        depth_width: int = 848,
+        depth_height: int = 480,
         rs_module: Any = None,
     ) -> None:
         self.T_table_camera = np.asarray(T_table_camera, dtype=np.float64)
@@ -64,25 +76,38 @@ class RealSenseCamera(Camera):
             raise CameraError("T_table_camera must be a finite 4x4 transform")
         self.width, self.height, self.fps, self.timeout_ms = width, height, fps, timeout_ms
         self.serial = serial
+        self.depth, self.depth_width, self.depth_height = depth, depth_width, depth_height
         self._rs = rs_module
+        self._align: Any = None
+        self._depth_scale = 0.0
         self._pipeline: Any = None
         self._model: PinholeCamera | None = None
         self._last_number: int | None = None
         self._index = 0
 
     def connect(self) -> RealSenseCamera:
-        """Start the colour stream and read the intrinsics."""
+        """Start the colour (and depth) stream and read the intrinsics and depth unit."""
         rs = self._rs or _import_rs()
         self._rs = rs
         config = rs.config()
         if self.serial:
             config.enable_device(self.serial)
         config.enable_stream(rs.stream.color, self.width, self.height, rs.format.rgb8, self.fps)
+        if self.depth:
+            config.enable_stream(
+                rs.stream.depth, self.depth_width, self.depth_height, rs.format.z16, self.fps
+            )
         pipeline = rs.pipeline()
         try:
             profile = pipeline.start(config)
         except RuntimeError as e:
             raise CameraError(f"cannot start the RealSense colour stream: {e}") from None
+        if self.depth:
+            self._depth_scale = float(profile.get_device().first_depth_sensor().get_depth_scale())
+            if not self._depth_scale > 0:
+                pipeline.stop()
+                raise CameraError(f"the device reports a depth unit of {self._depth_scale} m")
+            self._align = rs.align(rs.stream.color)
         intr = profile.get_stream(rs.stream.color).as_video_stream_profile().get_intrinsics()
         self._model = PinholeCamera(
             CameraIntrinsics(intr.width, intr.height, intr.fx, intr.fy, intr.ppx, intr.ppy),
@@ -103,6 +128,8 @@ class RealSenseCamera(Camera):
         if self._pipeline is None:
             raise CameraError("camera not connected: call connect() first")
         ok, frames = self._pipeline.try_wait_for_frames(self.timeout_ms)
+        if ok and self._align is not None:
+            frames = self._align.process(frames)
         color = frames.get_color_frame() if ok else None
         if not color:
             raise CameraTimeout(f"no colour frame within {self.timeout_ms} ms")
@@ -115,8 +142,25 @@ class RealSenseCamera(Camera):
             raise CameraError(f"unexpected frame shape {rgb.shape}")
         if not rgb.any():
             raise CameraError(f"frame {number} is all zeros (sensor not ready or covered)")
+        depth = self._read_depth(frames) if self._align is not None else None
         self._index += 1
-        return Frame(rgb=rgb, timestamp=float(color.get_timestamp()) / 1000.0, index=self._index)
+        return Frame(
+            rgb=rgb,
+            timestamp=float(color.get_timestamp()) / 1000.0,
+            index=self._index,
+            depth=depth,
+        )
+
+    def _read_depth(self, frames: Any) -> NDArray[np.float32]:
+        """The aligned depth of a frame set in metres (a new array; 0 = hole)."""
+        frame = frames.get_depth_frame()
+        if not frame:
+            raise CameraTimeout("no depth frame with the colour frame")
+        # astype makes the copy out of the SDK's buffer.
+        depth = np.asanyarray(frame.get_data()).astype(np.float32) * np.float32(self._depth_scale)
+        if depth.shape != (self.height, self.width):
+            raise CameraError(f"depth {depth.shape} is not aligned to the colour image")
+        return depth
 
     def close(self) -> None:
         """Stop the stream."""
