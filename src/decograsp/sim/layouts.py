@@ -1,4 +1,4 @@
-"""Seeded scene layouts: single object, scattered, dense cluster, moving object.
+"""Seeded scene layouts: single, scattered, dense cluster, moving, aftermath, empty.
 
 A layout is pure data (:class:`Layout`): which instances go where, plus an optional motion
 path. :func:`make_layout` samples one from a ``numpy.random.Generator``; :func:`apply`
@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from decograsp.errors import ConfigError, LayoutError
 from decograsp.objects.catalog import ObjectClass, ObjectSet, get_class
+from decograsp.sim import aftermath as _aftermath
 from decograsp.sim.paths import CircularPath, PathKind, RandomPath, StraightPath
 from decograsp.sim.scene import REGION
 from decograsp.sim.world import MotionPath, Placement, SimWorld
@@ -36,6 +37,8 @@ class LayoutKind(StrEnum):
     scattered = "scattered"
     cluster = "cluster"
     moving = "moving"
+    aftermath = "aftermath"
+    empty = "empty"
 
 
 GAP = 0.01  # clearance between scattered footprints, m
@@ -319,11 +322,46 @@ def moving(
     return Layout("moving", (p,), moving=(p.name, motion))
 
 
+def aftermath(
+    world: SimWorld,
+    rng: np.random.Generator,
+    *,
+    n_objects: int | None = None,
+    object_set: ObjectSet | None = ObjectSet.world,
+    classes: tuple[str, ...] | None = None,
+) -> Layout:
+    """``n_objects`` (default 4 to 10) objects dropped in random 3-D orientations.
+
+    See :mod:`decograsp.sim.aftermath`: the sampler runs the drop in ``world`` (leaving
+    the settled pile there) and redraws piles that leave the region or do not come to rest.
+    """
+    n = int(rng.integers(4, 11)) if n_objects is None else n_objects
+    if n < 1:
+        raise LayoutError(f"n_objects must be at least 1, got {n}")
+    cands = _candidates(world, object_set, classes)
+    _pick(rng, cands, n)  # refuses too many objects before any physics
+
+    def pick() -> list[tuple[str, ObjectClass]]:
+        return [(cands.names[i], cands.classes[i]) for i in _pick(rng, cands, n)]
+
+    placements, settle_time = _aftermath.sample(world, rng, pick)
+    return Layout("aftermath", placements, settle_time=settle_time)
+
+
+def empty(world: SimWorld, rng: np.random.Generator, *, n_objects: int | None = None) -> Layout:
+    """A bare table (``n_objects`` may only be None or 0)."""
+    if n_objects:
+        raise LayoutError(f"an empty table holds no objects, {n_objects} requested")
+    return Layout("empty", ())
+
+
 def layout_options(
     kind: LayoutKind, n_objects: int | None, speed: float, path: PathKind
 ) -> dict[str, object]:
     """The options of :func:`make_layout` that apply to ``kind`` (the others are ignored)."""
-    if kind in (LayoutKind.scattered, LayoutKind.cluster) and n_objects is not None:
+    if kind in (LayoutKind.scattered, LayoutKind.cluster, LayoutKind.aftermath) and (
+        n_objects is not None
+    ):
         return {"n_objects": n_objects}
     if kind == LayoutKind.moving:
         return {"speed": speed, "path": path}
@@ -332,14 +370,28 @@ def layout_options(
 
 def make_layout(kind: str, world: SimWorld, rng: np.random.Generator, **kwargs: object) -> Layout:
     """Sample a layout of ``kind`` (one of :class:`LayoutKind`); see each function."""
-    factories = {"single": single, "scattered": scattered, "cluster": cluster, "moving": moving}
+    factories = {
+        "single": single,
+        "scattered": scattered,
+        "cluster": cluster,
+        "moving": moving,
+        "aftermath": aftermath,
+        "empty": empty,
+    }
     if kind not in factories:
         raise ConfigError(f"unknown layout {kind!r}; use one of {', '.join(LayoutKind)}")
     return factories[kind](world, rng, **kwargs)  # type: ignore[operator]
 
 
 def apply(world: SimWorld, layout: Layout, arm_q: NDArray[np.float64] | None = None) -> None:
-    """Reset ``world``, place the layout, let it settle, and start any motion."""
+    """Reset ``world``, place the layout, let it settle, and start any motion.
+
+    An aftermath pile settles until at rest under the arm at home, and the arm moves to
+    ``arm_q`` after (:func:`decograsp.sim.aftermath.finish`).
+    """
+    if layout.kind == LayoutKind.aftermath:
+        _aftermath.finish(world, layout.placements, layout.settle_time, arm_q)
+        return
     world.reset(arm_q)
     world.place(layout.placements)
     world.settle(layout.settle_time)

@@ -50,6 +50,8 @@ class Placement:
         yaw: Rotation about z of the object's main axis, radians.
         z: Height of the object origin above the table at release, metres (0 to rest on
             the table; more to drop it onto others).
+        quat: Full orientation at release as a unit quaternion ``(w, x, y, z)``, for
+            objects dropped on their side; ``None``: upright (the resting pose) at ``yaw``.
 
     """
 
@@ -58,6 +60,7 @@ class Placement:
     y: float
     yaw: float
     z: float = 0.0
+    quat: tuple[float, float, float, float] | None = None
 
 
 class SimWorld:
@@ -157,10 +160,14 @@ class SimWorld:
         m.geom_conaffinity[g] = self._conaffinity[g] if active else 0
         m.body_gravcomp[self.object_body[name]] = 0.0 if active else 1.0
 
-    def _write_object(self, name: str, pos: Iterable[float], yaw: float) -> None:
+    def _write_object(
+        self, name: str, pos: Iterable[float], yaw: float, quat: NDArray[np.float64] | None = None
+    ) -> None:
         adr = self.object_qpos[name]
         self.data.qpos[adr : adr + 3] = list(pos)
-        self.data.qpos[adr + 3 : adr + 7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        if quat is None:
+            quat = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+        self.data.qpos[adr + 3 : adr + 7] = quat
         dof = self.object_dof[name]
         self.data.qvel[dof : dof + 6] = 0.0
 
@@ -169,7 +176,7 @@ class SimWorld:
         for p in placements:
             if p.name not in self.object_qpos:
                 raise ConfigError(f"no object instance {p.name!r} in this world's roster")
-            self._write_object(p.name, (p.x, p.y, p.z + 1e-4), p.yaw)
+            self._write_object(p.name, (p.x, p.y, p.z + 1e-4), p.yaw, _unit_quat(p))
             self._set_active(p.name, True)
         mujoco.mj_forward(self.model, self.data)
 
@@ -298,6 +305,18 @@ class SimWorld:
     def class_of(self, name: str) -> str:
         """Catalog class name of an instance."""
         return self.object_classes[name]
+
+
+def _unit_quat(p: Placement) -> NDArray[np.float64] | None:
+    """The placement's orientation normalised (MuJoCo wants unit quaternions), or None."""
+    if p.quat is None:
+        return None
+    q = np.asarray(p.quat, dtype=np.float64)
+    norm = float(np.linalg.norm(q)) if q.shape == (4,) else 0.0
+    # A near-zero or non-finite quaternion has no direction to normalise to.
+    if not (math.isfinite(norm) and norm > 1e-6):
+        raise ConfigError(f"orientation of {p.name} must be a non-zero quaternion, got {p.quat}")
+    return q / norm
 
 
 class MotionPath(Protocol):
