@@ -1,10 +1,10 @@
 """The ``aftermath`` layout: a table as clearing leaves it, made by dropping objects.
 
 Objects are released one after another, each 5-25 cm above the table or above the objects
-already lying under it, in uniformly random 3-D orientations, and the physics makes the pile: some land on
-their sides, some lean on others, some stay on top of others, some end at the region's
-edge. The layout itself stays data (releases and a settle time); the sampler proves each
-sample in the world before handing it out:
+already lying under it, in uniformly random 3-D orientations, and the physics makes the
+pile: some land on their sides, some lean on others, some stay on top of others, some end
+at the region's edge. The layout itself stays data (releases and a settle time); the
+sampler proves each sample in the world before handing it out:
 
 - it settles the drop until every object is at rest (no free joint's linear speed above
   :data:`REST_SPEED`), and records that time as the layout's ``settle_time``, so that
