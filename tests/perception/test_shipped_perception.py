@@ -21,3 +21,21 @@ def test_shipped_model_keeps_mask_ap50_on_a_fixed_held_out_set() -> None:
     assert report["mask_ap50"] >= 0.9
     assert report["class_accuracy"] >= 0.95
     assert report["center_err_mm_median"] <= 3.0
+
+
+def test_an_empty_table_reports_false_positives_not_an_ap_with_the_arm_in_each_look() -> None:
+    frames: list = []
+    report = evaluate(
+        load_segmenter(MODEL),
+        scenes=3,
+        seed=0,
+        layout="empty",
+        progress=False,
+        on_scene=lambda i, rgb, preds: frames.append(rgb),
+    )
+    assert report["n_images"] == 3 and report["n_instances"] == 0
+    assert report["mask_ap"] is None and report["mask_ap50"] is None
+    assert report["per_class_ap50"] == {}
+    assert report["false_positives"] == report["n_predictions"]
+    # home, hover and clear view: three different arm poses over the same bare table
+    assert all((a != b).any() for a, b in [(frames[0], frames[1]), (frames[1], frames[2])])

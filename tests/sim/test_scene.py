@@ -10,7 +10,7 @@ from decograsp.sim import layouts, paths
 from decograsp.sim.scene import TABLE_COLOURS, SceneConfig, build_spec, parse_colour
 from decograsp.sim.world import Placement, SimWorld
 
-KINDS = ("single", "scattered", "cluster", "moving")
+KINDS = ("single", "scattered", "cluster", "moving", "aftermath", "empty")
 
 
 def total_warnings(world: SimWorld) -> int:

@@ -39,12 +39,13 @@ from decograsp.perception.data.coco import categories, encode_mask
 from decograsp.perception.data.synthetic import MIN_VISIBLE_PIXELS_600, MIN_VISIBLE_RATIO
 from decograsp.perception.pose import pca_pose
 from decograsp.perception.segmenter import Segmenter
+from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
-from decograsp.sim.scene import SceneConfig
+from decograsp.sim.scene import REGION, SceneConfig
 from decograsp.sim.world import SimWorld
 from decograsp.splits import Split, job_seed
 from decograsp.storage import atomic_write_json
-from decograsp.types import Instance
+from decograsp.types import Instance, ObjectPose
 
 ELONGATED_RATIO = 2.0
 MATCH_IOU = 0.5
@@ -132,6 +133,24 @@ class Bench:
         self.camera.close()
 
 
+EMPTY_ARM_POSES = ("home", "hover", "clear view")  # the loop's three looks, in turn
+
+
+def _pose_arm(world: SimWorld, i: int, rng: np.random.Generator) -> None:
+    """Put the arm where the loop looks from, for scene ``i`` of an empty table.
+
+    The scenes take :data:`EMPTY_ARM_POSES` in turn (hover: over a random point of the
+    region), so that the arm and gripper are among the things that must not be detected.
+    """
+    robot = SimUR5(world)
+    look = EMPTY_ARM_POSES[i % len(EMPTY_ARM_POSES)]
+    if look == "hover":
+        x, y = (float(v) for v in rng.uniform(-0.6 * REGION, 0.6 * REGION, size=2))
+        robot.move_to_hover(ObjectPose(x, y, float(rng.uniform(-math.pi / 2, math.pi / 2))))
+    elif look == "clear view":
+        robot.clear_view()
+
+
 def score_scene(
     segmenter: Segmenter,
     bench: Bench,
@@ -144,6 +163,8 @@ def score_scene(
     """Render scene ``i``, run ``segmenter`` on it and score its detections."""
     classes, world, model = segmenter.config.classes, bench.world, bench.camera.model
     layouts.apply(world, _sample_layout(world, layout, split, seed, i))
+    if layout == layouts.LayoutKind.empty:
+        _pose_arm(world, i, np.random.default_rng(job_seed(split, seed, i)))
     frame = bench.camera.read()
     assert frame.instance_ids is not None
     h, w = frame.rgb.shape[:2]
@@ -252,7 +273,10 @@ def merge_scores(
     classes = segmenter.config.classes
     gts = [{**g, "id": k + 1} for k, g in enumerate(g for s in scores for g in s.gts)]
     dts = [d for s in scores for d in s.dts]
-    ap, ap50, per_class = _coco_metrics(classes, gts, dts, [s.image for s in scores])
+    if gts:
+        ap, ap50, per_class = _coco_metrics(classes, gts, dts, [s.image for s in scores])
+    else:  # an empty table: no AP to speak of, only detections that should not be there
+        ap, ap50, per_class = None, None, {}
     matched = sum(s.matched for s in scores)
     correct = sum(s.correct for s in scores)
     centre_mm = [e for s in scores for e in s.centre_mm]
@@ -262,8 +286,8 @@ def merge_scores(
         return round(statistics.median(xs), 3) if xs else None
 
     return {
-        "mask_ap": round(ap, 4),
-        "mask_ap50": round(ap50, 4),
+        "mask_ap": None if ap is None else round(ap, 4),
+        "mask_ap50": None if ap50 is None else round(ap50, 4),
         "per_class_ap50": {k: round(v, 4) for k, v in sorted(per_class.items())},
         "class_accuracy": round(correct / matched, 4) if matched else None,
         "recall_iou50": round(matched / len(gts), 4) if gts else None,
@@ -276,6 +300,7 @@ def merge_scores(
         "n_images": len(scores),
         "n_instances": len(gts),
         "n_predictions": len(dts),
+        "false_positives": len(dts) - matched,  # above the threshold, matching no object
         "score_threshold": segmenter.score_threshold,
         "background": background,
         "layout": layout,
