@@ -22,6 +22,7 @@ from decograsp.cli.options import (
 from decograsp.jobs.executor import BackendKind
 
 MAX_IMAGES = 1_000_000  # synthetic.MAX_IMAGES (not imported here: it pulls in the simulator)
+DEFAULT_GENERATOR = 3  # synthetic.DEFAULT_GENERATOR, for the same reason
 
 app = typer.Typer(
     help="Perception datasets: synthetic renders and LabelMe imports.", no_args_is_help=True
@@ -41,6 +42,13 @@ def data_generate(
     address: Address = None,
     job_timeout: JobTimeout = None,
     threads: Threads = THREADS,
+    generator: Annotated[
+        int,
+        typer.Option(
+            help="Generator version: 3 (the shipped model's data) or 4 (aftermath piles, "
+            "empty and touching tables, the arm at hover height, shadows)."
+        ),
+    ] = DEFAULT_GENERATOR,
 ) -> None:
     """Render domain-randomised scenes of the 21 world classes with COCO instance masks.
 
@@ -53,7 +61,8 @@ def data_generate(
     from decograsp.splits import check_training_seed
 
     scale = backend_of(ctx, workers, backend, address, job_timeout)
-    path = generate(out, images, check_training_seed(seed), width, height, backend=scale)
+    seed = check_training_seed(seed)
+    path = generate(out, images, seed, width, height, backend=scale, version=generator)
     typer.echo(f"wrote {path}")
 
 

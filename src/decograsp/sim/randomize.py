@@ -7,6 +7,11 @@ geom sizes with their bounding volumes); nothing is recompiled.
 
 The paper's three test tables (white, brown, green) are kept out of the table colours on
 purpose: they are the test conditions of the perception and the experiments.
+
+Lighting has two schemes: the v1-v3 one (intensities and small position jitter of the
+three compiled lights, shadows as compiled) and, with :class:`LightRanges`, the wide one of
+generator v4 (lights anywhere over the table aimed at a random point of it, diffuse,
+specular and ambient colours, the headlight, and shadows switched on or off per image).
 """
 
 from __future__ import annotations
@@ -52,6 +57,8 @@ class RandomizationConfig:
         brightness: Multiplicative object colour jitter.
         hue_jitter: Additive per-channel object colour jitter.
         size_jitter: Object scale range (relative).
+        lighting: The wide light draws of generator v4; ``None`` keeps the v1-v3 draws
+            (``light_diffuse``, ``ambient``, ``light_shift``) and their random stream.
     """
 
     min_colour_distance: float = 0.12
@@ -70,6 +77,45 @@ class RandomizationConfig:
     brightness: tuple[float, float] = (0.75, 1.2)
     hue_jitter: float = 0.06
     size_jitter: tuple[float, float] = (0.92, 1.08)
+    lighting: LightRanges | None = None
+
+
+@dataclass(frozen=True)
+class LightRanges:
+    """Generator v4's lighting: wide enough to hold the test tables' lights and shadows.
+
+    The v3 draws kept the three lights near their compiled places and never cast a
+    shadow (the sampler's world compiles none), while the test tables are lit from one
+    side, cast shadows and show highlights; v4 draws all of that per image.
+
+    Attributes:
+        shadow_probability: Chance that the image has shadows; then one light, drawn at
+            random, casts them (the world must be compiled with ``shadows=True``).
+        diffuse: Range of each light's diffuse intensity (times a per-channel tint).
+        tint: Lowest per-channel factor of a light's colour (1 is white).
+        specular: Range of each light's specular intensity (highlights).
+        light_ambient: Range of each light's ambient intensity.
+        headlight_ambient: Range of the headlight's ambient intensity.
+        headlight_diffuse: Range of the headlight's diffuse intensity.
+        headlight_specular: Range of the headlight's specular intensity.
+        spread: Half side of the square, metres, in which each light's x and y are drawn.
+        height: Range of the lights' height above the table, metres.
+        aim: Half side of the square on the table each light points at, metres.
+        cutoff: Range of the spot lights' cutoff angle, degrees.
+    """
+
+    shadow_probability: float = 0.6
+    diffuse: tuple[float, float] = (0.1, 1.0)
+    tint: float = 0.85
+    specular: tuple[float, float] = (0.0, 0.5)
+    light_ambient: tuple[float, float] = (0.0, 0.1)
+    headlight_ambient: tuple[float, float] = (0.05, 0.45)
+    headlight_diffuse: tuple[float, float] = (0.05, 0.5)
+    headlight_specular: tuple[float, float] = (0.0, 0.2)
+    spread: float = 1.2
+    height: tuple[float, float] = (0.8, 2.5)
+    aim: float = 0.3
+    cutoff: tuple[float, float] = (30.0, 70.0)
 
 
 def is_test_colour(rgb: NDArray[np.float64], min_distance: float) -> bool:
@@ -94,6 +140,11 @@ class DomainRandomizer:
         "geom_aabb",
         "light_diffuse",
         "light_pos",
+        "light_dir",
+        "light_specular",
+        "light_ambient",
+        "light_castshadow",
+        "light_cutoff",
         "cam_pos",
         "cam_quat",
         "cam_fovy",
@@ -104,7 +155,9 @@ class DomainRandomizer:
         self.config = config or RandomizationConfig()
         m = world.model
         self._saved = {f: getattr(m, f).copy() for f in self._FIELDS}
-        self._ambient = m.vis.headlight.ambient.copy()
+        self._headlight = {
+            k: getattr(m.vis.headlight, k).copy() for k in ("ambient", "diffuse", "specular")
+        }
         self.table = m.geom("table").id
         self.cam = m.camera(CAMERA_NAME).id
         self.materials = [m.material(f"table_{t}").id for t in TABLE_TEXTURES]
@@ -114,7 +167,8 @@ class DomainRandomizer:
         m = self.world.model
         for f, v in self._saved.items():
             getattr(m, f)[:] = v
-        m.vis.headlight.ambient[:] = self._ambient
+        for k, v in self._headlight.items():
+            getattr(m.vis.headlight, k)[:] = v
 
     def _table_colour(self, rng: np.random.Generator) -> NDArray[np.float64]:
         c = self.config
@@ -122,6 +176,32 @@ class DomainRandomizer:
             grey = rng.uniform(*c.light_grey)
             return np.clip(grey + rng.uniform(-c.light_tint, c.light_tint, 3), 0.0, 1.0)
         return rng.uniform(0.05, 0.95, 3)
+
+    def _wide_lights(self, rng: np.random.Generator, r: LightRanges) -> dict[str, object]:
+        """Draw generator v4's lights; return what the record keeps of them."""
+        m = self.world.model
+        shadows = bool(rng.random() < r.shadow_probability)
+        caster = int(rng.integers(m.nlight))  # drawn either way: one stream for both
+        for i in range(m.nlight):
+            tint = rng.uniform(r.tint, 1.0, 3)
+            m.light_diffuse[i] = rng.uniform(*r.diffuse) * tint
+            m.light_specular[i] = rng.uniform(*r.specular) * tint
+            m.light_ambient[i] = rng.uniform(*r.light_ambient) * tint
+            pos = np.array([*rng.uniform(-r.spread, r.spread, 2), rng.uniform(*r.height)])
+            target = np.array([*rng.uniform(-r.aim, r.aim, 2), 0.0])
+            m.light_pos[i] = pos
+            m.light_dir[i] = (target - pos) / np.linalg.norm(target - pos)
+            m.light_cutoff[i] = rng.uniform(*r.cutoff)
+            m.light_castshadow[i] = shadows and i == caster
+        hl = m.vis.headlight
+        hl.ambient[:] = rng.uniform(*r.headlight_ambient)
+        hl.diffuse[:] = rng.uniform(*r.headlight_diffuse)
+        hl.specular[:] = rng.uniform(*r.headlight_specular)
+        return {
+            "shadows": shadows,
+            "shadow_light": caster if shadows else None,
+            "light_diffuse": [round(float(v), 3) for v in m.light_diffuse[:, 0]],
+        }
 
     def apply(self, rng: np.random.Generator) -> dict[str, object]:
         """Randomise table, lights, camera and all object instances; return what was drawn.
@@ -146,10 +226,13 @@ class DomainRandomizer:
         record["table_rgb"] = [round(float(v), 3) for v in rgb]
         record["table_texture"] = texture
 
-        for i in range(m.nlight):
-            m.light_diffuse[i] = rng.uniform(*c.light_diffuse) * rng.uniform(0.9, 1.0, 3)
-            m.light_pos[i] = self._saved["light_pos"][i] + rng.uniform(-1, 1, 3) * c.light_shift
-        m.vis.headlight.ambient[:] = rng.uniform(*c.ambient)
+        if c.lighting is None:  # the v1-v3 draws, in their order
+            for i in range(m.nlight):
+                m.light_diffuse[i] = rng.uniform(*c.light_diffuse) * rng.uniform(0.9, 1.0, 3)
+                m.light_pos[i] = self._saved["light_pos"][i] + rng.uniform(-1, 1, 3) * c.light_shift
+            m.vis.headlight.ambient[:] = rng.uniform(*c.ambient)
+        else:
+            record.update(self._wide_lights(rng, c.lighting))
 
         m.cam_pos[self.cam] = self._saved["cam_pos"][self.cam] + np.array(
             [

@@ -5,9 +5,12 @@ Image ``i`` depends only on ``(seed, i)``, so an interrupted run resumes exactly
 stopped and produces the same bytes as an uninterrupted one. Each image is written
 atomically, then its annotations as ``parts/<i>.json``; ``annotations.json`` is assembled
 last. Rerunning a finished folder does nothing; a folder made with other settings is
-refused instead of mixed. Settings are checked (and the folder probed for writing) before
-``generator.json`` is written; a damaged ``generator.json`` or part file is reported as such,
-never overwritten.
+refused instead of mixed. The generator version is a setting (:data:`GENERATOR_VERSIONS`):
+version 3 renders exactly the bytes it always did, version 4 draws the mix of
+:mod:`decograsp.perception.data.mix` and the wide lighting of
+:class:`~decograsp.sim.randomize.LightRanges`. Settings are checked (and the folder probed
+for writing) before ``generator.json`` is written; a damaged ``generator.json`` or part file
+is reported as such, never overwritten.
 """
 
 from __future__ import annotations
@@ -27,18 +30,24 @@ from decograsp.inputs import check_writable_folder, read_json
 from decograsp.jobs.executor import Backend, JobFailure, drop_cached, run_jobs, worker_cache
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.objects.mask_area import full_mask_area
+from decograsp.perception.data import mix
 from decograsp.perception.data.coco import ANNOTATIONS, IMAGES, annotation, write_dataset
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
-from decograsp.sim.randomize import DomainRandomizer
+from decograsp.sim.randomize import DomainRandomizer, LightRanges, RandomizationConfig
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
 from decograsp.storage import atomic_write_bytes, atomic_write_json, encode_image
 
 # 2: light tables in the randomisation (sim/randomize.py)
 # 3: more and brighter light tables; a fifth of the renders with the arm out of view
-GENERATOR_VERSION = 3
+# 4: aftermath piles, empty and near-empty tables, touching pairs, the arm at hover
+#    height over objects, wide lighting with shadows (perception/data/mix.py)
+GENERATOR_VERSION = 4  # the newest
+GENERATOR_VERSIONS = (3, 4)  # the ones this code renders (v1-v2 are history)
+# The shipped model's card reproduces with v3: the default until a v4 model is shipped.
+DEFAULT_GENERATOR = 3
 SETTINGS = "generator.json"
 PARTS = "parts"
 MIN_VISIBLE_RATIO = 0.05  # instances hidden more than this are not labelled
@@ -56,9 +65,12 @@ class GeneratorSettings:
     width: int
     height: int
     classes: tuple[str, ...]
-    version: int = GENERATOR_VERSION
+    version: int = DEFAULT_GENERATOR
 
     def __post_init__(self) -> None:
+        if self.version not in GENERATOR_VERSIONS or isinstance(self.version, bool):
+            versions = ", ".join(map(str, GENERATOR_VERSIONS))
+            raise ConfigError(f"--generator {self.version!r}: generator versions are {versions}")
         for name in ("images", "seed", "width", "height"):
             if not isinstance(getattr(self, name), int) or isinstance(getattr(self, name), bool):
                 raise ConfigError(f"--{name} {getattr(self, name)!r}: a whole number")
@@ -102,12 +114,25 @@ _DAMAGED = (
 
 
 class SceneSampler:
-    """Draws one randomised, labelled scene at a time from a world of the perception classes."""
+    """Draws one randomised, labelled scene at a time from a world of the perception classes.
 
-    def __init__(self, width: int, height: int, classes: tuple[str, ...]) -> None:
+    ``version`` is the generator version (:data:`GENERATOR_VERSIONS`). A v4 world is
+    compiled with a shadow map, which the randomisation switches on or off per image.
+    """
+
+    def __init__(
+        self,
+        width: int,
+        height: int,
+        classes: tuple[str, ...],
+        version: int = DEFAULT_GENERATOR,
+    ) -> None:
         self.classes = classes
-        self.world = SimWorld(SceneConfig(width=width, height=height, roster=classes))
-        self.randomizer = DomainRandomizer(self.world)
+        self.version = version
+        v4 = version >= 4
+        self.world = SimWorld(SceneConfig(width=width, height=height, roster=classes, shadows=v4))
+        config = RandomizationConfig(lighting=LightRanges()) if v4 else None
+        self.randomizer = DomainRandomizer(self.world, config)
         self.robot = SimUR5(self.world)
         self.camera = SimCamera(self.world)
         self.min_pixels = MIN_VISIBLE_PIXELS_600 * width * height / 600**2
@@ -151,12 +176,16 @@ class SceneSampler:
     ) -> tuple[np.ndarray, list[dict[str, Any]], dict[str, Any]]:
         """Render one scene; return the RGB image, its annotations and what was drawn."""
         drawn = self.randomizer.apply(rng)
-        try:
-            layout = self._layout(rng)
-        except LayoutError:  # a rare unlucky draw: fall back to a few scattered objects
-            layout = layouts.scattered(self.world, rng, n_objects=5)
-        arm_q, arm = self._arm_pose(rng)
-        layouts.apply(self.world, layout, arm_q=arm_q)
+        if self.version >= 4:
+            extra = self._stage_v4(rng)
+        else:
+            try:
+                layout = self._layout(rng)
+            except LayoutError:  # a rare unlucky draw: fall back to a few scattered objects
+                layout = layouts.scattered(self.world, rng, n_objects=5)
+            arm_q, arm = self._arm_pose(rng)
+            layouts.apply(self.world, layout, arm_q=arm_q)
+            extra = {"layout": layout.kind, "objects": len(layout.placements), "arm": arm}
         frame = self.camera.read()
         assert frame.instance_ids is not None
         h, w = frame.rgb.shape[:2]
@@ -181,8 +210,21 @@ class SceneSampler:
                     pose=[round(s.pose.x, 5), round(s.pose.y, 5), round(s.pose.theta, 5)],
                 )
             )
-        drawn.update(layout=layout.kind, objects=len(layout.placements), arm=arm)
+        drawn.update(extra)
         return frame.rgb, anns, drawn
+
+    def _stage_v4(self, rng: np.random.Generator) -> dict[str, Any]:
+        """Set up a v4 scene in the world; return what the record keeps of it."""
+        kind = mix.draw_mix(rng)
+        try:
+            layout, info = mix.sample_layout(self.world, rng, kind)
+        except LayoutError:  # as in v3: a few scattered objects
+            kind, info = "scattered", {}
+            layout = layouts.scattered(self.world, rng, n_objects=5)
+        arm_q, arm, over = mix.arm_pose(self.robot, self.world, layout, rng)
+        mix.place(self.world, layout, arm_q)
+        info = {"layout": kind, "objects": len(layout.placements), "arm": arm, **info}
+        return {**info, "hover_over": over} if arm == "hover" else info
 
     def close(self) -> None:
         """Free the renderer and restore the model."""
@@ -198,19 +240,22 @@ def generate(
     height: int = 600,
     progress: bool = True,
     backend: Backend | None = None,
+    version: int = DEFAULT_GENERATOR,
 ) -> Path:
     """Generate (or resume) a synthetic dataset of ``images`` images in ``out``.
 
     With a parallel ``backend`` each image is one job; the bytes are the serial run's.
+    ``version`` is the generator version (:data:`GENERATOR_VERSIONS`).
 
     Raises:
-        ConfigError: bad settings (sizes :data:`IMAGE_SIZES`, a negative seed), an output
+        ConfigError: bad settings (sizes :data:`IMAGE_SIZES`, a negative seed, an unknown
+            version), an output
             folder that cannot be written, or one made with other settings or damaged;
             all before anything is written.
         JobsFailed: some images failed on their workers (the others are kept).
     """
     out = Path(out)
-    settings = GeneratorSettings(images, seed, width, height, class_names(ObjectSet.world))
+    settings = GeneratorSettings(images, seed, width, height, class_names(ObjectSet.world), version)
     check_writable_folder(out)
     _check_settings(out, settings)
     for folder in (check_writable_folder(out / IMAGES), check_writable_folder(out / PARTS)):
@@ -282,8 +327,10 @@ _SAMPLER = "scene-sampler"
 def render_image(job: ImageJob) -> Rendered:
     """Render image ``job.index`` and label it (in any process; the caller writes it)."""
     s, i = job.settings, job.index
-    key = repr((s.width, s.height, s.classes))
-    sampler = worker_cache(_SAMPLER, key, lambda: SceneSampler(s.width, s.height, s.classes))
+    key = repr((s.width, s.height, s.classes, s.version))
+    sampler = worker_cache(
+        _SAMPLER, key, lambda: SceneSampler(s.width, s.height, s.classes, s.version)
+    )
     rgb, anns, drawn = sampler.sample(np.random.default_rng([s.seed, i]), i)
     name = f"{IMAGES}/{i:06d}.png"
     record = {
