@@ -188,7 +188,7 @@ def test_mask_rcnn_trains_on_an_empty_image(tmp_path) -> None:
     model = build_model(preset("lite", CLASSES)).train()
     losses = model([image], [target])
     assert all(torch.isfinite(v) for v in losses.values())
-    assert float(losses["loss_mask"]) == 0.0  # no instance: nothing to learn a mask from
+    assert float(losses["loss_mask"].detach()) == 0.0  # no instance: nothing to learn a mask from
     sum(losses.values()).backward()
 
 
