@@ -49,18 +49,19 @@ def _files(root) -> list[str]:
     return sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
 
 
+@pytest.mark.parametrize(("version", "images", "size"), [(3, 6, SIZE), (4, 4, 96)])
 def test_reference_row_generation_killed_midrun_no_half_written_files_rerun_resumes(
-    tmp_path,
+    tmp_path, version: int, images: int, size: int
 ) -> None:
     """REFERENCE.md: data | generation killed mid-run | no half-written files; rerun resumes."""
     ref, cut = tmp_path / "ref", tmp_path / "cut"
-    generate(ref, 6, seed=7, width=SIZE, height=SIZE, progress=False)
+    generate(ref, images, 7, size, size, progress=False, version=version)
     code = (
         f"from decograsp.perception.data.synthetic import generate; "
-        f"generate({str(cut)!r}, 6, 7, {SIZE}, {SIZE}, progress=False)"
+        f"generate({str(cut)!r}, {images}, 7, {size}, {size}, progress=False, version={version})"
     )
     proc = subprocess.Popen([sys.executable, "-c", code])
-    deadline = time.time() + 60
+    deadline = time.time() + 90
     while time.time() < deadline and len(list((cut / PARTS).glob("*.json"))) < 2:
         time.sleep(0.02)
     proc.kill()
@@ -71,9 +72,9 @@ def test_reference_row_generation_killed_midrun_no_half_written_files_rerun_resu
         open_image(png)
     for part in (cut / PARTS).glob("*.json"):
         assert json.loads(part.read_text())["image"]["file_name"]
-    generate(cut, 6, seed=7, width=SIZE, height=SIZE, progress=False)
+    generate(cut, images, 7, size, size, progress=False, version=version)
     assert _files(cut) == _files(ref)  # no temp file of the killed write is left either
-    for name in ["annotations.json", *[f"images/{i:06d}.png" for i in range(6)]]:
+    for name in _files(ref):
         assert (cut / name).read_bytes() == (ref / name).read_bytes(), name
 
 

@@ -3,9 +3,6 @@
 import hashlib
 import json
 import math
-import subprocess
-import sys
-import time
 from collections import Counter
 
 import numpy as np
@@ -16,7 +13,6 @@ from typer.testing import CliRunner
 from decograsp.cameras.sim import SimCamera
 from decograsp.cli import app
 from decograsp.errors import ConfigError
-from decograsp.inputs import open_image
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.data import mix
 from decograsp.perception.data.coco import check_images, load_dataset
@@ -129,26 +125,6 @@ def test_v4_image_i_depends_only_on_seed_and_i(tmp_path) -> None:
     v3 = render_image(ImageJob(GeneratorSettings(3, 9, 64, 64, CLASSES, 3), 0)).png
     close_sampler()
     assert v3 != (tmp_path / "images" / "000000.png").read_bytes()
-
-
-def test_v4_generation_killed_midrun_resumes_to_the_same_bytes(tmp_path) -> None:
-    ref, cut = tmp_path / "ref", tmp_path / "cut"
-    generate(ref, 4, 7, 96, 96, progress=False, version=4)
-    code = (
-        "from decograsp.perception.data.synthetic import generate; "
-        f"generate({str(cut)!r}, 4, 7, 96, 96, progress=False, version=4)"
-    )
-    proc = subprocess.Popen([sys.executable, "-c", code])
-    deadline = time.time() + 90
-    while time.time() < deadline and len(list((cut / PARTS).glob("*.json"))) < 2:
-        time.sleep(0.02)
-    proc.kill()
-    proc.wait()
-    assert not (cut / "annotations.json").exists()
-    for png in (cut / "images").glob("*.png"):
-        open_image(png)
-    generate(cut, 4, 7, 96, 96, progress=False, version=4)
-    assert _sha256s(cut) == _sha256s(ref)
 
 
 def _first_seed_of(kind: str) -> int:
