@@ -45,8 +45,10 @@ def data_generate(
     generator: Annotated[
         int,
         typer.Option(
+            min=3,
+            max=4,  # synthetic.GENERATOR_VERSION (not imported: --help stays fast)
             help="Generator version: 3 (the shipped model's data) or 4 (aftermath piles, "
-            "empty and touching tables, the arm at hover height, shadows)."
+            "empty and touching tables, the arm at hover height, shadows).",
         ),
     ] = DEFAULT_GENERATOR,
 ) -> None:
