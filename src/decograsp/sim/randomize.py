@@ -57,6 +57,12 @@ class RandomizationConfig:
         brightness: Multiplicative object colour jitter.
         hue_jitter: Additive per-channel object colour jitter.
         size_jitter: Object scale range (relative).
+        rigid_scaling: Scale a jittered object as a rigid body: the collision midphase's
+            bounding boxes, the centre of mass and the inertia with its geoms. Without it
+            (v1-v3) the midphase keeps the compiled boxes, so a grown object can sink into
+            a neighbour and a pile left to settle keeps creeping: over seeds 0-5 the
+            aftermath sampler redrew 8 drops still moving after 8 s; with it, 1. False
+            keeps v1-v3's renders.
         lighting: The wide light draws of generator v4; ``None`` keeps the v1-v3 draws
             (``light_diffuse``, ``ambient``, ``light_shift``) and their random stream.
     """
@@ -78,6 +84,7 @@ class RandomizationConfig:
     hue_jitter: float = 0.06
     size_jitter: tuple[float, float] = (0.92, 1.08)
     lighting: LightRanges | None = None
+    rigid_scaling: bool = False
 
 
 @dataclass(frozen=True)
@@ -148,6 +155,9 @@ class DomainRandomizer:
         "cam_pos",
         "cam_quat",
         "cam_fovy",
+        "bvh_aabb",
+        "body_ipos",
+        "body_inertia",
     )
 
     def __init__(self, world: SimWorld, config: RandomizationConfig | None = None) -> None:
@@ -202,6 +212,15 @@ class DomainRandomizer:
             "shadow_light": caster if shadows else None,
             "light_diffuse": [round(float(v), 3) for v in m.light_diffuse[:, 0]],
         }
+
+    def _scale_body(self, body: int, s: float) -> None:
+        """Scale a body's midphase boxes, centre of mass and inertia (its mass stays)."""
+        m = self.world.model
+        first, count = m.body_bvhadr[body], m.body_bvhnum[body]
+        if first >= 0:  # boxes in the body frame: centres and half-sizes scale alike
+            m.bvh_aabb[first : first + count] = self._saved["bvh_aabb"][first : first + count] * s
+        m.body_ipos[body] = self._saved["body_ipos"][body] * s
+        m.body_inertia[body] = self._saved["body_inertia"][body] * s * s
 
     def apply(self, rng: np.random.Generator) -> dict[str, object]:
         """Randomise table, lights, camera and all object instances; return what was drawn.
@@ -264,5 +283,7 @@ class DomainRandomizer:
             s = rng.uniform(*c.size_jitter)
             for f in ("geom_size", "geom_pos", "geom_rbound", "geom_aabb"):
                 getattr(m, f)[geoms] = self._saved[f][geoms] * s
+            if c.rigid_scaling:
+                self._scale_body(self.world.object_body[name], s)
         mujoco.mj_forward(m, self.world.data)
         return record

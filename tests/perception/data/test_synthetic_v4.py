@@ -339,3 +339,26 @@ def test_hover_poses_are_at_hover_height_over_objects() -> None:
         assert min(math.hypot(x - tx, y - ty) for tx, ty in targets) < 0.005, over
         seen[over] += 1
     assert seen["object"] >= 3 and seen["between"] >= 3
+
+
+def test_v4_scales_jittered_objects_as_rigid_bodies_and_restores_them() -> None:
+    world = SimWorld(SceneConfig(width=64, height=64, roster=CLASSES))
+    m = world.model
+    compiled = {f: getattr(m, f).copy() for f in ("bvh_aabb", "body_ipos", "body_inertia")}
+    rigid = DomainRandomizer(world, RandomizationConfig(rigid_scaling=True))
+    rigid.apply(np.random.default_rng(3))
+    for name in world.object_names:
+        g, b = world.object_geoms[name][0], world.object_body[name]
+        s = m.geom_size[g][0] / rigid._saved["geom_size"][g][0]
+        first, count = m.body_bvhadr[b], m.body_bvhnum[b]
+        np.testing.assert_allclose(
+            m.bvh_aabb[first : first + count], compiled["bvh_aabb"][first : first + count] * s
+        )
+        np.testing.assert_allclose(m.body_ipos[b], compiled["body_ipos"][b] * s)
+        np.testing.assert_allclose(m.body_inertia[b], compiled["body_inertia"][b] * s * s)
+    rigid.restore()
+    plain = DomainRandomizer(world)  # v1-v3: the sizes jitter, the bodies do not
+    plain.apply(np.random.default_rng(3))
+    for f, v in compiled.items():
+        np.testing.assert_array_equal(getattr(m, f), v)
+    plain.restore()

@@ -131,7 +131,7 @@ class SceneSampler:
         self.version = version
         v4 = version >= 4
         self.world = SimWorld(SceneConfig(width=width, height=height, roster=classes, shadows=v4))
-        config = RandomizationConfig(lighting=LightRanges()) if v4 else None
+        config = RandomizationConfig(lighting=LightRanges(), rigid_scaling=True) if v4 else None
         self.randomizer = DomainRandomizer(self.world, config)
         self.robot = SimUR5(self.world)
         self.camera = SimCamera(self.world)
