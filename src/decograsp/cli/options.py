@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -204,6 +205,15 @@ Background = Annotated[
     ),
 ]
 Layout = Annotated[LayoutKind, typer.Option(help="Scene layout to sample.")]
+# The simulator's layouts, and tables made by running the loop (perception eval's LAYOUTS).
+EvalLayoutKind = StrEnum("EvalLayoutKind", [*(k.value for k in LayoutKind), "grasped"])
+EvalLayout = Annotated[
+    EvalLayoutKind,
+    typer.Option(
+        help="Scenes to score on: a layout, or grasped (a cluster after 1-3 loop grasps at "
+        "random targets, with ground-truth masks).",
+    ),
+]
 Width = Annotated[int, typer.Option(min=MIN_IMAGE_PX, max=MAX_IMAGE_PX, help="Image width, px.")]
 Height = Annotated[int, typer.Option(min=MIN_IMAGE_PX, max=MAX_IMAGE_PX, help="Image height, px.")]
 Viewer = Annotated[

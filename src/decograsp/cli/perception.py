@@ -16,10 +16,11 @@ from decograsp.cli.options import (
     Address,
     BackendOption,
     Background,
+    EvalLayout,
+    EvalLayoutKind,
     Evals,
     JobTimeout,
     JsonOut,
-    Layout,
     Machine,
     PerceptionModel,
     Resume,
@@ -39,7 +40,6 @@ from decograsp.cli.options import (
 )
 from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.jobs.executor import BackendKind
-from decograsp.sim.layouts import LayoutKind
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION
 
@@ -105,7 +105,15 @@ def perception_eval(
     seed: SplitSeed = 0,
     split: SplitOption = Split.dev,
     background: Background = "white",
-    layout: Layout = LayoutKind.scattered,
+    layout: EvalLayout = EvalLayoutKind.scattered,
+    depth: Annotated[
+        bool,
+        typer.Option(
+            "--depth",
+            help="Render depth too and drop detections with no height above the table, "
+            "as the loop's depth filter does.",
+        ),
+    ] = False,
     json_out: JsonOut = None,
     threads: Threads = THREADS,
     score: Score = 0.5,
@@ -131,10 +139,12 @@ def perception_eval(
     segmenter = load_segmenter(model)
     segmenter.score_threshold = score
     if scale.serial:
-        report = evaluate(segmenter, scenes, seed, background, layout, split=split)
+        report = evaluate(segmenter, scenes, seed, background, layout, split=split, depth=depth)
     else:
         path = str(model)
-        report = evaluate_on(scale, segmenter, path, scenes, seed, background, layout, split)
+        report = evaluate_on(
+            scale, segmenter, path, scenes, seed, background, layout, split, depth=depth
+        )
     report["model"] = str(model)
     if json_out is not None:
         write_report(json_out, report)

@@ -111,20 +111,24 @@ class DepthFilter:
     min_height: float = MIN_HEIGHT
     min_valid: int = MIN_VALID_PIXELS
 
-    def height(self, detection: Detection, depth: NDArray[np.floating]) -> float | None:
-        """Robust height of a detection's mask; None without a mask or enough depth."""
-        if detection.mask is None:
-            return None
-        return mask_height(detection.mask, depth, self.camera, detection.mask_scale, self.min_valid)
+    def is_phantom(
+        self,
+        mask: NDArray[np.bool_],
+        depth: NDArray[np.floating],
+        scale: tuple[float, float] = (1.0, 1.0),
+    ) -> bool:
+        """True when the mask has enough depth and none of it stands above the table."""
+        h = mask_height(mask, depth, self.camera, scale, self.min_valid)
+        return h is not None and h < self.min_height
 
     def split(
         self, detections: list[Detection], depth: NDArray[np.floating]
     ) -> tuple[list[Detection], list[Detection]]:
-        """``(kept, phantoms)``; a detection without a verdict is kept."""
+        """``(kept, phantoms)``; a detection without a mask or a verdict is kept."""
         kept, phantoms = [], []
         for d in detections:
-            h = self.height(d, depth)
-            (phantoms if h is not None and h < self.min_height else kept).append(d)
+            phantom = d.mask is not None and self.is_phantom(d.mask, depth, d.mask_scale)
+            (phantoms if phantom else kept).append(d)
         return kept, phantoms
 
     def __call__(self, detections: list[Detection], depth: NDArray[np.floating]) -> list[Detection]:

@@ -4,66 +4,75 @@ Scenes are rendered under the *test* conditions (plain white, brown or green tab
 randomisation) from seeds the training data never used, and scored with pycocotools
 (mask AP over IoU 0.50:0.95, AP50, per-class AP50). Beyond COCO metrics we measure what
 the grasping loop needs: class accuracy of matched instances, and the error of the pose
-(PCA centre mapped to the table, main-axis angle) against the simulator's ground truth.
+(PCA centre mapped to the table, main-axis angle) against the simulator's ground truth
+as the camera sees it (:mod:`decograsp.sim.truth`: right for toppled objects too).
 
 Matching for those: each ground-truth instance takes the unused prediction with the
 highest mask IoU, if at least 0.5 (class ignored, so that class accuracy is measured on
 found objects). Angles are scored on elongated objects only: non-symmetric classes whose
-ground-truth mask has an eigenvalue ratio above ``ELONGATED_RATIO``.
+ground-truth mask has an eigenvalue ratio above ``ELONGATED_RATIO``, and again on those
+of them that lie toppled.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
-import statistics
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pycocotools.coco import COCO
-from pycocotools.cocoeval import COCOeval
 from tqdm import tqdm
 
 from decograsp.cameras.sim import SimCamera
-from decograsp.errors import ConfigError, LayoutError
+from decograsp.errors import LayoutError
 from decograsp.geometry import wrap_half_turn
 from decograsp.jobs.executor import Backend, gather, worker_cache
+from decograsp.loop import disturb
 from decograsp.objects.catalog import get_class
 from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.calibration import mid_height, table_pose
-from decograsp.perception.data.coco import categories, encode_mask
+from decograsp.perception.data.coco import encode_mask
 from decograsp.perception.data.synthetic import MIN_VISIBLE_PIXELS_600, MIN_VISIBLE_RATIO
+from decograsp.perception.depth import DepthFilter
 from decograsp.perception.pose import pca_pose
 from decograsp.perception.segmenter import Segmenter
+from decograsp.perception.training.scores import ELONGATED_RATIO, SceneScore, merge_scores
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import REGION, SceneConfig
+from decograsp.sim.truth import top_view
 from decograsp.sim.world import SimWorld
 from decograsp.splits import Split, job_seed
 from decograsp.storage import atomic_write_json
 from decograsp.types import Instance, ObjectPose
 
-ELONGATED_RATIO = 2.0
 MATCH_IOU = 0.5
+GRASPED = disturb.KIND  # a cluster after 1-3 loop grasps at random targets (loop/disturb.py)
+LAYOUTS = (*layouts.LayoutKind, GRASPED)  # what a segmenter can be scored on
 
 
 def _sample_layout(world: SimWorld, kind: str, split: Split, seed: int, i: int) -> layouts.Layout:
     """Scene ``i``, seeded by its job seed on ``split`` (:mod:`decograsp.splits`).
 
-    An unlucky draw that cannot be laid out (rare for 13 scattered objects) is redrawn
-    from ``(job seed, attempt)``.
+    ``kind`` is one of :data:`LAYOUTS`; :data:`GRASPED` runs the grasping loop on a
+    cluster to make the table. An unlucky draw that cannot be laid out (rare for 13
+    scattered objects) is redrawn from ``(job seed, attempt)``.
     """
     scene = job_seed(split, seed, i)
+
+    def make(rng: np.random.Generator) -> layouts.Layout:
+        if kind == GRASPED:
+            return disturb.after_grasps(world, rng)
+        return layouts.make_layout(kind, world, rng)
+
     try:
-        return layouts.make_layout(kind, world, np.random.default_rng(scene))
+        return make(np.random.default_rng(scene))
     except LayoutError:
         for attempt in range(1, 10):
             try:
-                return layouts.make_layout(kind, world, np.random.default_rng([scene, attempt]))
+                return make(np.random.default_rng([scene, attempt]))
             except LayoutError:
                 continue
         raise
@@ -75,56 +84,17 @@ def _iou(a: np.ndarray, b: np.ndarray) -> float:
     return float(inter / union) if union else 0.0
 
 
-def _coco_metrics(
-    classes: tuple[str, ...],
-    gts: list[dict[str, Any]],
-    dts: list[dict[str, Any]],
-    images: list[dict[str, Any]],
-) -> tuple[float, float, dict[str, float]]:
-    gt = COCO()
-    gt.dataset = {"images": images, "annotations": gts, "categories": categories(classes)}
-    with contextlib.redirect_stdout(io.StringIO()):
-        gt.createIndex()
-        if not dts:
-            return 0.0, 0.0, {c: 0.0 for c in classes}
-        dt = gt.loadRes(dts)
-        ev = COCOeval(gt, dt, iouType="segm")
-        ev.evaluate()
-        ev.accumulate()
-        ev.summarize()
-    precision = ev.eval["precision"]  # [iou, recall, class, area, maxdets]
-    per_class = {}
-    present = {a["category_id"] for a in gts}
-    for k, name in enumerate(classes):
-        if k + 1 not in present:
-            continue
-        p = precision[0, :, k, 0, -1]
-        p = p[p > -1]
-        per_class[name] = float(p.mean()) if p.size else 0.0
-    return float(ev.stats[0]), float(ev.stats[1]), per_class
-
-
-@dataclass
-class SceneScore:
-    """What one scene adds to an evaluation (ground-truth ids are given when merged)."""
-
-    image: dict[str, Any]
-    gts: list[dict[str, Any]] = field(default_factory=list)
-    dts: list[dict[str, Any]] = field(default_factory=list)
-    infer_ms: float = 0.0
-    centre_mm: list[float] = field(default_factory=list)
-    centre_gt_mm: list[float] = field(default_factory=list)
-    angle_deg: list[float] = field(default_factory=list)
-    matched: int = 0
-    correct: int = 0
-
-
 class Bench:
-    """The world and camera a segmenter is scored in, on one table colour."""
+    """The world and camera a segmenter is scored in, on one table colour.
 
-    def __init__(self, classes: tuple[str, ...], background: str) -> None:
+    With ``depth`` the camera renders depth too and the detections pass the loop's phantom
+    filter (:class:`~decograsp.perception.depth.DepthFilter`) before they are scored.
+    """
+
+    def __init__(self, classes: tuple[str, ...], background: str, depth: bool = False) -> None:
         self.world = SimWorld(SceneConfig(background=background, roster=classes))
-        self.camera = SimCamera(self.world)
+        self.camera = SimCamera(self.world, depth=depth)
+        self.depth_filter = DepthFilter(self.camera.model) if depth else None
         w, h = self.world.config.width, self.world.config.height
         self.min_px = MIN_VISIBLE_PIXELS_600 * w * h / 600**2
 
@@ -169,6 +139,10 @@ def score_scene(
     assert frame.instance_ids is not None
     h, w = frame.rgb.shape[:2]
     preds = segmenter.predict(frame.rgb)
+    if bench.depth_filter is not None and frame.depth is not None:
+        preds = [
+            p for p in preds if not bench.depth_filter.is_phantom(p.mask, frame.depth, p.scale)
+        ]
     score = SceneScore({"id": i, "width": w, "height": h, "file_name": f"{i}.png"})
     score.infer_ms = segmenter.last_infer_ms
     if on_scene is not None:
@@ -199,7 +173,8 @@ def score_scene(
                 "bbox": [0, 0, 0, 0],
             }
         )
-        truth = world.object_state(name).pose
+        view = top_view(world, name)
+        truth = view.pose
         gt_pose = pca_pose(mask)
         if gt_pose is not None:
             gt_table = table_pose(gt_pose, model, mid_height(cls))
@@ -223,7 +198,10 @@ def score_scene(
             and gt_pose.elongation > ELONGATED_RATIO
         )
         if elongated:
-            score.angle_deg.append(math.degrees(abs(wrap_half_turn(est.theta - truth.theta))))
+            error = math.degrees(abs(wrap_half_turn(est.theta - truth.theta)))
+            score.angle_deg.append(error)
+            if view.toppled:
+                score.angle_toppled_deg.append(error)
     return score
 
 
@@ -236,15 +214,17 @@ def evaluate(
     progress: bool = True,
     on_scene: Callable[[int, np.ndarray, list[Instance]], None] | None = None,
     split: Split = "dev",
+    depth: bool = False,
 ) -> dict[str, Any]:
     """Render ``scenes`` held-out scenes, run ``segmenter`` and score it (JSON-ready dict).
 
-    The scenes are ``split``'s (dev to choose between models, test for a model card).
+    The scenes are ``split``'s (dev to choose between models, test for a model card);
+    ``depth``: with the depth filter as the loop runs it (:class:`Bench`).
 
     The segmenter runs exactly as deployed (its own score threshold), so AP, accuracy and
     timing describe what the grasping loop gets.
     """
-    bench = Bench(segmenter.config.classes, background)
+    bench = Bench(segmenter.config.classes, background, depth)
     try:
         scores = [
             score_scene(segmenter, bench, layout, split, seed, i, on_scene)
@@ -252,62 +232,7 @@ def evaluate(
         ]
     finally:
         bench.close()
-    return merge_scores(scores, segmenter, background, layout, split, seed)
-
-
-def merge_scores(
-    scores: list[SceneScore],
-    segmenter: Segmenter,
-    background: str,
-    layout: str,
-    split: Split,
-    seed: int,
-) -> dict[str, Any]:
-    """The evaluation report over the scenes' scores, in scene order.
-
-    Raises:
-        ConfigError: no scenes (an AP over nothing would read as a model scoring 0).
-    """
-    if not scores:
-        raise ConfigError("no scenes to score: evaluate at least 1 scene")
-    classes = segmenter.config.classes
-    gts = [{**g, "id": k + 1} for k, g in enumerate(g for s in scores for g in s.gts)]
-    dts = [d for s in scores for d in s.dts]
-    if gts:
-        ap, ap50, per_class = _coco_metrics(classes, gts, dts, [s.image for s in scores])
-    else:  # an empty table: no AP to speak of, only detections that should not be there
-        ap, ap50, per_class = None, None, {}
-    matched = sum(s.matched for s in scores)
-    correct = sum(s.correct for s in scores)
-    centre_mm = [e for s in scores for e in s.centre_mm]
-    angle_deg = [e for s in scores for e in s.angle_deg]
-
-    def median(xs: list[float]) -> float | None:
-        return round(statistics.median(xs), 3) if xs else None
-
-    return {
-        "mask_ap": None if ap is None else round(ap, 4),
-        "mask_ap50": None if ap50 is None else round(ap50, 4),
-        "per_class_ap50": {k: round(v, 4) for k, v in sorted(per_class.items())},
-        "class_accuracy": round(correct / matched, 4) if matched else None,
-        "recall_iou50": round(matched / len(gts), 4) if gts else None,
-        "center_err_mm_median": median(centre_mm),
-        "center_err_mm_median_gt_masks": median([e for s in scores for e in s.centre_gt_mm]),
-        "angle_err_deg_median": median(angle_deg),
-        "angle_elongation_threshold": ELONGATED_RATIO,
-        "n_angle_instances": len(angle_deg),
-        "infer_ms_median": median([s.infer_ms for s in scores]),
-        "n_images": len(scores),
-        "n_instances": len(gts),
-        "n_predictions": len(dts),
-        "false_positives": len(dts) - matched,  # above the threshold, matching no object
-        "score_threshold": segmenter.score_threshold,
-        "background": background,
-        "layout": layout,
-        "split": split,
-        "seed": seed,
-        "scene_seeds": [job_seed(split, seed, 0), job_seed(split, seed, len(scores) - 1)],
-    }
+    return merge_scores(scores, segmenter, background, layout, split, seed, depth)
 
 
 def evaluate_on(
@@ -320,6 +245,7 @@ def evaluate_on(
     layout: str = "scattered",
     split: Split = "dev",
     progress: bool = True,
+    depth: bool = False,
 ) -> dict[str, Any]:
     """:func:`evaluate` with the scenes as jobs on ``backend``; ``segmenter`` is ``model``'s.
 
@@ -329,11 +255,11 @@ def evaluate_on(
         JobsFailed: scenes failed on their workers.
     """
     jobs = [
-        SceneJob(model, segmenter.score_threshold, background, layout, split, seed, i)
+        SceneJob(model, segmenter.score_threshold, background, layout, split, seed, i, depth)
         for i in range(scenes)
     ]
     scores = gather(score_scene_job, jobs, backend, "scenes", progress)
-    return merge_scores(scores, segmenter, background, layout, split, seed)
+    return merge_scores(scores, segmenter, background, layout, split, seed, depth)
 
 
 @dataclass(frozen=True)
@@ -347,6 +273,7 @@ class SceneJob:
     split: Split
     seed: int
     scene: int
+    depth: bool = False
 
 
 def score_scene_job(job: SceneJob) -> SceneScore:
@@ -356,9 +283,9 @@ def score_scene_job(job: SceneJob) -> SceneScore:
     def make() -> tuple[Segmenter, Bench]:
         segmenter = load_segmenter(job.model)
         segmenter.score_threshold = job.score_threshold
-        return segmenter, Bench(segmenter.config.classes, job.background)
+        return segmenter, Bench(segmenter.config.classes, job.background, job.depth)
 
-    key = repr((job.model, job.score_threshold, job.background))
+    key = repr((job.model, job.score_threshold, job.background, job.depth))
     segmenter, bench = worker_cache("perception-eval", key, make)
     return score_scene(segmenter, bench, job.layout, job.split, job.seed, job.scene)
 

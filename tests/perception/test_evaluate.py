@@ -1,0 +1,44 @@
+"""perception eval: the depth filter as the loop runs it, and tables made by loop grasps."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from decograsp.objects.catalog import ObjectSet, class_names
+from decograsp.perception.training.evaluate import evaluate
+from decograsp.types import Instance
+
+
+@dataclass
+class PatchSegmenter:
+    """Reports one 'apple' on a fixed patch of every image: bare table on an empty layout."""
+
+    classes: tuple[str, ...] = class_names(ObjectSet.world)
+    score_threshold: float = 0.5
+    last_infer_ms: float = 0.0
+    config: object = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.config = type("Config", (), {"classes": self.classes})()
+
+    def predict(self, rgb: np.ndarray) -> list[Instance]:
+        mask = np.zeros(rgb.shape[:2], dtype=bool)
+        mask[40:80, 40:80] = True
+        return [Instance("apple", 0.9, mask, (40.0, 40.0, 80.0, 80.0))]
+
+
+def test_depth_filter_removes_a_phantom_on_bare_table() -> None:
+    seg = PatchSegmenter()
+    colour = evaluate(seg, scenes=1, seed=0, layout="empty", progress=False)  # type: ignore[arg-type]
+    assert colour["false_positives"] == 1 and colour["depth_filter"] is False
+    depth = evaluate(seg, scenes=1, seed=0, layout="empty", progress=False, depth=True)  # type: ignore[arg-type]
+    assert depth["false_positives"] == 0 and depth["n_predictions"] == 0
+    assert depth["depth_filter"] is True
+
+
+def test_a_table_after_loop_grasps_is_scored_with_toppled_angle_keys() -> None:
+    seg = PatchSegmenter()
+    report = evaluate(seg, scenes=1, seed=0, layout="grasped", progress=False)  # type: ignore[arg-type]
+    assert report["layout"] == "grasped" and report["n_instances"] >= 3
+    assert report["n_angle_instances_toppled"] == 0  # nothing matched the patch
+    assert report["angle_err_deg_median_toppled"] is None
