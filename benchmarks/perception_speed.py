@@ -34,6 +34,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     root = Path(__file__).resolve().parents[1]
     parser.add_argument("--model", type=Path, default=root / "models" / "perception")
+    parser.add_argument(
+        "--candidate",
+        type=Path,
+        default=None,
+        help="A second lite model folder to time against --model on the same frames.",
+    )
     parser.add_argument("--frames", type=int, default=10)
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
@@ -46,20 +52,37 @@ def main() -> None:
         else Segmenter(preset("lite", classes), build_model(preset("lite", classes)))
     )
     paper = Segmenter(preset("paper", classes), build_model(preset("paper", classes)))
+    # name -> (weights, segmenter); each frame runs them all, in an order that rotates
+    runs: dict[str, tuple[str, Segmenter]] = {
+        "lite": ("shipped model" if shipped else "untrained", lite),
+        "paper": ("untrained", paper),
+    }
+    if args.candidate is not None:
+        runs["lite candidate"] = (str(args.candidate), load_segmenter(args.candidate))
     world = SimWorld(SceneConfig(roster=classes))
     cam = SimCamera(world, segmentation=False)
-    times: dict[str, list[float]] = {"lite": [], "paper": []}
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    names = list(runs)
     for i in range(args.frames + 1):
         layouts.apply(world, layouts.scattered(world, np.random.default_rng([77, i])))
         rgb = cam.read().rgb
-        for name, seg in (
-            (("lite", lite), ("paper", paper)) if i % 2 else (("paper", paper), ("lite", lite))
-        ):
+        for name in names[i % len(names) :] + names[: i % len(names)]:
+            seg = runs[name][1]
             seg.predict(rgb)
             if i > 0:  # the first frame warms up allocators
                 times[name].append(seg.last_infer_ms)
     cam.close()
     med = {k: statistics.median(v) for k, v in times.items()}
+    rows = [
+        f"| {name} | {weights} | {seg.config.image_size} | {med[name]:.0f} | "
+        f"{np.percentile(times[name], 90):.0f} |"
+        for name, (weights, seg) in runs.items()
+    ]
+    ratios = [f"**paper / lite time ratio: {med['paper'] / med['lite']:.1f}x.**"]
+    if args.candidate is not None:
+        ratios.append(
+            f"**lite candidate / lite time ratio: {med['lite candidate'] / med['lite']:.3f}x.**"
+        )
     body = "\n".join(
         [
             "## Segmenter inference (`perception_speed`)",
@@ -70,12 +93,9 @@ def main() -> None:
             "",
             "| preset | weights | resolution | median ms/frame | p90 ms |",
             "|---|---|---|---|---|",
-            f"| lite | {'shipped model' if shipped else 'untrained'} | 320 | {med['lite']:.0f} | "
-            f"{np.percentile(times['lite'], 90):.0f} |",
-            f"| paper | untrained | 600 | {med['paper']:.0f} | "
-            f"{np.percentile(times['paper'], 90):.0f} |",
+            *rows,
             "",
-            f"**paper / lite time ratio: {med['paper'] / med['lite']:.1f}x.**",
+            *ratios,
         ]
     )
     write_section("perception_speed", body)

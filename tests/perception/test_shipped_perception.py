@@ -23,6 +23,15 @@ def test_shipped_model_keeps_mask_ap50_on_a_fixed_held_out_set() -> None:
     assert report["center_err_mm_median"] <= 3.0
 
 
+def test_shipped_model_keeps_its_figures_on_four_aftermath_piles() -> None:
+    """Toppled, leaning and stacked objects (dev seeds 1500000-1500003, white table)."""
+    report = evaluate(load_segmenter(MODEL), scenes=4, seed=500, layout="aftermath", progress=False)
+    assert report["n_instances"] >= 20 and report["n_angle_instances_toppled"] >= 5
+    assert report["mask_ap50"] >= 0.72
+    assert report["class_accuracy"] >= 0.82
+    assert report["center_err_mm_median"] <= 5.0
+
+
 def test_an_empty_table_reports_false_positives_not_an_ap_with_the_arm_in_each_look() -> None:
     frames: list = []
     report = evaluate(

@@ -46,7 +46,8 @@ def _card(manifest: dict[str, Any], evals: list[dict[str, Any]]) -> str:
         "## Training",
         "",
         f"- command: `decograsp data generate --out {t.get('data')} --images "
-        f"{dataset.get('images')} --seed {dataset.get('seed')}` then",
+        f"{dataset.get('images')} --seed {dataset.get('seed')} --generator "
+        f"{dataset.get('version')}` then",
         f"  `decograsp perception train --data {t.get('data')} --config {t.get('config')} "
         f"--out {run} --iterations {t.get('iterations')} --batch-size {t.get('batch_size')} "
         f"--seed {t.get('seed')} --lr {t.get('lr')} --warmup {t.get('warmup')}"
@@ -68,19 +69,31 @@ def _card(manifest: dict[str, Any], evals: list[dict[str, Any]]) -> str:
         "randomisation): seeds never used for training nor for choosing anything "
         "(docs/experiments.md, splits); `decograsp perception eval --split test`.",
         "",
-        "| table | layout | scene seeds | scenes | instances | mask AP | AP50 | class acc. | "
-        "recall@0.5 | centre err. mm | angle err. deg | infer ms |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| table | layout | depth filter | scene seeds | scenes | instances | mask AP | AP50 | "
+        "class acc. | recall@0.5 | centre err. mm | angle err. deg | toppled angle err. deg "
+        "| false detections | infer ms |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in evals:
         seeds = "{}-{}".format(*e["scene_seeds"])
-        lines.append(
-            f"| {e['background']} | {e['layout']} | {seeds} | {e['n_images']} | "
-            f"{e['n_instances']} | "
-            f"{e['mask_ap']:.3f} | {e['mask_ap50']:.3f} | {e['class_accuracy']} | "
-            f"{e['recall_iou50']} | {e['center_err_mm_median']} | "
-            f"{e['angle_err_deg_median']} | {e['infer_ms_median']} |"
-        )
+        cells = [
+            e["background"],
+            e["layout"],
+            "on" if e.get("depth_filter") else "off",
+            seeds,
+            e["n_images"],
+            e["n_instances"],
+            _cell(e["mask_ap"]),
+            _cell(e["mask_ap50"]),
+            _cell(e["class_accuracy"]),
+            _cell(e["recall_iou50"]),
+            _cell(e["center_err_mm_median"]),
+            _cell(e["angle_err_deg_median"]),
+            _cell(e.get("angle_err_deg_median_toppled")),
+            f"{e['false_positives']} of {e['n_predictions']}" if "false_positives" in e else "-",
+            _cell(e["infer_ms_median"]),
+        ]
+        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     if lineage:
         lines += ["", "## Earlier stages", ""]
         for k, stage in enumerate(lineage, 1):
@@ -95,8 +108,10 @@ def _card(manifest: dict[str, Any], evals: list[dict[str, Any]]) -> str:
     lines += [
         "",
         "Medians; angle error on elongated objects only (eigenvalue ratio above "
-        f"{evals[0]['angle_elongation_threshold'] if evals else '?'}); score threshold "
-        f"{evals[0]['score_threshold'] if evals else '?'}.",
+        f"{evals[0]['angle_elongation_threshold'] if evals else '?'}), toppled: those tilted "
+        "over 45 degrees; false detections: above the threshold, matching no object, of all "
+        "detections; score threshold "
+        f"{evals[0]['score_threshold'] if evals else '?'}. An empty table has no AP (-).",
         "",
         "## Classes",
         "",
@@ -104,6 +119,13 @@ def _card(manifest: dict[str, Any], evals: list[dict[str, Any]]) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _cell(value: float | None) -> str:
+    """A figure of the table: AP-like values to 3 decimals, none as a dash."""
+    if value is None:
+        return "-"
+    return f"{value:.3f}" if isinstance(value, float) and abs(value) <= 1.0 else str(value)
 
 
 def _lineage(manifest: dict[str, Any]) -> list[dict[str, Any]]:
@@ -118,7 +140,10 @@ def _lineage(manifest: dict[str, Any]) -> list[dict[str, Any]]:
 
 def _metrics(reports: list[dict[str, Any]]) -> dict[str, Any]:
     """The manifest's ``metrics``: each report under its table and layout."""
-    return {f"{r['background']}_{r['layout']}": r for r in reports}
+    return {
+        f"{r['background']}_{r['layout']}{'_depth' if r.get('depth_filter') else ''}": r
+        for r in reports
+    }
 
 
 def card_reports(evals: Sequence[str | Path]) -> list[dict[str, Any]]:

@@ -1,0 +1,46 @@
+"""The segmenter's model card: every layout's row, an empty table's included."""
+
+import json
+import shutil
+from pathlib import Path
+
+from decograsp.perception.training.model_card import recard
+
+MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
+
+
+def _report(base: dict, **changes: object) -> dict:
+    return {**base, **changes}
+
+
+def test_card_rows_cover_empty_tables_depth_and_the_generator(tmp_path: Path) -> None:
+    folder = tmp_path / "model"
+    shutil.copytree(MODEL, folder)
+    scattered = json.loads((MODEL / "config.json").read_text())["metrics"]["white_scattered"]
+    empty = _report(
+        scattered,
+        layout="empty",
+        mask_ap=None,
+        mask_ap50=None,
+        class_accuracy=None,
+        recall_iou50=None,
+        center_err_mm_median=None,
+        angle_err_deg_median=None,
+        n_instances=0,
+        n_predictions=2,
+        false_positives=2,
+        per_class_ap50={},
+    )
+    filtered = _report(empty, depth_filter=True, n_predictions=0, false_positives=0)
+    paths = []
+    for k, r in enumerate((scattered, empty, filtered)):
+        paths.append(tmp_path / f"{k}.json")
+        paths[-1].write_text(json.dumps(r))
+    recard(folder, paths)
+    card = (folder / "MODEL_CARD.md").read_text()
+    assert "--generator 3`" in card
+    assert "| white | scattered | off | 2000000-2000029 | 30 | 331 | 0.816 | 0.972 |" in card
+    assert "| white | empty | off | 2000000-2000029 | 30 | 0 | - | - | - |" in card
+    assert "| 2 of 2 |" in card and "| 0 of 0 |" in card
+    metrics = json.loads((folder / "config.json").read_text())["metrics"]
+    assert {"white_scattered", "white_empty", "white_empty_depth"} <= set(metrics)
