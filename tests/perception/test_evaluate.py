@@ -42,3 +42,10 @@ def test_a_table_after_loop_grasps_is_scored_with_toppled_angle_keys() -> None:
     assert report["layout"] == "grasped" and report["n_instances"] >= 3
     assert report["n_angle_instances_toppled"] == 0  # nothing matched the patch
     assert report["angle_err_deg_median_toppled"] is None
+
+
+def test_the_command_line_offers_every_evaluation_layout() -> None:
+    from decograsp.cli.options import EvalLayoutKind
+    from decograsp.perception.training.evaluate import LAYOUTS
+
+    assert [k.value for k in EvalLayoutKind] == [str(k) for k in LAYOUTS]
