@@ -60,6 +60,7 @@ class DemoSettings:
     policy_model: str = SHIPPED_POLICY
     gif_size: int = 240
     viewer: bool = False
+    depth_filter: bool = False
 
     def __post_init__(self) -> None:
         if self.objects < 1 or self.seed < 0 or not (32 <= self.gif_size <= 1024):
@@ -97,7 +98,9 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
     )
     layouts.apply(world, layout)
     robot = SimUR5(world)
-    camera = SimCamera(world, segmentation=settings.perception == "oracle")
+    camera = SimCamera(
+        world, segmentation=settings.perception == "oracle", depth=settings.depth_filter
+    )
     gif_camera = SimCamera(
         world, width=settings.gif_size, height=settings.gif_size, segmentation=False
     )
@@ -113,7 +116,10 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
     system = GraspingSystem(
         camera,
         make_detector(
-            load_perception(settings.perception, settings.perception_model), world, camera
+            load_perception(settings.perception, settings.perception_model),
+            world,
+            camera,
+            settings.depth_filter,
         ),
         load_controller(settings.controller, settings.policy_model),
         robot,

@@ -17,6 +17,7 @@ from decograsp.cli.options import (
     THREADS,
     Address,
     BackendOption,
+    DepthFilterOption,
     JobTimeout,
     PolicyFolder,
     SegmenterFolder,
@@ -111,6 +112,7 @@ def experiment(
     ] = None,
     perception_model: SegmenterFolder = Path(SHIPPED_PERCEPTION),
     policy_model: PolicyFolder = Path(SHIPPED_POLICY),
+    depth_filter: DepthFilterOption = False,
     threads: Threads = THREADS,
     workers: Workers = 1,
     backend: BackendOption = BackendKind.local,
@@ -144,6 +146,7 @@ def experiment(
         aim=aim,
         perception_model=str(perception_model),
         policy_model=str(policy_model),
+        depth_filter=depth_filter,
     )
     check_run(spec, settings)
     scale = backend_of(ctx, workers, backend, address, job_timeout)

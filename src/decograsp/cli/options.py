@@ -227,6 +227,14 @@ PerceptionModel = Annotated[
 PolicyModel = Annotated[Path, typer.Option("--model", help="Policy folder.")]
 SegmenterFolder = Annotated[Path, typer.Option(help="Segmenter folder.")]
 PolicyFolder = Annotated[Path, typer.Option(help="Policy folder.")]
+DepthFilterOption = Annotated[
+    bool,
+    typer.Option(
+        "--depth-filter",
+        help="The camera gives depth too, and a detection with no height above the table "
+        "is dropped as a phantom (docs/perception.md, depth).",
+    ),
+]
 ShipTo = Annotated[Path, typer.Option("--out", help="Model folder to write.")]
 Score = Annotated[float, finite(0.0, 1.0, "Detection score threshold (as deployed).")]
 JsonOut = Annotated[Path | None, typer.Option("--json", help="Write the report here.")]

@@ -15,6 +15,7 @@ import typer
 from decograsp.cli.options import (
     THREADS,
     Background,
+    DepthFilterOption,
     Height,
     Layout,
     SceneSeed,
@@ -134,6 +135,7 @@ def demo(
     ] = ControllerKind.policy,
     gif_size: Annotated[int, typer.Option(min=32, max=1024, help="GIF frame size, px.")] = 240,
     viewer: Viewer = False,
+    depth_filter: DepthFilterOption = False,
     threads: Threads = THREADS,
 ) -> None:
     """Clear a simulated table with the whole system and the shipped models.
@@ -152,5 +154,6 @@ def demo(
         controller=controller,
         gif_size=gif_size,
         viewer=viewer,
+        depth_filter=depth_filter,
     )
     run_demo(settings, out)

@@ -36,6 +36,7 @@ from decograsp.experiments.specs import ExperimentSpec
 from decograsp.loop.build import ControllerKind, PerceptionKind, load_controller, load_perception
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.calibration import load_calibration
+from decograsp.perception.depth import DepthFilter
 from decograsp.perception.detect import SegmenterDetector
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable
@@ -127,7 +128,11 @@ def open_cell(
     placed = load_calibration(settings.calibration)
     k = placed.intrinsics
     camera = RealSenseCamera(
-        placed.T_table_camera, width=k.width, height=k.height, rs_module=drivers.realsense
+        placed.T_table_camera,
+        width=k.width,
+        height=k.height,
+        rs_module=drivers.realsense,
+        depth=settings.depth_filter,
     )
     camera.connect()
     try:
@@ -195,7 +200,8 @@ class RealCell:
     def __enter__(self) -> RealCell:
         self.camera, self.robot = open_cell(self.settings, self.cell, self.drivers)
         assert self.segmenter is not None  # Mask R-CNN perception always has one
-        self.detector = SegmenterDetector(self.segmenter, self.camera.model)
+        phantoms = DepthFilter(self.camera.model) if self.settings.depth_filter else None
+        self.detector = SegmenterDetector(self.segmenter, self.camera.model, depth_filter=phantoms)
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -46,6 +46,7 @@ class RunSettings:
             paper's rule.
         perception_model: Segmenter folder (:func:`decograsp.storage.model_folder`).
         policy_model: Policy folder.
+        depth_filter: Render depth and drop detections with no height above the table.
     """
 
     trials: int
@@ -59,6 +60,7 @@ class RunSettings:
     aim: bool = True
     perception_model: str = SHIPPED_PERCEPTION
     policy_model: str = SHIPPED_POLICY
+    depth_filter: bool = False
 
     def __post_init__(self) -> None:
         """Raises ConfigError on trials, seed, split or latency no run can use."""
@@ -85,6 +87,7 @@ class RealRunSettings:
         execute: Move the robot; False: a dry run (every motion planned and logged).
         perception_model: Segmenter folder.
         policy_model: Policy folder.
+        depth_filter: Stream depth and drop detections with no height above the table.
     """
 
     trials: int
@@ -95,6 +98,7 @@ class RealRunSettings:
     execute: bool = False
     perception_model: str = SHIPPED_PERCEPTION
     policy_model: str = SHIPPED_POLICY
+    depth_filter: bool = False
 
     # What a real run always uses, named as a simulated run's settings name it.
     perception = PerceptionKind.maskrcnn

@@ -119,7 +119,9 @@ class SimCell:
             world.observe(
                 lambda: self.frames.append(Image.fromarray(video.read().rgb)), VIDEO_PERIOD
             )
-        self.camera = SimCamera(world, segmentation=s.perception == PerceptionKind.oracle)
+        self.camera = SimCamera(
+            world, segmentation=s.perception == PerceptionKind.oracle, depth=s.depth_filter
+        )
         self.names = [o.name for o in world.objects_on_table()]
         self.t_start = world.time
         return TrialStart(rng, len(self.names), str(s.split), layout_seed)
@@ -142,7 +144,7 @@ class SimCell:
         clock: Clock = SimulatedClock(self.world.settle, latency) if moving else WallClock()
         return GraspingSystem(
             self.camera,
-            make_detector(self.segmenter, self.world, self.camera),
+            make_detector(self.segmenter, self.world, self.camera, s.depth_filter),
             self.controller,
             self.robot,
             clock=clock,

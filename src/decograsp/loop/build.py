@@ -53,10 +53,18 @@ def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
     return load_segmenter(folder, classes=class_names(ObjectSet.world))
 
 
-def make_detector(segmenter: Segmenter | None, world: SimWorld, camera: SimCamera) -> Detector:
-    """Mask R-CNN detections with ``segmenter``, or ground-truth masks when it is None."""
+def make_detector(
+    segmenter: Segmenter | None, world: SimWorld, camera: SimCamera, depth_filter: bool = False
+) -> Detector:
+    """Mask R-CNN detections with ``segmenter``, or ground-truth masks when it is None.
+
+    ``depth_filter``: drop detections with no height above the table
+    (:class:`~decograsp.perception.depth.DepthFilter`); the camera must render depth.
+    """
+    from decograsp.perception.depth import DepthFilter
     from decograsp.perception.detect import OracleDetector, SegmenterDetector
 
+    phantoms = DepthFilter(camera.model) if depth_filter else None
     if segmenter is None:
-        return OracleDetector(world.class_of, camera.model)
-    return SegmenterDetector(segmenter, camera.model)
+        return OracleDetector(world.class_of, camera.model, depth_filter=phantoms)
+    return SegmenterDetector(segmenter, camera.model, depth_filter=phantoms)

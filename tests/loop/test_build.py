@@ -1,0 +1,34 @@
+"""Building the loop's detector: the depth filter is one setting, for either perception."""
+
+import numpy as np
+
+from decograsp.cameras.sim import SimCamera
+from decograsp.experiments.settings import RunSettings, settings_from_json
+from decograsp.loop.build import make_detector
+from decograsp.perception.depth import DepthFilter
+from decograsp.sim import layouts
+from decograsp.sim.world import SimWorld
+
+
+def test_depth_filter_setting_reaches_the_detector_and_drops_nothing_real(
+    clean_world: SimWorld,
+) -> None:
+    layouts.apply(
+        clean_world, layouts.make_layout("scattered", clean_world, np.random.default_rng(1))
+    )
+    with SimCamera(clean_world, depth=True) as camera:
+        plain = make_detector(None, clean_world, camera)
+        filtered = make_detector(None, clean_world, camera, depth_filter=True)
+        assert plain.depth_filter is None
+        assert isinstance(filtered.depth_filter, DepthFilter)
+        frame = camera.read()
+        # true masks all stand above the table: the filter keeps every one of them
+        assert [d.class_name for d in filtered.detect(frame)] == [
+            d.class_name for d in plain.detect(frame)
+        ]
+        assert len(plain.detect(frame)) >= 5
+
+
+def test_run_files_record_the_depth_filter() -> None:
+    settings = RunSettings(trials=1, seed=0, depth_filter=True)
+    assert settings_from_json({"trials": 1, "seed": 0, "depth_filter": True}) == settings
