@@ -23,7 +23,8 @@ import torch
 from decograsp.cameras.sim import SimCamera
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.checkpoint import load_segmenter
-from decograsp.perception.segmenter import Segmenter, build_model, preset
+from decograsp.perception.segmenter import Segmenter, build_model
+from decograsp.perception.segmenter_config import preset
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld

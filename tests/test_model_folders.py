@@ -28,7 +28,8 @@ from decograsp.perception.checkpoint import (
     load_segmenter,
     save_segmenter,
 )
-from decograsp.perception.segmenter import _FIELD_RULES, SegmenterConfig, build_model, preset
+from decograsp.perception.segmenter import build_model
+from decograsp.perception.segmenter_config import _FIELD_RULES, SegmenterConfig, preset
 from decograsp.policy import checkpoint as policy_checkpoint
 from decograsp.policy.checkpoint import POLICY, load_policy, save_policy
 from decograsp.policy.network import PaperPolicy

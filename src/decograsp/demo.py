@@ -32,6 +32,7 @@ from decograsp.loop.build import (
     load_controller,
     load_perception,
     make_detector,
+    needs_depth,
 )
 from decograsp.loop.system import GraspingSystem
 from decograsp.robots.sim_ur5 import SimUR5
@@ -98,8 +99,11 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
     )
     layouts.apply(world, layout)
     robot = SimUR5(world)
+    segmenter = load_perception(settings.perception, settings.perception_model)
     camera = SimCamera(
-        world, segmentation=settings.perception == "oracle", depth=settings.depth_filter
+        world,
+        segmentation=settings.perception == "oracle",
+        depth=needs_depth(segmenter, settings.depth_filter),
     )
     gif_camera = SimCamera(
         world, width=settings.gif_size, height=settings.gif_size, segmentation=False
@@ -116,7 +120,7 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
     system = GraspingSystem(
         camera,
         make_detector(
-            load_perception(settings.perception, settings.perception_model),
+            segmenter,
             world,
             camera,
             settings.depth_filter,

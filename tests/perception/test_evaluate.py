@@ -19,9 +19,9 @@ class PatchSegmenter:
     config: object = field(init=False)
 
     def __post_init__(self) -> None:
-        self.config = type("Config", (), {"classes": self.classes})()
+        self.config = type("Config", (), {"classes": self.classes, "uses_depth": False})()
 
-    def predict(self, rgb: np.ndarray) -> list[Instance]:
+    def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None) -> list[Instance]:
         mask = np.zeros(rgb.shape[:2], dtype=bool)
         mask[40:80, 40:80] = True
         return [Instance("apple", 0.9, mask, (40.0, 40.0, 80.0, 80.0))]

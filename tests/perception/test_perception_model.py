@@ -12,7 +12,8 @@ from decograsp.errors import CheckpointError, ConfigError
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.checkpoint import CONFIG, WEIGHTS, load_segmenter, save_segmenter
 from decograsp.perception.data.synthetic import generate
-from decograsp.perception.segmenter import build_model, preset
+from decograsp.perception.segmenter import build_model
+from decograsp.perception.segmenter_config import preset
 from decograsp.perception.training.train import TrainConfig, train
 from decograsp.splits import job_seed
 from decograsp.storage import seal

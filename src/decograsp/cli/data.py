@@ -51,6 +51,14 @@ def data_generate(
             "empty and touching tables, the arm at hover height, shadows).",
         ),
     ] = DEFAULT_GENERATOR,
+    depth: Annotated[
+        bool,
+        typer.Option(
+            "--depth",
+            help="Also write each image's exact depth render (depth/, 16-bit PNG, 0.1 mm), "
+            "for an RGB-D segmenter (perception train --config lite-rgbd).",
+        ),
+    ] = False,
 ) -> None:
     """Render domain-randomised scenes of the 21 world classes with COCO instance masks.
 
@@ -64,7 +72,7 @@ def data_generate(
 
     scale = backend_of(ctx, workers, backend, address, job_timeout)
     seed = check_training_seed(seed)
-    path = generate(out, images, seed, width, height, backend=scale, version=generator)
+    path = generate(out, images, seed, width, height, backend=scale, version=generator, depth=depth)
     typer.echo(f"wrote {path}")
 
 

@@ -52,7 +52,13 @@ MAX_BUDGET_MIN = 7 * 24 * 60.0  # a week of training
 def perception_train(
     data: Annotated[Path, typer.Option(help="Dataset folder (COCO format).")],
     out: Annotated[Path, typer.Option(help="Run folder (checkpoints, TensorBoard, model/).")],
-    config: Annotated[str, typer.Option(help="Segmenter preset: lite (CPU) or paper.")] = "lite",
+    config: Annotated[
+        str,
+        typer.Option(
+            help="Segmenter preset: lite (CPU), paper (ResNet-50, 600 px) or lite-rgbd "
+            "(lite with depth as a fourth channel; needs data generate --depth).",
+        ),
+    ] = "lite",
     iterations: Annotated[int, steps("Optimizer steps.")] = 6000,
     batch_size: Annotated[int, typer.Option(min=1, max=256, help="Images per step.")] = 4,
     lr: Annotated[float, finite(1e-8, 1.0, "Peak learning rate (AdamW).")] = 6e-4,

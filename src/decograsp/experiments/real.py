@@ -33,7 +33,13 @@ from decograsp.experiments.records import RunReport
 from decograsp.experiments.runner import TrialEnd, TrialStart, resume_report, run_trials
 from decograsp.experiments.settings import RealRunSettings
 from decograsp.experiments.specs import ExperimentSpec
-from decograsp.loop.build import ControllerKind, PerceptionKind, load_controller, load_perception
+from decograsp.loop.build import (
+    ControllerKind,
+    PerceptionKind,
+    load_controller,
+    load_perception,
+    needs_depth,
+)
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.calibration import load_calibration
 from decograsp.perception.depth import DepthFilter
@@ -116,9 +122,14 @@ class Drivers:
 
 
 def open_cell(
-    settings: RealRunSettings, cell: CellConfig, drivers: Drivers | None = None
+    settings: RealRunSettings,
+    cell: CellConfig,
+    drivers: Drivers | None = None,
+    depth: bool | None = None,
 ) -> tuple[RealSenseCamera, UR5Robot]:
     """Connect the camera (checked against the calibration) and the arm with its gripper.
+
+    ``depth``: stream depth (default: when ``settings.depth_filter`` asks for it).
 
     Raises:
         CalibrationError: the calibration file is unusable or for another camera mode.
@@ -132,7 +143,7 @@ def open_cell(
         width=k.width,
         height=k.height,
         rs_module=drivers.realsense,
-        depth=settings.depth_filter,
+        depth=settings.depth_filter if depth is None else depth,
     )
     camera.connect()
     try:
@@ -198,7 +209,8 @@ class RealCell:
         self.controller = load_controller(ControllerKind.policy, settings.policy_model)
 
     def __enter__(self) -> RealCell:
-        self.camera, self.robot = open_cell(self.settings, self.cell, self.drivers)
+        depth = needs_depth(self.segmenter, self.settings.depth_filter)
+        self.camera, self.robot = open_cell(self.settings, self.cell, self.drivers, depth)
         assert self.segmenter is not None  # Mask R-CNN perception always has one
         phantoms = DepthFilter(self.camera.model) if self.settings.depth_filter else None
         self.detector = SegmenterDetector(self.segmenter, self.camera.model, depth_filter=phantoms)

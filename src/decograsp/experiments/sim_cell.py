@@ -25,7 +25,13 @@ from decograsp.experiments.scoring import ON_TABLE, in_image, instance_of, objec
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.specs import ExperimentSpec, Task
 from decograsp.jobs.executor import Backend
-from decograsp.loop.build import PerceptionKind, load_controller, load_perception, make_detector
+from decograsp.loop.build import (
+    PerceptionKind,
+    load_controller,
+    load_perception,
+    make_detector,
+    needs_depth,
+)
 from decograsp.loop.clock import Clock, SimulatedClock, WallClock
 from decograsp.loop.system import GraspingSystem, LoopSettings
 from decograsp.robots.safety import CartesianTarget
@@ -120,7 +126,9 @@ class SimCell:
                 lambda: self.frames.append(Image.fromarray(video.read().rgb)), VIDEO_PERIOD
             )
         self.camera = SimCamera(
-            world, segmentation=s.perception == PerceptionKind.oracle, depth=s.depth_filter
+            world,
+            segmentation=s.perception == PerceptionKind.oracle,
+            depth=needs_depth(self.segmenter, s.depth_filter),
         )
         self.names = [o.name for o in world.objects_on_table()]
         self.t_start = world.time

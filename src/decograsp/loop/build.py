@@ -53,6 +53,11 @@ def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
     return load_segmenter(folder, classes=class_names(ObjectSet.world))
 
 
+def needs_depth(segmenter: Segmenter | None, depth_filter: bool) -> bool:
+    """Whether the loop's camera must give depth: for the phantom filter or an RGB-D model."""
+    return depth_filter or (segmenter is not None and segmenter.config.uses_depth)
+
+
 def make_detector(
     segmenter: Segmenter | None, world: SimWorld, camera: SimCamera, depth_filter: bool = False
 ) -> Detector:

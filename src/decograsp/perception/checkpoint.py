@@ -25,7 +25,8 @@ from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save
 
 from decograsp.errors import CheckpointError, ConfigError
-from decograsp.perception.segmenter import Segmenter, SegmenterConfig, build_model
+from decograsp.perception.segmenter import Segmenter, build_model
+from decograsp.perception.segmenter_config import SegmenterConfig
 from decograsp.runs import check_shapes, fit_state
 from decograsp.storage import ModelFolder, model_folder
 

@@ -100,7 +100,7 @@ class SegmenterDetector:
         Poses come from masks at the network's working resolution (no resize to the
         frame): ``benchmarks/loop_latency.py`` measures what that costs in accuracy.
         """
-        instances = self.segmenter.predict(frame.rgb, full_masks=False)
+        instances = self.segmenter.predict(frame.rgb, full_masks=False, depth=frame.depth)
         if not instances:
             return []
         detections = detections_from_masks(

@@ -9,17 +9,15 @@
   (BatchNorm, all layers trainable).
 
 Both train from scratch (no download ever); ``init_weights`` loads a local torchvision
-checkpoint where its tensors fit.
+checkpoint where its tensors fit. ``lite-rgbd`` is ``lite`` with depth as a fourth input
+channel (:func:`depth_channel`), beyond the paper.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
@@ -36,174 +34,58 @@ from torchvision.ops import MultiScaleRoIAlign
 from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
 
 from decograsp.errors import CheckpointError, ConfigError
+from decograsp.perception.segmenter_config import SegmenterConfig
 from decograsp.types import Instance
-
-
-@dataclass(frozen=True)
-class SegmenterConfig:
-    """Architecture and working resolution of a segmenter.
-
-    Attributes:
-        name: ``lite`` or ``paper``.
-        classes: Class names; label ``k + 1`` is ``classes[k]``, 0 is the background.
-        image_size: Images are resized to this square size before the network.
-        backbone: ``resnet18_c4`` (lite) or ``resnet50_fpn`` (paper).
-        fpn_channels: Channels of the feature pyramid.
-        anchor_sizes: Anchor size per pyramid level, pixels at the working resolution.
-        aspect_ratios: Anchor height/width ratios (elongated objects need 1:4).
-        rpn_pre_nms_train: Proposals kept before NMS per level, training.
-        rpn_post_nms_train: Proposals kept after NMS, training.
-        rpn_pre_nms_test: Same at inference.
-        rpn_post_nms_test: Same at inference.
-        rpn_batch: Anchors sampled per image for the RPN loss.
-        box_batch: ROIs sampled per image for the box and mask losses.
-        box_head_dim: Width of the box head's two MLP layers.
-        mask_head_layers: Channels of the mask head's conv layers.
-        detections_per_image: Detections returned per image at most.
-        score_threshold: Detections below this score are dropped by the network.
-    """
-
-    name: str = "lite"
-    classes: tuple[str, ...] = ()
-    image_size: int = 320
-    backbone: str = "resnet18_c4"
-    fpn_channels: int = 128
-    anchor_sizes: tuple[int, ...] = (16, 32, 64, 128)
-    aspect_ratios: tuple[float, ...] = (0.25, 0.5, 1.0, 2.0, 4.0)
-    rpn_pre_nms_train: int = 1000
-    rpn_post_nms_train: int = 400
-    rpn_pre_nms_test: int = 500
-    rpn_post_nms_test: int = 150
-    rpn_batch: int = 128
-    box_batch: int = 128
-    box_head_dim: int = 256
-    mask_head_layers: tuple[int, ...] = (128, 128, 128, 128)
-    detections_per_image: int = 30
-    score_threshold: float = 0.05
-
-    def as_json(self) -> dict[str, Any]:
-        """JSON-ready fields (tuples as lists)."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
-
-    @classmethod
-    def from_json(cls, data: Any) -> SegmenterConfig:
-        """Inverse of :meth:`as_json`, every field checked.
-
-        A model's config must name every field (a default filled in silently could
-        differ from the one it was trained with) and nothing else.
-
-        Raises:
-            ConfigError: not a JSON object, unknown or missing keys, or a field of the
-                wrong type or range (the message names the field).
-        """
-        if not isinstance(data, dict):
-            raise ConfigError(f"must be a JSON object, got {type(data).__name__}")
-        known = set(cls.__dataclass_fields__)
-        extra, missing = set(data) - known, known - set(data)
-        if extra:
-            raise ConfigError(f"unknown keys: {', '.join(sorted(map(str, extra)))}")
-        if missing:
-            raise ConfigError(f"missing keys: {', '.join(sorted(missing))}")
-        for key, (valid, what) in _FIELD_RULES.items():
-            if not valid(data[key]):
-                raise ConfigError(f"field {key!r} must be {what}, got {data[key]!r:.80}")
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
-
-
-def _count(value: Any, low: int = 1, high: int = 100_000) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
-
-
-def _counts(value: Any) -> bool:
-    return isinstance(value, list) and len(value) > 0 and all(_count(v) for v in value)
-
-
-def _number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _names(value: Any) -> bool:
-    return (
-        isinstance(value, list)
-        and len(value) > 0
-        and all(isinstance(v, str) and v.strip() == v != "" for v in value)
-        and len(set(value)) == len(value)
-    )
-
-
-BACKBONES = ("resnet18_c4", "resnet50_fpn")
-_COUNT = "an integer from 1 to 100000"
-# What each field of a config read from a file must be (see SegmenterConfig.from_json).
-_FIELD_RULES: dict[str, tuple[Callable[[Any], bool], str]] = {
-    "name": (lambda v: isinstance(v, str) and v != "", "a non-empty string"),
-    "classes": (_names, "a non-empty list of distinct, non-empty class names"),
-    "image_size": (lambda v: _count(v, 32, 4096), "an integer from 32 to 4096"),
-    "backbone": (lambda v: isinstance(v, str) and v in BACKBONES, f"one of {BACKBONES}"),
-    "fpn_channels": (lambda v: _count(v, 2, 4096), "an integer from 2 to 4096"),
-    "anchor_sizes": (_counts, f"a non-empty list, each {_COUNT}"),
-    "aspect_ratios": (
-        lambda v: isinstance(v, list) and len(v) > 0 and all(_number(r) and r > 0 for r in v),
-        "a non-empty list of positive numbers",
-    ),
-    **{
-        key: (_count, _COUNT)
-        for key in (
-            "rpn_pre_nms_train",
-            "rpn_post_nms_train",
-            "rpn_pre_nms_test",
-            "rpn_post_nms_test",
-            "rpn_batch",
-            "box_batch",
-            "box_head_dim",
-            "detections_per_image",
-        )
-    },
-    "mask_head_layers": (_counts, f"a non-empty list, each {_COUNT}"),
-    "score_threshold": (lambda v: _number(v) and 0.0 <= v <= 1.0, "a number in [0, 1]"),
-}
-
-
-PRESETS: dict[str, SegmenterConfig] = {
-    "lite": SegmenterConfig(),
-    "paper": SegmenterConfig(
-        name="paper",
-        image_size=600,
-        backbone="resnet50_fpn",
-        fpn_channels=256,
-        anchor_sizes=(32, 64, 128, 256, 512),
-        aspect_ratios=(0.5, 1.0, 2.0),
-        rpn_pre_nms_train=2000,
-        rpn_post_nms_train=2000,
-        rpn_pre_nms_test=1000,
-        rpn_post_nms_test=1000,
-        rpn_batch=256,
-        box_batch=512,
-        box_head_dim=1024,
-        mask_head_layers=(256, 256, 256, 256),
-        detections_per_image=100,
-    ),
-}
-
-
-def preset(name: str, classes: tuple[str, ...]) -> SegmenterConfig:
-    """The named configuration for ``classes``."""
-    if name not in PRESETS:
-        raise ConfigError(f"unknown segmenter config {name!r}; use one of {', '.join(PRESETS)}")
-    if not classes:
-        raise ConfigError("a segmenter needs at least one class")
-    return replace(PRESETS[name], classes=tuple(classes))
 
 
 def _group_norm(channels: int) -> nn.GroupNorm:
     return nn.GroupNorm(min(32, channels // 2), channels)
 
 
+DEPTH_SCALE = 0.05  # m of height per unit of the depth channel: objects stand 0.5-4 units
+DEPTH_RANGE = (-1.0, 6.0)  # the channel is clipped to this (flying pixels, the arm)
+# Normalisation per input channel: torchvision's ImageNet RGB figures, then depth's own
+# (already scaled, so mean 0 and std 1).
+_MEAN, _STD = [0.485, 0.456, 0.406, 0.0], [0.229, 0.224, 0.225, 1.0]
+
+
+def depth_channel(depth: NDArray[np.floating]) -> NDArray[np.float32]:
+    """The fourth input of an RGB-D segmenter: height above the table, from depth alone.
+
+    The table fills most of an overhead view, so the median depth is the table's and
+    ``(median - depth) / DEPTH_SCALE`` is each pixel's height above it, without the
+    camera's calibration (a tilted camera adds a gentle ramp). Holes (0 or NaN) read as
+    the table, the only guess that invents nothing.
+    """
+    z = np.nan_to_num(np.asarray(depth, dtype=np.float32), nan=0.0)
+    valid = z > 0
+    if not valid.any():
+        return np.zeros(z.shape, dtype=np.float32)
+    table = float(np.median(z[valid]))
+    height = np.where(valid, (table - z) / DEPTH_SCALE, 0.0)
+    return np.clip(height, *DEPTH_RANGE).astype(np.float32)
+
+
+def _four_channel_stem(conv: nn.Conv2d) -> nn.Conv2d:
+    """``conv`` (the trunk's first layer) with a fourth input channel."""
+    return nn.Conv2d(
+        4,
+        conv.out_channels,
+        kernel_size=conv.kernel_size,  # type: ignore[arg-type]
+        stride=conv.stride,  # type: ignore[arg-type]
+        padding=conv.padding,  # type: ignore[arg-type]
+        bias=conv.bias is not None,
+    )
+
+
 def build_model(config: SegmenterConfig) -> MaskRCNN:
     """Build the (untrained) Mask R-CNN of ``config``. Never downloads anything."""
     num_classes = len(config.classes) + 1
     size = config.image_size
+    n = config.in_channels
+    norm = {"image_mean": _MEAN[:n], "image_std": _STD[:n]}
     if config.backbone == "resnet50_fpn":
-        return maskrcnn_resnet50_fpn(
+        model = maskrcnn_resnet50_fpn(
             weights=None,
             weights_backbone=None,
             num_classes=num_classes,
@@ -218,10 +100,17 @@ def build_model(config: SegmenterConfig) -> MaskRCNN:
             box_batch_size_per_image=config.box_batch,
             box_detections_per_img=config.detections_per_image,
             box_score_thresh=config.score_threshold,
+            **norm,
         )
+        if config.uses_depth:
+            body = model.backbone.body
+            body.conv1 = _four_channel_stem(body.conv1)
+        return model
     if config.backbone != "resnet18_c4":
         raise ConfigError(f"unknown backbone {config.backbone!r}")
     trunk = resnet18(weights=None, norm_layer=_group_norm)
+    if config.uses_depth:
+        trunk.conv1 = _four_channel_stem(trunk.conv1)
     c = config.fpn_channels
     backbone = BackboneWithFPN(
         trunk,
@@ -259,6 +148,7 @@ def build_model(config: SegmenterConfig) -> MaskRCNN:
         mask_roi_pool=MultiScaleRoIAlign(levels, output_size=14, sampling_ratio=2),
         mask_head=MaskRCNNHeads(c, mask_layers, 1, norm_layer=_group_norm),
         mask_predictor=MaskRCNNPredictor(mask_layers[-1], mask_layers[-1], num_classes),
+        **norm,
     )
 
 
@@ -318,7 +208,12 @@ class Segmenter:
         self.model.eval()
 
     @torch.inference_mode()
-    def predict(self, rgb: NDArray[np.uint8], full_masks: bool = True) -> list[Instance]:
+    def predict(
+        self,
+        rgb: NDArray[np.uint8],
+        full_masks: bool = True,
+        depth: NDArray[np.floating] | None = None,
+    ) -> list[Instance]:
         """Instances in an RGB image (H, W, 3) uint8.
 
         Args:
@@ -328,12 +223,26 @@ class Segmenter:
                 :attr:`~decograsp.types.Instance.scale`: the control loop's poses need no
                 more, and the resize plus PCA on full-size masks make a control step
                 about 1.2x slower (``benchmarks/loop_latency.py``).
+            depth: Depth (H, W) metres aligned to ``rgb``, for an RGB-D model (required
+                there, ignored by an RGB one).
+
+        Raises:
+            ConfigError: not an RGB image; an RGB-D model without a depth image of the
+                image's size.
         """
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ConfigError(f"expected an (H, W, 3) uint8 image, got {rgb.shape} {rgb.dtype}")
         h, w = rgb.shape[:2]
         t0 = time.perf_counter()
         x = torch.from_numpy(rgb).permute(2, 0, 1).float().div_(255.0)
+        if self.config.uses_depth:
+            if depth is None or np.shape(depth) != (h, w):
+                got = "none" if depth is None else f"{np.shape(depth)}"
+                raise ConfigError(
+                    f"this segmenter ({self.config.name}) needs a depth image of {(h, w)}"
+                    f" aligned to the colour image, got {got}"
+                )
+            x = torch.cat([x, torch.from_numpy(depth_channel(depth))[None]])
         size = self.config.image_size
         small = nn.functional.interpolate(
             x[None], size=(size, size), mode="bilinear", antialias=True, align_corners=False

@@ -145,7 +145,8 @@ def test_an_empty_table_is_a_valid_coco_image_without_annotations(tmp_path) -> N
 
 @pytest.mark.slow
 def test_mask_rcnn_trains_on_an_empty_image(tmp_path) -> None:
-    from decograsp.perception.segmenter import build_model, preset
+    from decograsp.perception.segmenter import build_model
+    from decograsp.perception.segmenter_config import preset
 
     generate(tmp_path, 1, _first_seeds()["empty"], 64, 64, progress=False, version=4)
     image, target = SegmentationDataset(load_dataset(tmp_path), 64, augment=False)[0]

@@ -4,6 +4,8 @@ A dataset folder holds::
 
     annotations.json    COCO: images, annotations (RLE masks), categories
     images/             the image files named by ``images[].file_name``
+    depth/              optional: depth aligned to each image, ``images[].depth_file``
+                        (16-bit PNG, :data:`DEPTH_UNIT` metres per count, 0 = no depth)
 
 Category ids are 1..K in the order of the dataset's fixed class list; 0 is the background
 (as torchvision's Mask R-CNN expects). Masks are compressed RLE (pycocotools), ``bbox`` is
@@ -31,6 +33,19 @@ from decograsp.storage import atomic_write_json
 
 ANNOTATIONS = "annotations.json"
 IMAGES = "images"
+DEPTH = "depth"
+DEPTH_UNIT = 1e-4  # m per count of a depth PNG: 0.1 mm, 6.5 m at most
+
+
+def encode_depth(depth: NDArray[np.floating]) -> NDArray[np.uint16]:
+    """Depth in metres as the counts of a depth PNG (holes and NaN as 0)."""
+    z = np.nan_to_num(np.asarray(depth, dtype=np.float64), nan=0.0)
+    return np.clip(np.rint(z / DEPTH_UNIT), 0, 65535).astype(np.uint16)
+
+
+def decode_depth(counts: NDArray[np.integer]) -> NDArray[np.float32]:
+    """Inverse of :func:`encode_depth`: metres, 0 where there is no depth."""
+    return (np.asarray(counts, dtype=np.float32) * np.float32(DEPTH_UNIT)).astype(np.float32)
 
 
 def encode_mask(mask: NDArray[np.bool_]) -> dict[str, Any]:
@@ -95,6 +110,11 @@ class CocoDataset:
     def image_path(self, image: dict[str, Any]) -> Path:
         """Absolute path of an image record's file."""
         return self.root / image["file_name"]
+
+    @property
+    def has_depth(self) -> bool:
+        """Every image has a depth file (a dataset made with ``--depth``)."""
+        return bool(self.images) and all("depth_file" in r for r in self.images)
 
 
 def categories(classes: Sequence[str]) -> list[dict[str, Any]]:

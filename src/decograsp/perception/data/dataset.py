@@ -5,6 +5,13 @@ int64 (1..K), ``masks`` uint8 (N, H, W). Images are resized once to the working
 resolution here (so the network's own transform has nothing left to do), then augmented:
 flips (a tabletop seen from above has no preferred handedness) and colour jitter.
 ``SanitizeBoundingBoxes`` drops instances that augmentation left without area.
+
+For an RGB-D segmenter (``depth``) each image's depth file is read, degraded as a RealSense
+would show it (:class:`~decograsp.cameras.depth_noise.StereoDepthNoise`, a fresh draw each
+time the image is used) and appended as a fourth channel
+(:func:`~decograsp.perception.segmenter.depth_channel`) before the geometric
+augmentation, so flips and resizing move colour and depth together; colour jitter touches
+the colour channels only.
 """
 
 from __future__ import annotations
@@ -17,9 +24,11 @@ from torch.utils.data import Dataset
 from torchvision import tv_tensors
 from torchvision.transforms import v2
 
+from decograsp.cameras.depth_noise import D435, StereoDepthNoise
 from decograsp.errors import ConfigError
-from decograsp.inputs import read_rgb
-from decograsp.perception.data.coco import CocoDataset, decode_mask
+from decograsp.inputs import open_image, read_rgb
+from decograsp.perception.data.coco import CocoDataset, decode_depth, decode_mask
+from decograsp.perception.segmenter import depth_channel
 
 
 class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]]):
@@ -30,27 +39,44 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
         size: Working resolution (square), pixels.
         augment: Apply random flips and colour jitter.
         classes: The model's class list; the dataset's classes are mapped onto it by name.
+        depth: Give RGB-D images (four channels); the dataset must have depth files.
+        depth_noise: The sensor model applied to each depth image (None: exact depth).
+
+    Raises:
+        ConfigError: dataset classes the model lacks; ``depth`` on a dataset without depth.
     """
 
     def __init__(
-        self, coco: CocoDataset, size: int, augment: bool, classes: tuple[str, ...] | None = None
+        self,
+        coco: CocoDataset,
+        size: int,
+        augment: bool,
+        classes: tuple[str, ...] | None = None,
+        depth: bool = False,
+        depth_noise: StereoDepthNoise | None = D435,
     ) -> None:
         self.coco = coco
         self.size = size
+        self.depth = depth
+        self.depth_noise = depth_noise
+        if depth and not coco.has_depth:
+            raise ConfigError(
+                f"dataset {coco.root} has no depth images, which an RGB-D segmenter needs:"
+                " make one with `decograsp data generate --depth`"
+            )
         classes = classes or coco.classes
         missing = set(coco.classes) - set(classes)
         if missing:
             raise ConfigError(f"dataset classes not in the model: {', '.join(sorted(missing))}")
         self.label_map = {k + 1: classes.index(c) + 1 for k, c in enumerate(coco.classes)}
-        steps: list[Any] = [v2.Resize((size, size), antialias=True)]
-        if augment:
-            steps += [
-                v2.RandomHorizontalFlip(),
-                v2.RandomVerticalFlip(),
-                v2.ColorJitter(brightness=0.25, contrast=0.25, saturation=0.25, hue=0.03),
-            ]
+        flips: list[Any] = [v2.RandomHorizontalFlip(), v2.RandomVerticalFlip()] if augment else []
+        jitter = v2.ColorJitter(brightness=0.25, contrast=0.25, saturation=0.25, hue=0.03)
+        resize = v2.Resize((size, size), antialias=True)
+        steps: list[Any] = [resize, *flips, *([jitter] if augment else [])]
         steps += [v2.ToDtype(torch.float32, scale=True), v2.SanitizeBoundingBoxes()]
         self.transform = v2.Compose(steps)
+        self.geometry = v2.Compose([resize, *flips, v2.SanitizeBoundingBoxes()])
+        self.jitter = jitter if augment else None
 
     def __len__(self) -> int:
         return len(self.coco.images)
@@ -85,12 +111,32 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
             "masks": tv_tensors.Mask(torch.from_numpy(masks.astype(np.uint8))),
         }
         image = tv_tensors.Image(torch.from_numpy(rgb).permute(2, 0, 1))
-        image, target = self.transform(image, target)
+        if self.depth:
+            image, target = self._rgbd(image, record, target)
+        else:
+            image, target = self.transform(image, target)
         return image.as_subclass(torch.Tensor), {
             "boxes": target["boxes"].as_subclass(torch.Tensor),
             "labels": target["labels"],
             "masks": target["masks"].as_subclass(torch.Tensor),
         }
+
+    def _rgbd(
+        self, image: torch.Tensor, record: dict[str, Any], target: dict[str, Any]
+    ) -> tuple[torch.Tensor, dict[str, Any]]:
+        """The four-channel image (colour in [0, 1], then depth) and its target, augmented."""
+        path = self.coco.root / record["depth_file"]
+        depth = decode_depth(np.array(open_image(path, what=f"depth {record['depth_file']!r}")))
+        if depth.shape != tuple(image.shape[1:]):
+            raise ConfigError(f"depth image {path} is {depth.shape}, its colour image is not")
+        if self.depth_noise is not None:  # seeded by torch, like the other augmentations
+            seed = int(torch.randint(0, 2**31 - 1, ()).item())
+            depth = self.depth_noise.apply(depth, np.random.default_rng(seed))
+        x = torch.cat([image.float().div_(255.0), torch.from_numpy(depth_channel(depth))[None]])
+        out, target = self.geometry(tv_tensors.Image(x), target)
+        if self.jitter is not None:
+            out[:3] = self.jitter(out[:3].as_subclass(torch.Tensor))
+        return out, target
 
 
 def collate(batch: list[Any]) -> tuple[list[torch.Tensor], list[dict[str, torch.Tensor]]]:

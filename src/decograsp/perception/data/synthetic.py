@@ -10,13 +10,15 @@ version 3 renders exactly the bytes it always did, version 4 draws the mix of
 :mod:`decograsp.perception.data.mix` and the wide lighting of
 :class:`~decograsp.sim.randomize.LightRanges`. Settings are checked (and the folder probed
 for writing) before ``generator.json`` is written; a damaged ``generator.json`` or part file
-is reported as such, never overwritten.
+is reported as such, never overwritten. With ``depth`` each image also gets the exact depth
+render beside it (``depth/``, see :mod:`~decograsp.perception.data.coco`); the colour bytes
+are the same with or without it, and sensor noise is the trainer's to add.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import MISSING, asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +33,14 @@ from decograsp.jobs.executor import Backend, JobFailure, drop_cached, run_jobs, 
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.data import mix
-from decograsp.perception.data.coco import ANNOTATIONS, IMAGES, annotation, write_dataset
+from decograsp.perception.data.coco import (
+    ANNOTATIONS,
+    DEPTH,
+    IMAGES,
+    annotation,
+    encode_depth,
+    write_dataset,
+)
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
@@ -39,6 +48,7 @@ from decograsp.sim.randomize import DomainRandomizer, LightRanges, Randomization
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
 from decograsp.storage import atomic_write_bytes, atomic_write_json, encode_image
+from decograsp.types import Frame
 
 # 2: light tables in the randomisation (sim/randomize.py)
 # 3: more and brighter light tables; a fifth of the renders with the arm out of view
@@ -66,6 +76,7 @@ class GeneratorSettings:
     height: int
     classes: tuple[str, ...]
     version: int = DEFAULT_GENERATOR
+    depth: bool = False
 
     def __post_init__(self) -> None:
         if self.version not in GENERATOR_VERSIONS or isinstance(self.version, bool):
@@ -86,9 +97,11 @@ class GeneratorSettings:
                 )
 
     def as_json(self) -> dict[str, Any]:
-        """JSON-ready fields."""
+        """JSON-ready fields; ``depth`` only when on, so colour-only folders keep their bytes."""
         d = asdict(self)
         d["classes"] = list(self.classes)
+        if not self.depth:
+            del d["depth"]
         return d
 
 
@@ -97,7 +110,9 @@ def _check_settings(out: Path, settings: GeneratorSettings) -> None:
     if path.exists():
         old = read_json(path, SETTINGS, _DAMAGED)
         mine = settings.as_json()
-        diff = [k for k in mine if k != "images" and old.get(k) != mine[k]]
+        # A folder written before a setting existed was made with its default.
+        defaults = {f.name: f.default for f in fields(settings) if f.default is not MISSING}
+        diff = [k for k in mine if k != "images" and old.get(k, defaults.get(k)) != mine[k]]
         if diff:
             raise ConfigError(
                 f"{out} holds a dataset made with other settings ({', '.join(diff)} differ); "
@@ -126,6 +141,7 @@ class SceneSampler:
         height: int,
         classes: tuple[str, ...],
         version: int = DEFAULT_GENERATOR,
+        depth: bool = False,
     ) -> None:
         self.classes = classes
         self.version = version
@@ -134,7 +150,7 @@ class SceneSampler:
         config = RandomizationConfig(lighting=LightRanges(), rigid_scaling=True) if v4 else None
         self.randomizer = DomainRandomizer(self.world, config)
         self.robot = SimUR5(self.world)
-        self.camera = SimCamera(self.world)
+        self.camera = SimCamera(self.world, depth=depth)
         self.min_pixels = MIN_VISIBLE_PIXELS_600 * width * height / 600**2
 
     def _arm_pose(self, rng: np.random.Generator) -> tuple[np.ndarray, str]:
@@ -173,8 +189,8 @@ class SceneSampler:
 
     def sample(
         self, rng: np.random.Generator, image_id: int
-    ) -> tuple[np.ndarray, list[dict[str, Any]], dict[str, Any]]:
-        """Render one scene; return the RGB image, its annotations and what was drawn."""
+    ) -> tuple[Frame, list[dict[str, Any]], dict[str, Any]]:
+        """Render one scene; return the frame, its annotations and what was drawn."""
         drawn = self.randomizer.apply(rng)
         if self.version >= 4:
             extra = self._stage_v4(rng)
@@ -211,7 +227,7 @@ class SceneSampler:
                 )
             )
         drawn.update(extra)
-        return frame.rgb, anns, drawn
+        return frame, anns, drawn
 
     def _stage_v4(self, rng: np.random.Generator) -> dict[str, Any]:
         """Set up a v4 scene in the world; return what the record keeps of it."""
@@ -241,11 +257,13 @@ def generate(
     progress: bool = True,
     backend: Backend | None = None,
     version: int = DEFAULT_GENERATOR,
+    depth: bool = False,
 ) -> Path:
     """Generate (or resume) a synthetic dataset of ``images`` images in ``out``.
 
     With a parallel ``backend`` each image is one job; the bytes are the serial run's.
-    ``version`` is the generator version (:data:`GENERATOR_VERSIONS`).
+    ``version`` is the generator version (:data:`GENERATOR_VERSIONS`); ``depth`` writes
+    each image's depth render too.
 
     Raises:
         ConfigError: bad settings (sizes :data:`IMAGE_SIZES`, a negative seed, an unknown
@@ -255,17 +273,22 @@ def generate(
         JobsFailed: some images failed on their workers (the others are kept).
     """
     out = Path(out)
-    settings = GeneratorSettings(images, seed, width, height, class_names(ObjectSet.world), version)
+    classes = class_names(ObjectSet.world)
+    settings = GeneratorSettings(images, seed, width, height, classes, version, depth)
     check_writable_folder(out)
     _check_settings(out, settings)
-    for folder in (check_writable_folder(out / IMAGES), check_writable_folder(out / PARTS)):
+    files = [(out / IMAGES, "png"), (out / PARTS, "json")] + (
+        [(out / DEPTH, "png")] if depth else []
+    )
+    folders = [folder for folder, _ in files]
+    for folder in map(check_writable_folder, folders):
         for tmp in folder.glob(".??????.*.tmp"):  # an atomic write a kill cut short
             tmp.unlink(missing_ok=True)
-    # Done: the part is there (written after its image), and so is the image (else redone).
+    # Done: the part is there (written after its files), and so are they (else redone).
     done = [
         i
         for i in range(images)
-        if (out / PARTS / f"{i:06d}.json").exists() and (out / IMAGES / f"{i:06d}.png").exists()
+        if all((folder / f"{i:06d}.{ext}").exists() for folder, ext in files)
     ]
     for i in done:  # a damaged part is refused now, not after rendering the rest
         _read_part(out, i)
@@ -314,11 +337,12 @@ class ImageJob:
 
 @dataclass(frozen=True)
 class Rendered:
-    """One rendered image: its PNG file's bytes and its ``parts/`` record."""
+    """One rendered image: its PNG file's bytes, its depth PNG's, and its ``parts/`` record."""
 
     index: int
     png: bytes
     record: dict[str, Any]
+    depth_png: bytes | None = None
 
 
 _SAMPLER = "scene-sampler"
@@ -327,22 +351,25 @@ _SAMPLER = "scene-sampler"
 def render_image(job: ImageJob) -> Rendered:
     """Render image ``job.index`` and label it (in any process; the caller writes it)."""
     s, i = job.settings, job.index
-    key = repr((s.width, s.height, s.classes, s.version))
+    key = repr((s.width, s.height, s.classes, s.version, s.depth))
     sampler = worker_cache(
-        _SAMPLER, key, lambda: SceneSampler(s.width, s.height, s.classes, s.version)
+        _SAMPLER, key, lambda: SceneSampler(s.width, s.height, s.classes, s.version, s.depth)
     )
-    rgb, anns, drawn = sampler.sample(np.random.default_rng([s.seed, i]), i)
+    frame, anns, drawn = sampler.sample(np.random.default_rng([s.seed, i]), i)
     name = f"{IMAGES}/{i:06d}.png"
-    record = {
-        "image": {"id": i, "file_name": name, "width": s.width, "height": s.height},
-        "annotations": anns,
-        "drawn": drawn,
-    }
-    return Rendered(i, encode_image(Image.fromarray(rgb), name), record)
+    image: dict[str, Any] = {"id": i, "file_name": name, "width": s.width, "height": s.height}
+    depth_png = None
+    if frame.depth is not None:
+        image["depth_file"] = f"{DEPTH}/{i:06d}.png"
+        depth_png = encode_image(Image.fromarray(encode_depth(frame.depth)), image["depth_file"])
+    record = {"image": image, "annotations": anns, "drawn": drawn}
+    return Rendered(i, encode_image(Image.fromarray(frame.rgb), name), record, depth_png)
 
 
 def write_image(out: Path, image: Rendered) -> None:
-    """Write a rendered image, then its part (the part marks the image done), atomically."""
+    """Write a rendered image (and depth), then its part (which marks it done), atomically."""
+    if image.depth_png is not None:
+        atomic_write_bytes(out / image.record["image"]["depth_file"], image.depth_png)
     atomic_write_bytes(out / image.record["image"]["file_name"], image.png)
     atomic_write_json(out / PARTS / f"{image.index:06d}.json", image.record)
 

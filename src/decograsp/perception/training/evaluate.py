@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from decograsp.cameras.depth_noise import D435
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import LayoutError
 from decograsp.geometry import wrap_half_turn
@@ -87,13 +88,22 @@ def _iou(a: np.ndarray, b: np.ndarray) -> float:
 class Bench:
     """The world and camera a segmenter is scored in, on one table colour.
 
-    With ``depth`` the camera renders depth too and the detections pass the loop's phantom
-    filter (:class:`~decograsp.perception.depth.DepthFilter`) before they are scored.
+    With ``depth`` the detections pass the loop's phantom filter
+    (:class:`~decograsp.perception.depth.DepthFilter`) before they are scored; with
+    ``model_depth`` the segmenter reads depth itself (an RGB-D model). Either way the camera
+    renders depth, degraded as a RealSense shows it (:data:`~decograsp.cameras.depth_noise.
+    D435`, seeded by the scene), and that is the depth both see.
     """
 
-    def __init__(self, classes: tuple[str, ...], background: str, depth: bool = False) -> None:
+    def __init__(
+        self,
+        classes: tuple[str, ...],
+        background: str,
+        depth: bool = False,
+        model_depth: bool = False,
+    ) -> None:
         self.world = SimWorld(SceneConfig(background=background, roster=classes))
-        self.camera = SimCamera(self.world, depth=depth)
+        self.camera = SimCamera(self.world, depth=depth or model_depth)
         self.depth_filter = DepthFilter(self.camera.model) if depth else None
         w, h = self.world.config.width, self.world.config.height
         self.min_px = MIN_VISIBLE_PIXELS_600 * w * h / 600**2
@@ -138,11 +148,12 @@ def score_scene(
     frame = bench.camera.read()
     assert frame.instance_ids is not None
     h, w = frame.rgb.shape[:2]
-    preds = segmenter.predict(frame.rgb)
-    if bench.depth_filter is not None and frame.depth is not None:
-        preds = [
-            p for p in preds if not bench.depth_filter.is_phantom(p.mask, frame.depth, p.scale)
-        ]
+    depth = None
+    if frame.depth is not None:
+        depth = D435.apply(frame.depth, np.random.default_rng([job_seed(split, seed, i), 1]))
+    preds = segmenter.predict(frame.rgb, depth=depth)
+    if bench.depth_filter is not None and depth is not None:
+        preds = [p for p in preds if not bench.depth_filter.is_phantom(p.mask, depth, p.scale)]
     score = SceneScore({"id": i, "width": w, "height": h, "file_name": f"{i}.png"})
     score.infer_ms = segmenter.last_infer_ms
     if on_scene is not None:
@@ -224,7 +235,7 @@ def evaluate(
     The segmenter runs exactly as deployed (its own score threshold), so AP, accuracy and
     timing describe what the grasping loop gets.
     """
-    bench = Bench(segmenter.config.classes, background, depth)
+    bench = Bench(segmenter.config.classes, background, depth, segmenter.config.uses_depth)
     try:
         scores = [
             score_scene(segmenter, bench, layout, split, seed, i, on_scene)
@@ -283,7 +294,8 @@ def score_scene_job(job: SceneJob) -> SceneScore:
     def make() -> tuple[Segmenter, Bench]:
         segmenter = load_segmenter(job.model)
         segmenter.score_threshold = job.score_threshold
-        return segmenter, Bench(segmenter.config.classes, job.background, job.depth)
+        config = segmenter.config
+        return segmenter, Bench(config.classes, job.background, job.depth, config.uses_depth)
 
     key = repr((job.model, job.score_threshold, job.background, job.depth))
     segmenter, bench = worker_cache("perception-eval", key, make)

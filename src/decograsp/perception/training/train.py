@@ -28,7 +28,8 @@ from decograsp.errors import ConfigError
 from decograsp.perception.checkpoint import save_segmenter
 from decograsp.perception.data.coco import check_images, load_dataset
 from decograsp.perception.data.dataset import SegmentationDataset, collate
-from decograsp.perception.segmenter import build_model, load_init_weights, preset
+from decograsp.perception.segmenter import build_model, load_init_weights
+from decograsp.perception.segmenter_config import preset
 from decograsp.runs import load_torch, open_run, save_torch
 
 CHECKPOINT = "checkpoint.safetensors"
@@ -150,6 +151,9 @@ def train(
         raise ConfigError(f"dataset {cfg.data} has no images")
     check_images(coco)  # a bad image is refused here, not hours in with a run left behind
     seg_config = preset(cfg.config, coco.classes)
+    dataset = SegmentationDataset(
+        coco, seg_config.image_size, augment=True, depth=seg_config.uses_depth
+    )  # refuses an RGB-D model on a dataset without depth, before a run folder exists
     resuming = open_run(
         run, TRAIN_CONFIG, asdict(cfg), resume, may_change=("iterations", "checkpoint_every")
     )
@@ -166,7 +170,6 @@ def train(
         optim.load_state_dict(state["optimizer"])
         start, bad_total = int(state["iteration"]), int(state["bad_steps"])
         wall_before = float(state["wall_seconds"])
-    dataset = SegmentationDataset(coco, seg_config.image_size, augment=True)
     writer = SummaryWriter(str(run / "tb"))
     model.train()
     t0 = time.perf_counter()
