@@ -62,6 +62,7 @@ class DemoSettings:
     gif_size: int = 240
     viewer: bool = False
     depth_filter: bool = False
+    arm_filter: bool = False
 
     def __post_init__(self) -> None:
         if self.objects < 1 or self.seed < 0 or not (32 <= self.gif_size <= 1024):
@@ -124,6 +125,7 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
             world,
             camera,
             settings.depth_filter,
+            settings.arm_filter,
         ),
         load_controller(settings.controller, settings.policy_model),
         robot,

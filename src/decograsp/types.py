@@ -151,6 +151,8 @@ class Frame:
         depth: Optional float32 array (H, W) aligned to ``rgb``: distance along the
             optical axis in metres (the camera frame's z, not the ray length); 0 or NaN
             where the camera has no depth (holes). None for a colour-only camera.
+        arm: The arm's state when the frame was taken, stamped by the loop (cameras do not
+            know the robot), so that perception can mask the robot out; None if unknown.
 
     """
 
@@ -160,6 +162,7 @@ class Frame:
     instance_ids: NDArray[np.int32] | None = None
     instance_names: tuple[str, ...] = field(default_factory=tuple)
     depth: NDArray[np.float32] | None = field(default=None, compare=False, repr=False)
+    arm: RobotState | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from decograsp.perception.calibration import calibrate_image, save_calibration
 from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.units import BaseFromTable
 from decograsp.sim import layouts
-from decograsp.sim.scene import SceneConfig
+from decograsp.sim.scene import ROBOT_BASE_POS, ROBOT_BASE_YAW, SceneConfig
 from decograsp.sim.world import SimWorld
 from decograsp.types import ObjectPose
 from fakes.compute_box import FakeComputeBox
@@ -98,13 +98,16 @@ def settings(cell: dict, **kw: object) -> RealRunSettings:
     return RealRunSettings(**{**base, **kw})  # type: ignore[arg-type]
 
 
-def test_dry_run_plans_a_grasp_on_the_object_and_sends_no_motion(cell: dict) -> None:
+@pytest.mark.parametrize("arm_filter", [False, True])
+def test_dry_run_plans_a_grasp_on_the_object_and_sends_no_motion(
+    cell: dict, arm_filter: bool
+) -> None:
     fakes, fake_ur, camera = drivers(cell)
     prompts: list[str] = []
-    out = cell["folder"] / "transfer.json"
+    out = cell["folder"] / f"transfer_{arm_filter}.json"
     report = run_real(
         specs.get("transfer"),
-        settings(cell),
+        settings(cell, arm_filter=arm_filter),
         CellConfig.load(cell["cell"]),
         out,
         prompts.append,
@@ -128,6 +131,19 @@ def test_dry_run_plans_a_grasp_on_the_object_and_sends_no_motion(cell: dict) -> 
     sent = {"moveL", "moveJ", "RTDEControlInterface", "setWatchdog"}
     assert not sent & set(fake_ur.calls)  # a dry run never takes control of the arm
     assert camera.stopped and json.loads(out.read_text())["n_trials"] == 1
+
+
+def test_the_cell_file_places_the_arm_twin_where_the_base_is() -> None:
+    # the simulated cell's geometry, written as a cell file would hold it
+    cell = CellConfig((-0.42, 0.0, 0.0, math.pi / 2), (0.0,) * 6)
+    (x, y, z), yaw = cell.base_in_table
+    assert (x, y, z) == pytest.approx(ROBOT_BASE_POS, abs=1e-12)
+    assert yaw == pytest.approx(ROBOT_BASE_YAW)
+    # and in general: the base origin maps to the table point base_in_table names
+    other = CellConfig(TABLE_IN_BASE, (0.0,) * 6)
+    pos, _ = other.base_in_table
+    R, t = np.array(other.base_from_table.rotation), np.array(other.base_from_table.translation)
+    assert R @ np.array(pos) + t == pytest.approx(np.zeros(3), abs=1e-12)
 
 
 @pytest.mark.slow

@@ -1,4 +1,4 @@
-"""Building the loop's detector: the depth filter is one setting, for either perception."""
+"""Building the loop's detector: each filter is one setting, for either perception."""
 
 import numpy as np
 
@@ -29,6 +29,8 @@ def test_depth_filter_setting_reaches_the_detector_and_drops_nothing_real(
         assert len(plain.detect(frame)) >= 5
 
 
-def test_run_files_record_the_depth_filter() -> None:
-    settings = RunSettings(trials=1, seed=0, depth_filter=True)
-    assert settings_from_json({"trials": 1, "seed": 0, "depth_filter": True}) == settings
+def test_run_files_record_the_depth_and_arm_filters() -> None:
+    settings = RunSettings(trials=1, seed=0, depth_filter=True, arm_filter=True)
+    on = {"trials": 1, "seed": 0, "depth_filter": True, "arm_filter": True}
+    assert settings_from_json(on) == settings
+    assert settings_from_json({"trials": 1, "seed": 0}).arm_filter is False

@@ -16,6 +16,7 @@ import typer
 from decograsp.cli.options import (
     THREADS,
     Address,
+    ArmFilterOption,
     BackendOption,
     DepthFilterOption,
     JobTimeout,
@@ -113,6 +114,7 @@ def experiment(
     perception_model: SegmenterFolder = Path(SHIPPED_PERCEPTION),
     policy_model: PolicyFolder = Path(SHIPPED_POLICY),
     depth_filter: DepthFilterOption = False,
+    arm_filter: ArmFilterOption = False,
     threads: Threads = THREADS,
     workers: Workers = 1,
     backend: BackendOption = BackendKind.local,
@@ -147,6 +149,7 @@ def experiment(
         perception_model=str(perception_model),
         policy_model=str(policy_model),
         depth_filter=depth_filter,
+        arm_filter=arm_filter,
     )
     check_run(spec, settings)
     scale = backend_of(ctx, workers, backend, address, job_timeout)

@@ -235,6 +235,14 @@ DepthFilterOption = Annotated[
         "is dropped as a phantom (docs/perception.md, depth).",
     ),
 ]
+ArmFilterOption = Annotated[
+    bool,
+    typer.Option(
+        "--arm-filter",
+        help="A detection lying on the robot's own silhouette (the arm posed at its joint "
+        "angles, seen from the calibrated camera) is dropped (docs/perception.md, the arm).",
+    ),
+]
 ShipTo = Annotated[Path, typer.Option("--out", help="Model folder to write.")]
 Score = Annotated[float, finite(0.0, 1.0, "Detection score threshold (as deployed).")]
 JsonOut = Annotated[Path | None, typer.Option("--json", help="Write the report here.")]

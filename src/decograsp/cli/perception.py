@@ -120,6 +120,13 @@ def perception_eval(
             "as the loop's depth filter does.",
         ),
     ] = False,
+    arm: Annotated[
+        bool,
+        typer.Option(
+            "--arm-filter",
+            help="Drop detections on the robot's own silhouette, as the loop's arm filter does.",
+        ),
+    ] = False,
     json_out: JsonOut = None,
     threads: Threads = THREADS,
     score: Score = 0.5,
@@ -145,11 +152,13 @@ def perception_eval(
     segmenter = load_segmenter(model)
     segmenter.score_threshold = score
     if scale.serial:
-        report = evaluate(segmenter, scenes, seed, background, layout, split=split, depth=depth)
+        report = evaluate(
+            segmenter, scenes, seed, background, layout, split=split, depth=depth, arm=arm
+        )
     else:
         path = str(model)
         report = evaluate_on(
-            scale, segmenter, path, scenes, seed, background, layout, split, depth=depth
+            scale, segmenter, path, scenes, seed, background, layout, split, depth, arm
         )
     report["model"] = str(model)
     if json_out is not None:

@@ -11,6 +11,7 @@ import typer
 
 from decograsp.cli.options import (
     THREADS,
+    ArmFilterOption,
     DepthFilterOption,
     PolicyFolder,
     SegmenterFolder,
@@ -59,6 +60,7 @@ def run_real(
     perception_model: SegmenterFolder = Path(SHIPPED_PERCEPTION),
     policy_model: PolicyFolder = Path(SHIPPED_POLICY),
     depth_filter: DepthFilterOption = False,
+    arm_filter: ArmFilterOption = False,
     threads: Threads = THREADS,
 ) -> None:
     """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
@@ -85,6 +87,7 @@ def run_real(
         perception_model=str(perception_model),
         policy_model=str(policy_model),
         depth_filter=depth_filter,
+        arm_filter=arm_filter,
     )
     cell_config = CellConfig.load(cell)
     check_writable(json_out)  # before the log, the camera and the arm

@@ -14,6 +14,7 @@ import typer
 
 from decograsp.cli.options import (
     THREADS,
+    ArmFilterOption,
     Background,
     DepthFilterOption,
     Height,
@@ -136,6 +137,7 @@ def demo(
     gif_size: Annotated[int, typer.Option(min=32, max=1024, help="GIF frame size, px.")] = 240,
     viewer: Viewer = False,
     depth_filter: DepthFilterOption = False,
+    arm_filter: ArmFilterOption = False,
     threads: Threads = THREADS,
 ) -> None:
     """Clear a simulated table with the whole system and the shipped models.
@@ -155,5 +157,6 @@ def demo(
         gif_size=gif_size,
         viewer=viewer,
         depth_filter=depth_filter,
+        arm_filter=arm_filter,
     )
     run_demo(settings, out)

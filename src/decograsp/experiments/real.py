@@ -41,12 +41,14 @@ from decograsp.loop.build import (
     needs_depth,
 )
 from decograsp.loop.system import GraspingSystem
+from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.calibration import load_calibration
 from decograsp.perception.depth import DepthFilter
 from decograsp.perception.detect import SegmenterDetector
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable
 from decograsp.robots.ur5_rtde import UR5Robot
+from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.splits import trial_seed
 from decograsp.types import Attempt, Detection
 
@@ -104,6 +106,13 @@ class CellConfig:
     def base_from_table(self) -> BaseFromTable:
         """The table -> base transform of the UR5 adapter."""
         return BaseFromTable.planar(*self.table_in_base)
+
+    @property
+    def base_in_table(self) -> tuple[tuple[float, float, float], float]:
+        """The robot base's position and yaw in the table frame (the inverse transform)."""
+        x, y, z, yaw = self.table_in_base
+        c, s = math.cos(yaw), math.sin(yaw)
+        return (-(c * x + s * y), -(-s * x + c * y), -z), -yaw
 
 
 @dataclass(frozen=True)
@@ -213,7 +222,11 @@ class RealCell:
         self.camera, self.robot = open_cell(self.settings, self.cell, self.drivers, depth)
         assert self.segmenter is not None  # Mask R-CNN perception always has one
         phantoms = DepthFilter(self.camera.model) if self.settings.depth_filter else None
-        self.detector = SegmenterDetector(self.segmenter, self.camera.model, depth_filter=phantoms)
+        on_arm = None
+        if self.settings.arm_filter:
+            base_pos, base_yaw = self.cell.base_in_table
+            on_arm = ArmFilter(ArmSilhouette(self.camera.model, base_pos, base_yaw))
+        self.detector = SegmenterDetector(self.segmenter, self.camera.model, phantoms, on_arm)
         return self
 
     def __exit__(self, *exc: object) -> None:

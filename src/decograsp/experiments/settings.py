@@ -47,6 +47,7 @@ class RunSettings:
         perception_model: Segmenter folder (:func:`decograsp.storage.model_folder`).
         policy_model: Policy folder.
         depth_filter: Render depth and drop detections with no height above the table.
+        arm_filter: Drop detections on the robot's own silhouette.
     """
 
     trials: int
@@ -61,6 +62,7 @@ class RunSettings:
     perception_model: str = SHIPPED_PERCEPTION
     policy_model: str = SHIPPED_POLICY
     depth_filter: bool = False
+    arm_filter: bool = False
 
     def __post_init__(self) -> None:
         """Raises ConfigError on trials, seed, split or latency no run can use."""
@@ -88,6 +90,7 @@ class RealRunSettings:
         perception_model: Segmenter folder.
         policy_model: Policy folder.
         depth_filter: Stream depth and drop detections with no height above the table.
+        arm_filter: Drop detections on the robot's own silhouette.
     """
 
     trials: int
@@ -99,6 +102,7 @@ class RealRunSettings:
     perception_model: str = SHIPPED_PERCEPTION
     policy_model: str = SHIPPED_POLICY
     depth_filter: bool = False
+    arm_filter: bool = False
 
     # What a real run always uses, named as a simulated run's settings name it.
     perception = PerceptionKind.maskrcnn

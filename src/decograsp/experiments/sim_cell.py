@@ -152,7 +152,7 @@ class SimCell:
         clock: Clock = SimulatedClock(self.world.settle, latency) if moving else WallClock()
         return GraspingSystem(
             self.camera,
-            make_detector(self.segmenter, self.world, self.camera, s.depth_filter),
+            make_detector(self.segmenter, self.world, self.camera, s.depth_filter, s.arm_filter),
             self.controller,
             self.robot,
             clock=clock,

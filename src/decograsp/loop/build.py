@@ -59,17 +59,26 @@ def needs_depth(segmenter: Segmenter | None, depth_filter: bool) -> bool:
 
 
 def make_detector(
-    segmenter: Segmenter | None, world: SimWorld, camera: SimCamera, depth_filter: bool = False
+    segmenter: Segmenter | None,
+    world: SimWorld,
+    camera: SimCamera,
+    depth_filter: bool = False,
+    arm_filter: bool = False,
 ) -> Detector:
     """Mask R-CNN detections with ``segmenter``, or ground-truth masks when it is None.
 
     ``depth_filter``: drop detections with no height above the table
     (:class:`~decograsp.perception.depth.DepthFilter`); the camera must render depth.
+    ``arm_filter``: drop detections on the arm's silhouette
+    (:class:`~decograsp.perception.arm_filter.ArmFilter`, the cell's arm seen by ``camera``).
     """
+    from decograsp.perception.arm_filter import ArmFilter
     from decograsp.perception.depth import DepthFilter
     from decograsp.perception.detect import OracleDetector, SegmenterDetector
+    from decograsp.sim.silhouette import ArmSilhouette
 
     phantoms = DepthFilter(camera.model) if depth_filter else None
+    on_arm = ArmFilter(ArmSilhouette(camera.model)) if arm_filter else None
     if segmenter is None:
-        return OracleDetector(world.class_of, camera.model, depth_filter=phantoms)
-    return SegmenterDetector(segmenter, camera.model, depth_filter=phantoms)
+        return OracleDetector(world.class_of, camera.model, phantoms, on_arm)
+    return SegmenterDetector(segmenter, camera.model, phantoms, on_arm)

@@ -28,7 +28,7 @@ import contextlib
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -202,7 +202,7 @@ class GraspingSystem:
         if not fresh:
             return target.chosen.pose, self._look
         t0 = time.perf_counter()
-        frame = self.camera.read()
+        frame = self._read()
         t1 = time.perf_counter()
         detections = self.detector.detect(frame)
         pose = target.tracker.update(detections, frame.timestamp, self.robot.state().tcp)
@@ -305,10 +305,14 @@ class GraspingSystem:
                 first, frame = again, clear_frame
         return first, frame
 
+    def _read(self) -> Frame:
+        """A camera frame, stamped with the arm's state (perception masks the robot out)."""
+        return replace(self.camera.read(), arm=self.robot.state())
+
     def _look_once(self) -> tuple[list[Detection], Frame]:
         """One frame and its detections; their compute time is kept for the first step."""
         t0 = time.perf_counter()
-        frame = self.camera.read()
+        frame = self._read()
         t1 = time.perf_counter()
         seen = self.detector.detect(frame)
         self._look = (t1 - t0, time.perf_counter() - t1)

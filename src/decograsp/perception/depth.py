@@ -41,6 +41,22 @@ HEIGHT_PERCENTILE = 90.0
 MIN_VALID_PIXELS = 20  # image pixels with depth; pose.MIN_PIXELS is the same for a pose
 
 
+def image_pixels(
+    mask: NDArray[np.bool_], scale: tuple[float, float], shape: tuple[int, int]
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """``(rows, cols)`` of the image pixels (``shape`` = (H, W)) at the mask pixels' centres.
+
+    ``scale``: image pixels per mask pixel along (u, v), as for
+    :func:`~decograsp.perception.pose.pca_pose`; each mask pixel maps to the nearest image
+    pixel of its centre, as the bilinear resize of the masks places it.
+    """
+    rows, cols = np.nonzero(np.asarray(mask, dtype=bool))
+    sx, sy = scale
+    us = np.clip(np.rint((cols + 0.5) * sx - 0.5), 0, shape[1] - 1).astype(np.intp)
+    vs = np.clip(np.rint((rows + 0.5) * sy - 0.5), 0, shape[0] - 1).astype(np.intp)
+    return vs, us
+
+
 def mask_heights(
     mask: NDArray[np.bool_],
     depth: NDArray[np.floating],
@@ -67,11 +83,7 @@ def mask_heights(
         raise PerceptionError(
             f"depth image {depth.shape} is not the camera's {(k.height, k.width)}"
         )
-    rows, cols = np.nonzero(np.asarray(mask, dtype=bool))
-    sx, sy = scale
-    # Mask pixel centres in image pixels, as the bilinear resize maps them.
-    us = np.clip(np.rint((cols + 0.5) * sx - 0.5), 0, k.width - 1).astype(np.intp)
-    vs = np.clip(np.rint((rows + 0.5) * sy - 0.5), 0, k.height - 1).astype(np.intp)
+    vs, us = image_pixels(mask, scale, (k.height, k.width))
     z = depth[vs, us].astype(np.float64)
     valid = np.isfinite(z) & (z > 0)
     z, us, vs = z[valid], us[valid], vs[valid]

@@ -6,9 +6,12 @@ Two detectors share everything after the masks:
 - :class:`OracleDetector`: the simulator's ground-truth instance masks (the same PCA and
   calibration), which separates perception errors from control errors in experiments.
 
-Either takes an optional :class:`~decograsp.perception.depth.DepthFilter`: on a frame with
-depth it drops detections with no height above the table (phantoms). Without a filter, or
-on a frame without depth, the detections are exactly what they were without one.
+Either takes two optional filters of what is not an object: a
+:class:`~decograsp.perception.depth.DepthFilter` drops, on a frame with depth, detections
+with no height above the table (phantoms); an :class:`~decograsp.perception.arm_filter.
+ArmFilter` drops, on a frame stamped with the arm's state, detections on the robot itself.
+Without a filter, or on a frame without its evidence, the detections are exactly what they
+were without one.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.errors import PerceptionError
+from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.calibration import PixelToTable, mid_height, table_pose
 from decograsp.perception.depth import DepthFilter
 from decograsp.perception.pose import mask_ratio, pca_pose
@@ -67,12 +71,17 @@ def detections_from_masks(
     return out
 
 
-def _depth_stage(
-    detections: list[Detection], frame: Frame, depth_filter: DepthFilter | None
+def _evidence_stage(
+    detections: list[Detection],
+    frame: Frame,
+    depth_filter: DepthFilter | None,
+    arm_filter: ArmFilter | None,
 ) -> list[Detection]:
-    if depth_filter is None or frame.depth is None or not detections:
-        return detections
-    return depth_filter(detections, frame.depth)
+    if depth_filter is not None and frame.depth is not None and detections:
+        detections = depth_filter(detections, frame.depth)
+    if arm_filter is not None and frame.arm is not None and detections:
+        detections = arm_filter(detections, frame.arm)
+    return detections
 
 
 class SegmenterDetector:
@@ -82,6 +91,8 @@ class SegmenterDetector:
         segmenter: A loaded segmenter (:func:`~decograsp.perception.checkpoint.load_segmenter`).
         mapping: The camera's pixel -> table mapping (pinhole model or fitted calibration).
         depth_filter: Phantom rejection on frames with depth (None: off).
+        arm_filter: Rejection of detections on the robot, on frames with the arm's state
+            (None: off).
     """
 
     def __init__(
@@ -89,10 +100,12 @@ class SegmenterDetector:
         segmenter: Segmenter,
         mapping: PixelToTable,
         depth_filter: DepthFilter | None = None,
+        arm_filter: ArmFilter | None = None,
     ) -> None:
         self.segmenter = segmenter
         self.mapping = mapping
         self.depth_filter = depth_filter
+        self.arm_filter = arm_filter
 
     def detect(self, frame: Frame) -> list[Detection]:
         """Segment the frame and turn each instance into a table-frame detection.
@@ -108,7 +121,7 @@ class SegmenterDetector:
             self.mapping,
             scale=instances[0].scale,
         )
-        return _depth_stage(detections, frame, self.depth_filter)
+        return _evidence_stage(detections, frame, self.depth_filter, self.arm_filter)
 
 
 class OracleDetector:
@@ -119,6 +132,7 @@ class OracleDetector:
         mapping: The camera's pixel -> table mapping.
         depth_filter: Phantom rejection on frames with depth (None: off; true masks have
             no phantoms, but the stage is the same for both detectors).
+        arm_filter: Rejection of detections on the robot (None: off; the same remark).
     """
 
     def __init__(
@@ -126,10 +140,12 @@ class OracleDetector:
         class_of: Callable[[str], str],
         mapping: PixelToTable,
         depth_filter: DepthFilter | None = None,
+        arm_filter: ArmFilter | None = None,
     ) -> None:
         self.class_of = class_of
         self.mapping = mapping
         self.depth_filter = depth_filter
+        self.arm_filter = arm_filter
 
     def detect(self, frame: Frame) -> list[Detection]:
         """Detections of every instance visible in the frame's ground-truth id image."""
@@ -141,4 +157,4 @@ class OracleDetector:
             ((self.class_of(frame.instance_names[k]), 1.0, ids == k) for k in present),
             self.mapping,
         )
-        return _depth_stage(detections, frame, self.depth_filter)
+        return _evidence_stage(detections, frame, self.depth_filter, self.arm_filter)

@@ -33,6 +33,7 @@ from decograsp.jobs.executor import Backend, gather, worker_cache
 from decograsp.loop import disturb
 from decograsp.objects.catalog import get_class
 from decograsp.objects.mask_area import full_mask_area
+from decograsp.perception.arm_filter import MAX_ARM_FRACTION, arm_fraction
 from decograsp.perception.calibration import mid_height, table_pose
 from decograsp.perception.data.coco import encode_mask
 from decograsp.perception.data.synthetic import MIN_VISIBLE_PIXELS_600, MIN_VISIBLE_RATIO
@@ -43,6 +44,7 @@ from decograsp.perception.training.scores import ELONGATED_RATIO, SceneScore, me
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import REGION, SceneConfig
+from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.truth import top_view
 from decograsp.sim.world import SimWorld
 from decograsp.splits import Split, job_seed
@@ -92,7 +94,9 @@ class Bench:
     (:class:`~decograsp.perception.depth.DepthFilter`) before they are scored; with
     ``model_depth`` the segmenter reads depth itself (an RGB-D model). Either way the camera
     renders depth, degraded as a RealSense shows it (:data:`~decograsp.cameras.depth_noise.
-    D435`, seeded by the scene), and that is the depth both see.
+    D435`, seeded by the scene), and that is the depth both see. With ``arm`` detections on
+    the robot's silhouette (:class:`~decograsp.sim.silhouette.ArmSilhouette` at the arm's
+    joint angles) are dropped, as the loop's arm filter does.
     """
 
     def __init__(
@@ -101,16 +105,20 @@ class Bench:
         background: str,
         depth: bool = False,
         model_depth: bool = False,
+        arm: bool = False,
     ) -> None:
         self.world = SimWorld(SceneConfig(background=background, roster=classes))
         self.camera = SimCamera(self.world, depth=depth or model_depth)
         self.depth_filter = DepthFilter(self.camera.model) if depth else None
+        self.silhouette = ArmSilhouette(self.camera.model) if arm else None
         w, h = self.world.config.width, self.world.config.height
         self.min_px = MIN_VISIBLE_PIXELS_600 * w * h / 600**2
 
     def close(self) -> None:
-        """Free the renderer."""
+        """Free the renderers."""
         self.camera.close()
+        if self.silhouette is not None:
+            self.silhouette.close()
 
 
 EMPTY_ARM_POSES = ("home", "hover", "clear view")  # the loop's three looks, in turn
@@ -154,6 +162,9 @@ def score_scene(
     preds = segmenter.predict(frame.rgb, depth=depth)
     if bench.depth_filter is not None and depth is not None:
         preds = [p for p in preds if not bench.depth_filter.is_phantom(p.mask, depth, p.scale)]
+    if bench.silhouette is not None and preds:
+        robot = bench.silhouette.mask(world.arm_joints(), world.gripper_width())
+        preds = [p for p in preds if arm_fraction(p.mask, robot, p.scale) <= MAX_ARM_FRACTION]
     score = SceneScore({"id": i, "width": w, "height": h, "file_name": f"{i}.png"})
     score.infer_ms = segmenter.last_infer_ms
     if on_scene is not None:
@@ -226,16 +237,18 @@ def evaluate(
     on_scene: Callable[[int, np.ndarray, list[Instance]], None] | None = None,
     split: Split = "dev",
     depth: bool = False,
+    arm: bool = False,
 ) -> dict[str, Any]:
     """Render ``scenes`` held-out scenes, run ``segmenter`` and score it (JSON-ready dict).
 
     The scenes are ``split``'s (dev to choose between models, test for a model card);
-    ``depth``: with the depth filter as the loop runs it (:class:`Bench`).
+    ``depth``, ``arm``: with the depth and arm filters as the loop runs them (:class:`Bench`).
 
     The segmenter runs exactly as deployed (its own score threshold), so AP, accuracy and
     timing describe what the grasping loop gets.
     """
-    bench = Bench(segmenter.config.classes, background, depth, segmenter.config.uses_depth)
+    config = segmenter.config
+    bench = Bench(config.classes, background, depth, config.uses_depth, arm)
     try:
         scores = [
             score_scene(segmenter, bench, layout, split, seed, i, on_scene)
@@ -243,7 +256,7 @@ def evaluate(
         ]
     finally:
         bench.close()
-    return merge_scores(scores, segmenter, background, layout, split, seed, depth)
+    return merge_scores(scores, segmenter, background, layout, split, seed, depth, arm)
 
 
 def evaluate_on(
@@ -257,6 +270,7 @@ def evaluate_on(
     split: Split = "dev",
     progress: bool = True,
     depth: bool = False,
+    arm: bool = False,
 ) -> dict[str, Any]:
     """:func:`evaluate` with the scenes as jobs on ``backend``; ``segmenter`` is ``model``'s.
 
@@ -266,11 +280,11 @@ def evaluate_on(
         JobsFailed: scenes failed on their workers.
     """
     jobs = [
-        SceneJob(model, segmenter.score_threshold, background, layout, split, seed, i, depth)
+        SceneJob(model, segmenter.score_threshold, background, layout, split, seed, i, depth, arm)
         for i in range(scenes)
     ]
     scores = gather(score_scene_job, jobs, backend, "scenes", progress)
-    return merge_scores(scores, segmenter, background, layout, split, seed, depth)
+    return merge_scores(scores, segmenter, background, layout, split, seed, depth, arm)
 
 
 @dataclass(frozen=True)
@@ -285,6 +299,7 @@ class SceneJob:
     seed: int
     scene: int
     depth: bool = False
+    arm: bool = False
 
 
 def score_scene_job(job: SceneJob) -> SceneScore:
@@ -295,9 +310,10 @@ def score_scene_job(job: SceneJob) -> SceneScore:
         segmenter = load_segmenter(job.model)
         segmenter.score_threshold = job.score_threshold
         config = segmenter.config
-        return segmenter, Bench(config.classes, job.background, job.depth, config.uses_depth)
+        bench = Bench(config.classes, job.background, job.depth, config.uses_depth, job.arm)
+        return segmenter, bench
 
-    key = repr((job.model, job.score_threshold, job.background, job.depth))
+    key = repr((job.model, job.score_threshold, job.background, job.depth, job.arm))
     segmenter, bench = worker_cache("perception-eval", key, make)
     return score_scene(segmenter, bench, job.layout, job.split, job.seed, job.scene)
 

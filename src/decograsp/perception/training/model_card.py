@@ -69,7 +69,7 @@ def _card(manifest: dict[str, Any], evals: list[dict[str, Any]]) -> str:
         "randomisation): seeds never used for training nor for choosing anything "
         "(docs/experiments.md, splits); `decograsp perception eval --split test`.",
         "",
-        "| table | layout | depth filter | scene seeds | scenes | instances | mask AP | AP50 | "
+        "| table | layout | filters | scene seeds | scenes | instances | mask AP | AP50 | "
         "class acc. | recall@0.5 | centre err. mm | angle err. deg | toppled angle err. deg "
         "| false detections | infer ms |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
@@ -79,7 +79,7 @@ def _card(manifest: dict[str, Any], evals: list[dict[str, Any]]) -> str:
         cells = [
             e["background"],
             e["layout"],
-            "on" if e.get("depth_filter") else "off",
+            _filters(e),
             seeds,
             e["n_images"],
             e["n_instances"],
@@ -138,12 +138,21 @@ def _lineage(manifest: dict[str, Any]) -> list[dict[str, Any]]:
     return [*parent.get("lineage", []), stage]
 
 
+def _filters(report: dict[str, Any]) -> str:
+    """Which of the loop's filters of non-objects the evaluation ran: depth, arm, or none."""
+    on = [k for k in ("depth", "arm") if report.get(f"{k}_filter")]
+    return "+".join(on) or "none"
+
+
 def _metrics(reports: list[dict[str, Any]]) -> dict[str, Any]:
-    """The manifest's ``metrics``: each report under its table and layout."""
-    return {
-        f"{r['background']}_{r['layout']}{'_depth' if r.get('depth_filter') else ''}": r
-        for r in reports
-    }
+    """The manifest's ``metrics``: each report under its table, layout and filters."""
+
+    def key(r: dict[str, Any]) -> str:
+        filters = _filters(r)
+        suffix = "" if filters == "none" else "_" + filters.replace("+", "_")
+        return f"{r['background']}_{r['layout']}{suffix}"
+
+    return {key(r): r for r in reports}
 
 
 def card_reports(evals: Sequence[str | Path]) -> list[dict[str, Any]]:

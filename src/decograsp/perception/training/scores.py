@@ -78,6 +78,7 @@ def merge_scores(
     split: Split,
     seed: int,
     depth: bool = False,
+    arm: bool = False,
 ) -> dict[str, Any]:
     """The evaluation report over the scenes' scores, in scene order.
 
@@ -122,6 +123,7 @@ def merge_scores(
         "false_positives": len(dts) - matched,  # above the threshold, matching no object
         "score_threshold": segmenter.score_threshold,
         "depth_filter": depth,
+        "arm_filter": arm,
         "background": background,
         "layout": layout,
         "split": split,
