@@ -14,7 +14,9 @@ Two pose routes run side by side on every frame, interleaved:
   the COCO metrics).
 
 Their table-frame centres and angles are compared instance by instance, so the speed-up's
-cost in accuracy is measured too.
+cost in accuracy is measured too. The opt-in arm filter (``--arm-filter``: the arm's
+silhouette rendered by its kinematic twin, then each mask's share on it) is timed on the
+same detections as its own row, outside ``loop``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import torch
 import decograsp  # noqa: F401  (sets the GL backend before mujoco loads)
 from decograsp.cameras.sim import SimCamera
 from decograsp.geometry import wrap_half_turn
+from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.choose import largest_mask_ratio
 from decograsp.perception.detect import detections_from_masks
@@ -43,6 +46,7 @@ from decograsp.policy.observation import build_observation
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
+from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.world import SimWorld
 from report import write_section
 
@@ -74,6 +78,8 @@ def main() -> None:
         k: [] for k in ("render", "segment", "poses", "track", "policy", "loop")
     }
     full_route: dict[str, list[float]] = {"segment": [], "poses": [], "loop": []}
+    arm_filter = ArmFilter(ArmSilhouette(camera.model))
+    arm_ms: list[float] = []
     centre_gap: list[float] = []
     angle_gap: list[float] = []
     for i in range(args.frames + 1):
@@ -100,8 +106,11 @@ def main() -> None:
             ((d.class_name, d.score, d.mask) for d in full), camera.model
         )
         t7 = time.perf_counter()
+        arm_filter(dets, robot.state())
+        t8 = time.perf_counter()
         if i == 0:
             continue  # warm-up
+        arm_ms.append(1000 * (t8 - t7))
         for k, v in zip(
             stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t5 - t1), strict=True
         ):
@@ -122,6 +131,7 @@ def main() -> None:
         f"| {k} | {cells(v)} | {cells(full_route[k]) if k in full_route else '- | -'} |"
         for k, v in stages.items()
     ]
+    rows.append(f"| arm filter (opt-in, not in loop) | {cells(arm_ms)} | - | - |")
     ratio = statistics.median(full_route["loop"]) / statistics.median(stages["loop"])
     write_section(
         "loop_latency",

@@ -1,4 +1,5 @@
-"""perception eval: the depth filter as the loop runs it, and tables made by loop grasps."""
+"""perception eval: the depth filter as the loop runs it, tables made by loop grasps, and the
+gripper hovering over a cluster."""
 
 from dataclasses import dataclass, field
 
@@ -49,3 +50,21 @@ def test_the_command_line_offers_every_evaluation_layout() -> None:
     from decograsp.perception.training.evaluate import LAYOUTS
 
     assert [k.value for k in EvalLayoutKind] == [str(k) for k in LAYOUTS]
+
+
+def test_a_hovered_table_has_the_gripper_over_one_of_its_objects(clean_world) -> None:
+    import math
+
+    from decograsp.perception.training.evaluate import _hover_over_an_object
+    from decograsp.robots.base import HOVER_Z
+    from decograsp.sim import layouts
+
+    layouts.apply(
+        clean_world, layouts.make_layout("cluster", clean_world, np.random.default_rng(2))
+    )
+    _hover_over_an_object(clean_world, np.random.default_rng(0))
+    x, y, z = clean_world.tcp_position()
+    gaps = [math.hypot(o.pose.x - x, o.pose.y - y) for o in clean_world.objects_on_table()]
+    assert min(gaps) < 0.01 and abs(z - HOVER_Z) < 0.01
+    report = evaluate(PatchSegmenter(), scenes=1, seed=0, layout="hovered", progress=False)  # type: ignore[arg-type]
+    assert report["layout"] == "hovered" and report["n_instances"] >= 3

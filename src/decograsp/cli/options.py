@@ -206,12 +206,13 @@ Background = Annotated[
 ]
 Layout = Annotated[LayoutKind, typer.Option(help="Scene layout to sample.")]
 # The simulator's layouts, and tables made by running the loop (perception eval's LAYOUTS).
-EvalLayoutKind = StrEnum("EvalLayoutKind", [*(k.value for k in LayoutKind), "grasped"])
+EvalLayoutKind = StrEnum("EvalLayoutKind", [*(k.value for k in LayoutKind), "grasped", "hovered"])
 EvalLayout = Annotated[
     EvalLayoutKind,
     typer.Option(
-        help="Scenes to score on: a layout, or grasped (a cluster after 1-3 loop grasps at "
-        "random targets, with ground-truth masks).",
+        help="Scenes to score on: a layout; grasped (a cluster after 1-3 loop grasps at "
+        "random targets, with ground-truth masks); or hovered (a cluster with the gripper at "
+        "hover height over one of its objects, as during an approach).",
     ),
 ]
 Width = Annotated[int, typer.Option(min=MIN_IMAGE_PX, max=MAX_IMAGE_PX, help="Image width, px.")]

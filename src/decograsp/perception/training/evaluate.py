@@ -53,7 +53,8 @@ from decograsp.types import Instance, ObjectPose
 
 MATCH_IOU = 0.5
 GRASPED = disturb.KIND  # a cluster after 1-3 loop grasps at random targets (loop/disturb.py)
-LAYOUTS = (*layouts.LayoutKind, GRASPED)  # what a segmenter can be scored on
+HOVERED = "hovered"  # a cluster with the gripper at hover height over one of its objects
+LAYOUTS = (*layouts.LayoutKind, GRASPED, HOVERED)  # what a segmenter can be scored on
 
 
 def _sample_layout(world: SimWorld, kind: str, split: Split, seed: int, i: int) -> layouts.Layout:
@@ -68,7 +69,7 @@ def _sample_layout(world: SimWorld, kind: str, split: Split, seed: int, i: int) 
     def make(rng: np.random.Generator) -> layouts.Layout:
         if kind == GRASPED:
             return disturb.after_grasps(world, rng)
-        return layouts.make_layout(kind, world, rng)
+        return layouts.make_layout("cluster" if kind == HOVERED else kind, world, rng)
 
     try:
         return make(np.random.default_rng(scene))
@@ -139,6 +140,13 @@ def _pose_arm(world: SimWorld, i: int, rng: np.random.Generator) -> None:
         robot.clear_view()
 
 
+def _hover_over_an_object(world: SimWorld, rng: np.random.Generator) -> None:
+    """Move the gripper to hover height over a random object, as an approach leaves it."""
+    objects = world.objects_on_table()
+    target = objects[int(rng.integers(len(objects)))].pose
+    SimUR5(world).move_to_hover(target)
+
+
 def score_scene(
     segmenter: Segmenter,
     bench: Bench,
@@ -153,6 +161,8 @@ def score_scene(
     layouts.apply(world, _sample_layout(world, layout, split, seed, i))
     if layout == layouts.LayoutKind.empty:
         _pose_arm(world, i, np.random.default_rng(job_seed(split, seed, i)))
+    elif layout == HOVERED:
+        _hover_over_an_object(world, np.random.default_rng([job_seed(split, seed, i), 2]))
     frame = bench.camera.read()
     assert frame.instance_ids is not None
     h, w = frame.rgb.shape[:2]
