@@ -250,3 +250,22 @@ def test_init_weights_copy_what_fits_from_a_local_checkpoint(tmp_path) -> None:
     (tmp_path / "junk.pth").write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="cannot read"):
         load_init_weights(model, tmp_path / "junk.pth")
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_eval_filters_reach_the_report_serially_and_on_workers(
+    tiny_model, tmp_path, workers: str
+) -> None:
+    report = tmp_path / "eval.json"
+    args = ["perception", "eval", "--model", str(tiny_model), "--scenes", "2", "--layout"]
+    flags = ["--arm-filter", "--workers", workers, "--json", str(report)]
+    result = runner.invoke(app, [*args, "empty", *flags])
+    assert result.exit_code == 0, result.output
+    data = json.loads(report.read_text())
+    assert data["arm_filter"] is True and data["depth_filter"] is False
+    result = runner.invoke(
+        app, [*args, "empty", "--depth", "--workers", workers, "--json", str(report)]
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads(report.read_text())
+    assert data["arm_filter"] is False and data["depth_filter"] is True

@@ -158,7 +158,16 @@ def perception_eval(
     else:
         path = str(model)
         report = evaluate_on(
-            scale, segmenter, path, scenes, seed, background, layout, split, depth, arm
+            scale,
+            segmenter,
+            path,
+            scenes,
+            seed,
+            background,
+            layout,
+            split,
+            depth=depth,
+            arm=arm,
         )
     report["model"] = str(model)
     if json_out is not None:
