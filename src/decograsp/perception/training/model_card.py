@@ -111,7 +111,11 @@ def _card(manifest: dict[str, Any], evals: list[dict[str, Any]]) -> str:
         f"{evals[0]['angle_elongation_threshold'] if evals else '?'}), toppled: those tilted "
         "over 45 degrees; false detections: above the threshold, matching no object, of all "
         "detections; score threshold "
-        f"{evals[0]['score_threshold'] if evals else '?'}. An empty table has no AP (-).",
+        f"{evals[0]['score_threshold'] if evals else '?'}. An empty table has no AP (-). "
+        "Filters: `depth` drops detections with no height above the table, `arm` those on "
+        "the robot's own silhouette (docs/perception.md). Inference times are as measured "
+        "during the evaluation runs, often beside other jobs on the same cores: the speed "
+        "figure is `benchmarks/perception_speed.py`'s (BENCHMARKS.md).",
         "",
         "## Classes",
         "",
