@@ -1,12 +1,9 @@
 """The arm filter: detections on the robot's silhouette go, objects under the gripper stay."""
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.loop.build import make_detector
-from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.arm_filter import ArmFilter, arm_fraction
 from decograsp.perception.detect import detections_from_masks
 from decograsp.perception.training.evaluate import evaluate
@@ -14,7 +11,7 @@ from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.world import SimWorld
-from decograsp.types import Instance
+from fakes.segmenters import DarkSegmenter
 
 
 def test_arm_fraction_reads_coarse_masks_at_their_scale() -> None:
@@ -79,24 +76,3 @@ def test_eval_drops_the_dark_gripper_only_with_the_arm_filter() -> None:
     filtered = evaluate(seg, scenes=2, seed=0, layout="empty", progress=False, arm=True)  # type: ignore[arg-type]
     assert plain["false_positives"] >= 1 and plain["arm_filter"] is False
     assert filtered["false_positives"] == 0 and filtered["arm_filter"] is True
-
-
-@dataclass
-class DarkSegmenter:
-    """Reports every dark region as an 'eggplant': on a bare white table, the arm."""
-
-    classes: tuple[str, ...] = class_names(ObjectSet.world)
-    score_threshold: float = 0.5
-    last_infer_ms: float = 0.0
-    config: object = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.config = type("Config", (), {"classes": self.classes, "uses_depth": False})()
-
-    def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None) -> list[Instance]:
-        mask = rgb.mean(axis=2) < 90
-        if mask.sum() < 50:
-            return []
-        rows, cols = np.nonzero(mask)
-        box = (float(cols.min()), float(rows.min()), float(cols.max()), float(rows.max()))
-        return [Instance("eggplant", 0.9, mask, box)]

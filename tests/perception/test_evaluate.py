@@ -1,31 +1,10 @@
 """perception eval: the depth filter as the loop runs it, tables made by loop grasps, and the
 gripper hovering over a cluster."""
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.training.evaluate import evaluate
-from decograsp.types import Instance
-
-
-@dataclass
-class PatchSegmenter:
-    """Reports one 'apple' on a fixed patch of every image: bare table on an empty layout."""
-
-    classes: tuple[str, ...] = class_names(ObjectSet.world)
-    score_threshold: float = 0.5
-    last_infer_ms: float = 0.0
-    config: object = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.config = type("Config", (), {"classes": self.classes, "uses_depth": False})()
-
-    def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None) -> list[Instance]:
-        mask = np.zeros(rgb.shape[:2], dtype=bool)
-        mask[40:80, 40:80] = True
-        return [Instance("apple", 0.9, mask, (40.0, 40.0, 80.0, 80.0))]
+from fakes.segmenters import PatchSegmenter
 
 
 def test_depth_filter_removes_a_phantom_on_bare_table() -> None:
