@@ -139,3 +139,14 @@ def test_an_rgbd_model_on_data_without_depth_is_refused_before_a_run_exists(tmp_
     with pytest.raises(ConfigError, match="data generate --depth"):
         train(TrainConfig(data=str(data), config="lite-rgbd", iterations=1), tmp_path / "run")
     assert not (tmp_path / "run").exists()
+
+
+def test_a_damaged_depth_file_is_refused_before_training(tmp_path) -> None:
+    from decograsp.perception.data.coco import check_images
+
+    generate(tmp_path, 2, 7, 64, 64, progress=False, version=4, depth=True)
+    check_images(load_dataset(tmp_path))
+    depth = tmp_path / "depth" / "000001.png"
+    depth.write_bytes(depth.read_bytes()[:40])  # truncated
+    with pytest.raises(ConfigError, match=r"1 of 2 images.*depth image 'depth/000001\.png'"):
+        check_images(load_dataset(tmp_path))

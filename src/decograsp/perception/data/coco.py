@@ -167,7 +167,7 @@ def load_dataset(root: str | Path) -> CocoDataset:
 
 
 def _check_image(ds: CocoDataset, record: Any) -> None:
-    """One image record: its file decodes, at its stated size, and its masks match it."""
+    """One image record: its file (and depth file) decodes at its size, its masks match it."""
     if not isinstance(record, dict) or not isinstance(record.get("file_name"), str):
         raise ConfigError(f"image record {record!r:.80} has no file_name")
     name = record["file_name"]
@@ -177,6 +177,14 @@ def _check_image(ds: CocoDataset, record: Any) -> None:
             raise ConfigError(
                 f"image {name!r} is {im.width}x{im.height} px, its record says {w}x{h}"
             )
+    if "depth_file" in record:
+        depth = record["depth_file"]
+        with open_image(ds.root / str(depth), what=f"depth image {depth!r}") as im:
+            if im.size != (w, h) or im.mode not in ("I;16", "I"):
+                raise ConfigError(
+                    f"depth image {depth!r} is {im.width}x{im.height} px {im.mode}, not a "
+                    f"16-bit image of its colour image's {w}x{h} px"
+                )
     for ann in ds.annotations.get(record["id"], []):
         rle = ann.get("segmentation") if isinstance(ann, dict) else None
         if not isinstance(rle, dict) or "counts" not in rle or rle.get("size") != [h, w]:
