@@ -151,24 +151,12 @@ def perception_eval(
         check_writable(json_out)
     segmenter = load_segmenter(model)
     segmenter.score_threshold = score
+    scored = (scenes, seed, background, layout)
+    filters = {"split": split, "depth": depth, "arm": arm}
     if scale.serial:
-        report = evaluate(
-            segmenter, scenes, seed, background, layout, split=split, depth=depth, arm=arm
-        )
+        report = evaluate(segmenter, *scored, **filters)
     else:
-        path = str(model)
-        report = evaluate_on(
-            scale,
-            segmenter,
-            path,
-            scenes,
-            seed,
-            background,
-            layout,
-            split,
-            depth=depth,
-            arm=arm,
-        )
+        report = evaluate_on(scale, segmenter, str(model), *scored, **filters)
     report["model"] = str(model)
     if json_out is not None:
         write_report(json_out, report)
