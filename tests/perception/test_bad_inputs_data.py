@@ -19,7 +19,7 @@ from typer.testing import CliRunner
 from decograsp.cli import app
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.data.coco import annotation, write_dataset
-from decograsp.perception.data.synthetic import GeneratorSettings
+from decograsp.perception.data.generator_settings import GeneratorSettings
 
 runner = CliRunner()
 K = {"width": 64, "height": 64, "fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 32.0}
@@ -258,9 +258,9 @@ def test_an_import_with_bad_files_skips_them_and_reports(tmp_path) -> None:
 
 def test_the_image_count_option_has_the_generators_bound(tmp_path) -> None:
     from decograsp.cli import data
-    from decograsp.perception.data import synthetic
+    from decograsp.perception.data import generator_settings
 
-    assert data.MAX_IMAGES == synthetic.MAX_IMAGES
+    assert data.MAX_IMAGES == generator_settings.MAX_IMAGES
     args = ["data", "generate", "--out", str(tmp_path / "g")]
     result = runner.invoke(app, [*args, "--images", str(data.MAX_IMAGES + 1)])
     assert result.exit_code == 2 and "Invalid value for '--images'" in result.output

@@ -18,7 +18,8 @@ from decograsp.perception.data.coco import (
     load_dataset,
 )
 from decograsp.perception.data.dataset import SegmentationDataset
-from decograsp.perception.data.synthetic import SETTINGS, generate
+from decograsp.perception.data.generator_settings import SETTINGS
+from decograsp.perception.data.synthetic import generate
 from decograsp.perception.segmenter import DEPTH_SCALE, Segmenter, build_model, depth_channel
 from decograsp.perception.segmenter_config import SegmenterConfig, preset
 from decograsp.perception.training.train import TrainConfig, train

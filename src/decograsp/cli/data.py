@@ -21,8 +21,8 @@ from decograsp.cli.options import (
 )
 from decograsp.jobs.executor import BackendKind
 
-MAX_IMAGES = 1_000_000  # synthetic.MAX_IMAGES (not imported here: it pulls in the simulator)
-DEFAULT_GENERATOR = 3  # synthetic.DEFAULT_GENERATOR, for the same reason
+MAX_IMAGES = 1_000_000  # generator_settings.MAX_IMAGES, kept here so --help imports nothing
+DEFAULT_GENERATOR = 3  # generator_settings.DEFAULT_GENERATOR, likewise
 
 app = typer.Typer(
     help="Perception datasets: synthetic renders and LabelMe imports.", no_args_is_help=True
@@ -46,7 +46,7 @@ def data_generate(
         int,
         typer.Option(
             min=3,
-            max=4,  # synthetic.GENERATOR_VERSION (not imported: --help stays fast)
+            max=4,  # generator_settings.GENERATOR_VERSION (not imported: --help stays fast)
             help="Generator version: 3 (the shipped model's data) or 4 (aftermath piles, "
             "empty and touching tables, the arm at hover height, shadows).",
         ),

@@ -13,7 +13,8 @@ from decograsp.inputs import open_image
 from decograsp.jobs.executor import Backend, BackendKind
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.data.coco import decode_mask, load_dataset
-from decograsp.perception.data.synthetic import PARTS, GeneratorSettings, generate
+from decograsp.perception.data.generator_settings import GeneratorSettings
+from decograsp.perception.data.synthetic import PARTS, generate
 from decograsp.sim.randomize import is_test_colour
 
 SIZE = 160

@@ -18,7 +18,7 @@ are the same with or without it, and sensor noise is the trainer's to add.
 from __future__ import annotations
 
 import math
-from dataclasses import MISSING, asdict, dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +41,11 @@ from decograsp.perception.data.coco import (
     encode_depth,
     write_dataset,
 )
+from decograsp.perception.data.generator_settings import (
+    DEFAULT_GENERATOR,
+    GeneratorSettings,
+    check_settings,
+)
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
@@ -50,82 +55,9 @@ from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
 from decograsp.storage import atomic_write_bytes, atomic_write_json, encode_image
 from decograsp.types import Frame
 
-# 2: light tables in the randomisation (sim/randomize.py)
-# 3: more and brighter light tables; a fifth of the renders with the arm out of view
-# 4: aftermath piles, empty and near-empty tables, touching pairs, the arm at hover
-#    height over objects, wide lighting with shadows (perception/data/mix.py)
-GENERATOR_VERSION = 4  # the newest
-GENERATOR_VERSIONS = (3, 4)  # the ones this code renders (v1-v2 are history)
-# The shipped model's card reproduces with v3: the default until a v4 model is shipped.
-DEFAULT_GENERATOR = 3
-SETTINGS = "generator.json"
 PARTS = "parts"
 MIN_VISIBLE_RATIO = 0.05  # instances hidden more than this are not labelled
 MIN_VISIBLE_PIXELS_600 = 30  # at 600x600; scaled with the image area
-IMAGE_SIZES = range(32, 4097)  # px, width and height: below 32 nothing is recognisable
-MAX_IMAGES = 1_000_000  # files are named by six digits
-
-
-@dataclass(frozen=True)
-class GeneratorSettings:
-    """What a dataset folder was made with (a resumed run must match)."""
-
-    images: int
-    seed: int
-    width: int
-    height: int
-    classes: tuple[str, ...]
-    version: int = DEFAULT_GENERATOR
-    depth: bool = False
-
-    def __post_init__(self) -> None:
-        if self.version not in GENERATOR_VERSIONS or isinstance(self.version, bool):
-            versions = ", ".join(map(str, GENERATOR_VERSIONS))
-            raise ConfigError(f"--generator {self.version!r}: generator versions are {versions}")
-        for name in ("images", "seed", "width", "height"):
-            if not isinstance(getattr(self, name), int) or isinstance(getattr(self, name), bool):
-                raise ConfigError(f"--{name} {getattr(self, name)!r}: a whole number")
-        if not 1 <= self.images <= MAX_IMAGES:
-            raise ConfigError(f"--images must be 1 .. {MAX_IMAGES}, got {self.images}")
-        if self.seed < 0:
-            raise ConfigError(f"--seed {self.seed}: a seed is 0 or more")
-        for name in ("width", "height"):
-            if getattr(self, name) not in IMAGE_SIZES:
-                raise ConfigError(
-                    f"--{name} {getattr(self, name)}: image sizes are "
-                    f"{IMAGE_SIZES.start} .. {IMAGE_SIZES.stop - 1} px"
-                )
-
-    def as_json(self) -> dict[str, Any]:
-        """JSON-ready fields; ``depth`` only when on, so colour-only folders keep their bytes."""
-        d = asdict(self)
-        d["classes"] = list(self.classes)
-        if not self.depth:
-            del d["depth"]
-        return d
-
-
-def _check_settings(out: Path, settings: GeneratorSettings) -> None:
-    path = out / SETTINGS
-    if path.exists():
-        old = read_json(path, SETTINGS, _DAMAGED)
-        mine = settings.as_json()
-        # A folder written before a setting existed was made with its default.
-        defaults = {f.name: f.default for f in fields(settings) if f.default is not MISSING}
-        diff = [k for k in mine if k != "images" and old.get(k, defaults.get(k)) != mine[k]]
-        if diff:
-            raise ConfigError(
-                f"{out} holds a dataset made with other settings ({', '.join(diff)} differ); "
-                "use a new folder"
-            )
-    else:
-        atomic_write_json(path, settings.as_json())
-
-
-_DAMAGED = (
-    "the folder cannot be resumed: delete the folder (or this file, to re-render every image)"
-    " and run again"
-)
 
 
 class SceneSampler:
@@ -276,7 +208,7 @@ def generate(
     classes = class_names(ObjectSet.world)
     settings = GeneratorSettings(images, seed, width, height, classes, version, depth)
     check_writable_folder(out)
-    _check_settings(out, settings)
+    check_settings(out, settings)
     files = [(out / IMAGES, "png"), (out / PARTS, "json")] + (
         [(out / DEPTH, "png")] if depth else []
     )
