@@ -65,7 +65,8 @@ def test_the_setting_reaches_the_detector_and_the_loop_stamps_the_arm(
 
         robot = SimUR5(clean_world)
         system = GraspingSystem(camera, filtered, ScriptedController(), robot)
-        stamped = system._read()
+        stamped, arm = system._read()
+        assert arm == robot.state()
         assert stamped.arm == robot.state()
         assert len(filtered.detect(stamped)) == len(plain.detect(stamped)) >= 5
 

@@ -42,7 +42,7 @@ from decograsp.perception.tracking import MIN_VISIBLE, TargetTracker
 from decograsp.policy.action import Controller, GraspTrigger, clip_action
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import HOVER_Z, Robot
-from decograsp.types import Attempt, Detection, Frame, ObjectPose, StepTimes
+from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState, StepTimes
 
 HOVER_TOLERANCE = 0.01  # m: closer to HOVER_Z than this, the loop does not move there first
 
@@ -202,10 +202,10 @@ class GraspingSystem:
         if not fresh:
             return target.chosen.pose, self._look
         t0 = time.perf_counter()
-        frame = self._read()
+        frame, arm = self._read()
         t1 = time.perf_counter()
         detections = self.detector.detect(frame)
-        pose = target.tracker.update(detections, frame.timestamp, self.robot.state().tcp)
+        pose = target.tracker.update(detections, frame.timestamp, arm.tcp)  # arm has not moved
         look = (t1 - t0, time.perf_counter() - t1)
         self.compute_s += sum(look)
         return pose, look
@@ -305,14 +305,15 @@ class GraspingSystem:
                 first, frame = again, clear_frame
         return first, frame
 
-    def _read(self) -> Frame:
-        """A camera frame, stamped with the arm's state (perception masks the robot out)."""
-        return replace(self.camera.read(), arm=self.robot.state())
+    def _read(self) -> tuple[Frame, RobotState]:
+        """A camera frame stamped with the arm's state (perception masks the robot out)."""
+        arm = self.robot.state()
+        return replace(self.camera.read(), arm=arm), arm
 
     def _look_once(self) -> tuple[list[Detection], Frame]:
         """One frame and its detections; their compute time is kept for the first step."""
         t0 = time.perf_counter()
-        frame = self._read()
+        frame, _ = self._read()
         t1 = time.perf_counter()
         seen = self.detector.detect(frame)
         self._look = (t1 - t0, time.perf_counter() - t1)
