@@ -86,6 +86,23 @@ def test_a_set_without_its_depth_frame_is_a_timeout() -> None:
         cam.read()
 
 
+def test_a_stalled_depth_stream_is_a_stale_frame_even_with_fresh_colour() -> None:
+    rs = FakeRealSense(script=["ok", "stale depth", "ok"])
+    cam = RealSenseCamera(POSE, depth=True, rs_module=rs).connect()
+    assert cam.read().depth is not None
+    with pytest.raises(StaleFrame, match="depth frame 1"):
+        cam.read()
+    assert cam.read().depth is not None  # the stream came back: reading goes on
+
+
+def test_a_depth_frame_of_holes_only_is_refused() -> None:
+    rs = FakeRealSense(script=["zero depth", "ok"])
+    cam = RealSenseCamera(POSE, depth=True, rs_module=rs).connect()
+    with pytest.raises(CameraError, match="no valid pixel"):
+        cam.read()
+    assert cam.read().depth.any()
+
+
 def test_rendered_depth_through_the_realsense_path_rejects_a_phantom(clean_world) -> None:
     """Sim depth, quantised to 1 mm counts by the fake SDK: objects keep their height."""
     from decograsp.cameras.sim import SimCamera

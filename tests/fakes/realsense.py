@@ -16,7 +16,9 @@ set whose depth frame is at the colour resolution, pixel for pixel. ``depth_sour
 supplies the aligned depth in metres (NaN or 0: hole; e.g. a simulated depth render); the
 unaligned frame is it resampled to the depth resolution (not a reprojection, but the shape
 and the counts are what an adapter that forgets to align would get). The script event
-``"no depth"`` delivers a set whose depth frame is missing (falsy).
+``"no depth"`` delivers a set whose depth frame is missing (falsy), ``"stale depth"`` a new
+colour frame with the previous depth frame (same depth frame number: the depth stream
+stalled) and ``"zero depth"`` a depth frame of holes only (a covered or saturated sensor).
 """
 
 from __future__ import annotations
@@ -56,8 +58,8 @@ class _ColorFrame:
 
 
 class _DepthFrame:
-    def __init__(self, buffer: np.ndarray | None) -> None:
-        self.buffer = buffer
+    def __init__(self, buffer: np.ndarray | None, number: int = 0) -> None:
+        self.buffer, self.number = buffer, number
 
     def __bool__(self) -> bool:
         return self.buffer is not None
@@ -65,6 +67,9 @@ class _DepthFrame:
     def get_data(self) -> np.ndarray:
         assert self.buffer is not None
         return self.buffer
+
+    def get_frame_number(self) -> int:
+        return self.number
 
 
 class _Frames:
@@ -122,6 +127,7 @@ class FakeRealSense:
         self.buffer = np.zeros((self.height, self.width, 3), np.uint8)
         self.number = 0
         self.depth_size: tuple[int, int] | None = None  # (width, height) once enabled
+        self.depth_number = 0
         self.align = _Align
 
     # module-level factories of pyrealsense2
@@ -168,14 +174,19 @@ class FakeRealSense:
         frame = _ColorFrame(self.buffer, self.number, 1000.0 * self.number / 30)
         if self.depth_size is None or event == "no depth":
             return True, _Frames(frame)
-        self._fill_depth()
+        if event != "stale depth":
+            self.depth_number += 1
+            self._fill_depth(zeros=event == "zero depth")
+        n = self.depth_number
         return True, _Frames(
-            frame, _DepthFrame(self.depth_buffer), _DepthFrame(self.aligned_buffer)
+            frame, _DepthFrame(self.depth_buffer, n), _DepthFrame(self.aligned_buffer, n)
         )
 
-    def _fill_depth(self) -> None:
+    def _fill_depth(self, zeros: bool = False) -> None:
         """Z16 counts of the aligned metres into the reused buffers (NaN and 0: hole)."""
-        if self.depth_source is not None:
+        if zeros:
+            metres = np.zeros((self.height, self.width))
+        elif self.depth_source is not None:
             metres = np.asarray(self.depth_source(), dtype=np.float64)
         else:
             metres = np.full((self.height, self.width), 0.5 + 0.01 * self.number)

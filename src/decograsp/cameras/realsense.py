@@ -7,9 +7,9 @@ scaled to metres by the device's depth unit (``get_depth_scale``); holes stay 0.
 
 Every read has a deadline (``try_wait_for_frames``): no frame in time (or, with depth, a
 set without its depth frame) raises :class:`~decograsp.errors.CameraTimeout`; the same
-frame number twice raises :class:`~decograsp.errors.StaleFrame`; an all-zero image (a
-sensor that has not started or a covered lens) raises
-:class:`~decograsp.errors.CameraError`. The loop moves nothing on any of them. Pixels are
+frame number twice (colour or depth) raises :class:`~decograsp.errors.StaleFrame`; an
+all-zero image or a depth frame without one valid pixel (a sensor that has not started or
+a covered lens) raises :class:`~decograsp.errors.CameraError`. The loop moves nothing on any of them. Pixels are
 copied out of the SDK's buffers before they are reused.
 
 The camera's pose on the table comes from ``decograsp calibrate`` (``T_table_camera``);
@@ -83,6 +83,7 @@ class RealSenseCamera(Camera):
         self._pipeline: Any = None
         self._model: PinholeCamera | None = None
         self._last_number: int | None = None
+        self._last_depth_number: int | None = None
         self._index = 0
 
     def connect(self) -> RealSenseCamera:
@@ -156,10 +157,16 @@ class RealSenseCamera(Camera):
         frame = frames.get_depth_frame()
         if not frame:
             raise CameraTimeout("no depth frame with the colour frame")
+        number = int(frame.get_frame_number())
+        if number == self._last_depth_number:
+            raise StaleFrame(f"depth frame {number} delivered twice: the depth stream has stalled")
+        self._last_depth_number = number
         # astype makes the copy out of the SDK's buffer.
         depth = np.asanyarray(frame.get_data()).astype(np.float32) * np.float32(self._depth_scale)
         if depth.shape != (self.height, self.width):
             raise CameraError(f"depth {depth.shape} is not aligned to the colour image")
+        if not depth.any():
+            raise CameraError(f"depth frame {number} has no valid pixel (covered or saturated)")
         return depth
 
     def close(self) -> None:
