@@ -9,8 +9,8 @@ Every read has a deadline (``try_wait_for_frames``): no frame in time (or, with 
 set without its depth frame) raises :class:`~decograsp.errors.CameraTimeout`; the same
 frame number twice (colour or depth) raises :class:`~decograsp.errors.StaleFrame`; an
 all-zero image or a depth frame without one valid pixel (a sensor that has not started or
-a covered lens) raises :class:`~decograsp.errors.CameraError`. The loop moves nothing on any of them. Pixels are
-copied out of the SDK's buffers before they are reused.
+a covered lens) raises :class:`~decograsp.errors.CameraError`. The loop moves nothing on
+any of them. Pixels are copied out of the SDK's buffers before they are reused.
 
 The camera's pose on the table comes from ``decograsp calibrate`` (``T_table_camera``);
 the intrinsics from the device. Frames are not undistorted here: the RealSense colour

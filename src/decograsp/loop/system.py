@@ -12,6 +12,11 @@ class) and the arm goes to the hover height of training; then every control step
     else: robot.move_by(a * max step)
     (target lost: go home, look again and re-choose, at most ``redetections`` times)
 
+With depth, the grasp's height and a free landing for the fingers come from the choosing
+look's depth image (:mod:`decograsp.loop.landing`); while clearing, the failed grasps are
+remembered by object, so that none is repeated unchanged and a twice-failed object goes
+last (:mod:`decograsp.loop.memory`).
+
 The trigger and the action scaling are the training env's own
 (:mod:`decograsp.policy.action`), so the policy acts exactly as it was trained. Where the
 grasp aims and how a moving target is followed is :mod:`decograsp.loop.aiming`; how the
@@ -36,7 +41,9 @@ from decograsp.cameras.base import Camera
 from decograsp.errors import UnreachableError
 from decograsp.loop.aiming import aim_point, followed, moved, step_motion
 from decograsp.loop.clock import Clock, WallClock
-from decograsp.perception.choose import Chooser, confirmed, largest_mask_ratio
+from decograsp.loop.landing import LandingPlanner
+from decograsp.loop.memory import FailureMemory
+from decograsp.perception.choose import Chooser, confirmed, largest_mask_ratio, preferring
 from decograsp.perception.detect import Detector
 from decograsp.perception.tracking import MIN_VISIBLE, TargetTracker
 from decograsp.policy.action import Controller, GraspTrigger, clip_action
@@ -64,6 +71,13 @@ class LoopSettings:
             less far to go.
         aim: Aim the grasp at the target (:mod:`decograsp.loop.aiming`); False: the
             paper's rule, straight down from where the trigger left the TCP.
+        grasp_height: Close the jaws at a height read from depth (the camera must give
+            it); False: the paper's fixed height.
+        landing: Check in depth that the fingers land free, try the grasp's variants, and
+            take a target whose landing is free first.
+        memory: While clearing, remember failed grasps by object: change the grasp on a
+            retry, defer a twice-failed object, stop at none left untried; False: stop
+            after ``max_failures`` failures in a row.
     """
 
     max_steps: int = 60
@@ -71,6 +85,9 @@ class LoopSettings:
     redetections: int = 2
     descend: bool = False
     aim: bool = True
+    grasp_height: bool = False
+    landing: bool = False
+    memory: bool = False
 
 
 @dataclass
@@ -81,6 +98,7 @@ class _Target:
     tracker: TargetTracker
     instance: str | None  # ground truth (simulation), for scoring
     redetections: int
+    depth: np.ndarray | None  # of the frame it was chosen in
     trigger: GraspTrigger = field(default_factory=GraspTrigger)
     compute: list[float] = field(default_factory=list)  # perception + policy per step
 
@@ -125,6 +143,9 @@ class GraspingSystem:
         self.compute_s = 0.0  # every look and policy call, measured (seconds)
         self._look: Look = (0.0, 0.0)  # the last look of _look_once
         self._step_s = 0.0  # how long the last control step's motion took
+        self.memory: FailureMemory | None = None  # the failures of the table being cleared
+        self._planner: LandingPlanner | None = None
+        self._depth: np.ndarray | None = None  # of the last look's frame
 
     def grasp(self, choose: Chooser = largest_mask_ratio, wanted: str | None = None) -> Attempt:
         """One closed-loop attempt: choose a target, track it, move, grasp, place.
@@ -133,6 +154,7 @@ class GraspingSystem:
         lifted object to be of that class (where the robot can tell, i.e. in simulation).
         Otherwise lifting the chosen object is success, whatever label perception gave it.
         """
+        choose = self._preferred(choose)
         first, frame = self._choose(choose)
         if first is None:  # named as the class asked for, if any
             return Attempt(wanted or "", "nothing to grasp", False, 0, 0.0)
@@ -168,13 +190,17 @@ class GraspingSystem:
         max_attempts: int = 30,
         on_attempt: Callable[[Attempt], None] | None = None,
     ) -> list[Attempt]:
-        """Grasp until nothing is detected, ``max_failures`` fail in a row, or the limit.
+        """Grasp until nothing is left to grasp, or the limit.
 
+        With the failure memory, an object is tried at most ``max_failures`` times;
+        without it, the table ends after ``max_failures`` failures in a row.
         ``on_attempt`` is called after each attempt (a live table, a log).
         """
         attempts: list[Attempt] = []
         failures = 0
-        while len(attempts) < max_attempts and failures < max_failures:
+        memory = self.settings.memory
+        self.memory = FailureMemory(max_tries=max_failures) if memory else None
+        while len(attempts) < max_attempts and (memory or failures < max_failures):
             attempt = self.grasp(choose)
             if attempt.outcome == "nothing to grasp":
                 break
@@ -195,7 +221,7 @@ class GraspingSystem:
         """Start following ``chosen`` (seen in ``frame``)."""
         tracker = TargetTracker(chosen, frame.timestamp, self.settings.lost_frames, velocity)
         instance = None if self.identify is None else self.identify(chosen, frame)
-        return _Target(chosen, tracker, instance, redetections)
+        return _Target(chosen, tracker, instance, redetections, frame.depth)
 
     def _perceive(self, target: _Target, fresh: bool) -> tuple[ObjectPose | None, Look]:
         """The target's pose in a new frame (or, on the first step, in the choosing one)."""
@@ -253,9 +279,17 @@ class GraspingSystem:
     def _grasp_now(
         self, target: _Target, wanted: str | None, steps: int, at: ObjectPose | None = None
     ) -> Attempt:
-        result = self.robot.grasp(at)
+        variant = None
+        if at is None:  # the paper's rule: straight down, at its fixed height
+            result = self.robot.grasp()
+        else:
+            tried = () if self.memory is None else self.memory.tried(target.chosen)
+            plan = self.planner.plan(at, target.chosen, target.depth, tried)
+            result, variant = self.robot.grasp(plan.pose, plan.z), plan.variant
         # On hardware only "something was gripped" is known; in simulation, also what.
         ok = result.success and (wanted is None or result.object_class in (None, wanted))
+        if self.memory is not None:
+            self.memory.record(target.chosen, variant, ok)
         removed: tuple[str, ...] | None = None if result.lifted is None else ()
         if result.success:
             removed = self.robot.place_outside()
@@ -275,6 +309,8 @@ class GraspingSystem:
         )
 
     def _no_grasp(self, target: _Target, outcome: str, steps: int) -> Attempt:
+        if self.memory is not None:
+            self.memory.record(target.chosen, None, False)
         lifted = None if self.identify is None else ()
         return Attempt(
             target.chosen.class_name,
@@ -289,6 +325,22 @@ class GraspingSystem:
         )
 
     # -------------------------------------------------------------- choosing a target
+    @property
+    def planner(self) -> LandingPlanner:
+        """The grasp planner on the camera's model (built at first use: after connect)."""
+        if self._planner is None:
+            s = self.settings
+            self._planner = LandingPlanner(
+                self.camera.model, self.robot.jaws, s.grasp_height, s.landing
+            )
+        return self._planner
+
+    def _preferred(self, choose: Chooser) -> Chooser:
+        """``choose``, after the memory's order and preferring a free landing."""
+        if self.settings.landing:  # on the depth of the look that ``choose`` is given
+            choose = preferring(choose, lambda d: self.planner.is_free(d, self._depth))
+        return choose if self.memory is None else self.memory.prefer(choose)
+
     def _choose(self, choose: Chooser) -> tuple[Detection | None, Frame]:
         """The target and the frame it was chosen in."""
         seen, frame = self._look_once()
@@ -317,6 +369,7 @@ class GraspingSystem:
         t1 = time.perf_counter()
         seen = self.detector.detect(frame)
         self._look = (t1 - t0, time.perf_counter() - t1)
+        self._depth = frame.depth
         self.compute_s += sum(self._look)
         return seen, frame
 

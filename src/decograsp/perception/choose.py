@@ -6,6 +6,8 @@
   nearest the robot base (smallest y), whose grasp disturbs nothing still to be picked.
 - :func:`named` (semantic grasping): the highest-scoring detection of one class; scores
   within ``SCORE_TIE`` tie, and the tie goes to the one nearest the gripper.
+- :func:`preferring` turns either rule into one that first skips the detections failing a
+  check (the loop's free-landing check), and falls back to all of them.
 - :func:`confirmed` filters a second look (the clear view) before either rule chooses from
   it. The clear view shows a pose the segmenter rarely sees, so a detection there counts
   only if the first look saw the same class within the tracker's ``max_jump`` of it, or if
@@ -68,6 +70,24 @@ def named(class_name: str, gripper: ObjectPose | None = None) -> Chooser:
         return min(tied, key=lambda d: math.hypot(d.pose.x - gripper.x, d.pose.y - gripper.y))
 
     return choose
+
+
+def preferring(choose: Chooser, ok: Callable[[Detection], bool]) -> Chooser:
+    """``choose`` among the detections that pass ``ok``, or among all if none does.
+
+    ``ok`` is asked lazily, in ``choose``'s order of preference: a costly check runs only
+    on the detections that would have been chosen.
+    """
+
+    def chooser(detections: Sequence[Detection]) -> Detection | None:
+        left = list(detections)
+        while (chosen := choose(left)) is not None:
+            if ok(chosen):
+                return chosen
+            left = [d for d in left if d is not chosen]
+        return choose(detections)
+
+    return chooser
 
 
 def confirmed(

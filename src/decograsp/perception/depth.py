@@ -92,6 +92,34 @@ def mask_heights(
     return pc @ R[2] + t[2]
 
 
+def table_points(
+    depth: NDArray[np.floating],
+    camera: PinholeCamera,
+    window: tuple[slice, slice] = (slice(None), slice(None)),
+) -> NDArray[np.float64]:
+    """Table-frame points ``(h, w, 3)`` of the depth image's pixels in ``window``.
+
+    ``window``: (rows, cols) slices of the image; holes (0 or NaN) are NaN points.
+
+    Raises:
+        PerceptionError: the depth image is not the camera's image size.
+    """
+    k = camera.intrinsics
+    depth = np.asarray(depth)
+    if depth.shape != (k.height, k.width):
+        raise PerceptionError(
+            f"depth image {depth.shape} is not the camera's {(k.height, k.width)}"
+        )
+    z = depth[window].astype(np.float64)
+    z[~(np.isfinite(z) & (z > 0))] = np.nan
+    vs, us = np.meshgrid(
+        np.arange(k.height)[window[0]], np.arange(k.width)[window[1]], indexing="ij"
+    )
+    pc = np.stack([(us - k.cx) / k.fx * z, (vs - k.cy) / k.fy * z, z], axis=-1)
+    R, t = camera.T_table_camera[:3, :3], camera.T_table_camera[:3, 3]
+    return pc @ R.T + t
+
+
 def mask_height(
     mask: NDArray[np.bool_],
     depth: NDArray[np.floating],

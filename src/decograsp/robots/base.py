@@ -26,6 +26,29 @@ LIFT_Z = 0.20  # TCP height after lifting
 
 
 @dataclass(frozen=True)
+class JawGeometry:
+    """The open gripper's shape near the table, for landing checks (metres, TCP frame).
+
+    Defaults: the RG2 as the simulated cell models it (:mod:`decograsp.sim.gripper`).
+
+    Attributes:
+        opening: Gap between the pad faces when open.
+        finger_thickness: Each finger's extent along the closing direction, pad face out.
+        finger_width: Each finger's extent along the jaw faces.
+        pad_half_height: How far the pads reach below the TCP (and above it).
+        body_height: Height of the gripper body's underside above the TCP.
+        body_half_size: Half extents of the body's underside (closing direction, jaw faces).
+    """
+
+    opening: float = 0.110
+    finger_thickness: float = 0.014
+    finger_width: float = 0.022
+    pad_half_height: float = 0.015
+    body_height: float = 0.070
+    body_half_size: tuple[float, float] = (0.040, 0.022)
+
+
+@dataclass(frozen=True)
 class MoveReport:
     """What a motion command did.
 
@@ -46,19 +69,21 @@ class MoveReport:
 
 
 def grasp_descent(
-    start: CartesianTarget, at: ObjectPose | None, limits: SafetyLimits
+    start: CartesianTarget, at: ObjectPose | None, limits: SafetyLimits, z: float = GRASP_Z
 ) -> CartesianTarget:
-    """Where a grasp's descent from ``start`` ends: ``GRASP_Z`` below ``at``.
+    """Where a grasp's descent from ``start`` ends: at TCP height ``z`` below ``at``.
 
     ``None`` means straight below the TCP. Otherwise the jaws turn to ``at.theta`` the
     short way (they are symmetric under a half turn, so the wrist never turns more than a
-    quarter turn), and the point is kept inside the workspace the policy acts in.
+    quarter turn), and the point is kept inside the workspace the policy acts in. ``z``
+    is kept between ``GRASP_Z`` (the pads just clear the table) and ``HOVER_Z``.
     """
+    z = min(max(z, GRASP_Z), HOVER_Z)
     if at is None:
-        return CartesianTarget(start.x, start.y, GRASP_Z, start.yaw)
+        return CartesianTarget(start.x, start.y, z, start.yaw)
     x = min(max(at.x, limits.workspace_x[0]), limits.workspace_x[1])
     y = min(max(at.y, limits.workspace_y[0]), limits.workspace_y[1])
-    return CartesianTarget(x, y, GRASP_Z, start.yaw + wrap_half_turn(at.theta - start.yaw))
+    return CartesianTarget(x, y, z, start.yaw + wrap_half_turn(at.theta - start.yaw))
 
 
 class Robot(Closing, abc.ABC):
@@ -68,10 +93,12 @@ class Robot(Closing, abc.ABC):
         limits: The safety layer every command passes.
         grasp_speed: TCP speed of the grasp's descent and lift, m/s (the loop needs it to
             time a grasp on a moving object).
+        jaws: The open gripper's shape, for the loop's landing check.
     """
 
     limits: SafetyLimits
     grasp_speed: float = GRASP_SPEED
+    jaws: JawGeometry = JawGeometry()
 
     def close(self) -> None:
         """Release connections; the robot accepts no commands afterwards."""
@@ -89,11 +116,12 @@ class Robot(Closing, abc.ABC):
         """Move the TCP by a planar step (plus an optional descent ``dz``), clamped to the caps."""
 
     @abc.abstractmethod
-    def grasp(self, at: ObjectPose | None = None) -> GraspResult:
+    def grasp(self, at: ObjectPose | None = None, z: float = GRASP_Z) -> GraspResult:
         """Descend to the grasp height, close, lift, and check success (the paper's rule).
 
         ``at``: where the jaws close (table frame, see :func:`grasp_descent`); the descent
-        is one straight line from the TCP to it. ``None``: straight below the TCP.
+        is one straight line from the TCP to it. ``None``: straight below the TCP. ``z``:
+        the TCP's height there (default: the paper's fixed height).
         """
 
     @abc.abstractmethod

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from decograsp.errors import ConfigError, SafetyViolation, UnreachableError
 from decograsp.geometry import tool_yaw, wrap_half_turn
-from decograsp.robots.base import HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
+from decograsp.robots.base import GRASP_Z, HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
 from decograsp.robots.motion import (
     GRASP_SPEED,
     JOINT_ACCELERATION,
@@ -257,8 +257,8 @@ class SimUR5(Robot):
         self._ramp_fingers(0.0, hold=0.3)
 
     # -------------------------------------------------------------------------- grasp
-    def grasp(self, at: ObjectPose | None = None) -> GraspResult:
-        """The paper's 3-DOF grasp: descend to the fixed height (at ``at``), close, lift.
+    def grasp(self, at: ObjectPose | None = None, z: float = GRASP_Z) -> GraspResult:
+        """The paper's 3-DOF grasp: descend to height ``z`` (at ``at``), close, lift.
 
         Success: some object rose by at least ``LIFT_CLEAR`` while touching the gripper,
         and the opening stayed above ``CLOSED_WIDTH`` (the fingers did not close fully).
@@ -268,7 +268,7 @@ class SimUR5(Robot):
         if w.gripper_width() < STROKE - 0.002:
             self.open_gripper()
         z_before = {s.name: s.z for s in w.objects_on_table()}
-        low = grasp_descent(self.current_target(), at, self.limits)
+        low = grasp_descent(self.current_target(), at, self.limits, z)
         self.move_to(low, speed=self.grasp_speed)
         self.close_gripper()
         self.move_to(CartesianTarget(low.x, low.y, LIFT_Z, low.yaw), speed=self.grasp_speed)

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from decograsp.errors import GripperError, MissingDependency, RobotError
 from decograsp.geometry import wrap_half_turn
-from decograsp.robots.base import HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
+from decograsp.robots.base import GRASP_Z, HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
 from decograsp.robots.guarded import CallFailed, GuardedCalls
 from decograsp.robots.motion import (
     GRASP_SPEED,
@@ -345,13 +345,13 @@ class UR5Robot(Robot):
         if self.execute:
             self.gripper.open()
 
-    def grasp(self, at: ObjectPose | None = None) -> GraspResult:
-        """Descend to the grasp height (at ``at``), close, lift; success = grip detected.
+    def grasp(self, at: ObjectPose | None = None, z: float = GRASP_Z) -> GraspResult:
+        """Descend to TCP height ``z`` (at ``at``), close, lift; success = grip detected.
 
         A gripper fault ends the grasp as failed (the arm has lifted or stays where it
         is); the fault itself is logged.
         """
-        low = grasp_descent(self.current_target(), at, self.limits)
+        low = grasp_descent(self.current_target(), at, self.limits, z)
         self.move_to(low, speed=self.grasp_speed)
         self.planned_motions.append("gripper grip")
         gripped, width, fully_closed = False, 0.0, False
