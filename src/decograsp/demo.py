@@ -31,6 +31,7 @@ from decograsp.loop.build import (
     PerceptionKind,
     load_controller,
     load_perception,
+    loop_settings,
     make_detector,
     needs_depth,
 )
@@ -63,6 +64,10 @@ class DemoSettings:
     viewer: bool = False
     depth_filter: bool = False
     arm_filter: bool = False
+    grasp_height: bool = False
+    landing: bool = False
+    memory: bool = False
+    tray: bool = False
 
     def __post_init__(self) -> None:
         if self.objects < 1 or self.seed < 0 or not (32 <= self.gif_size <= 1024):
@@ -94,7 +99,7 @@ def _table(attempts: list[Attempt], left: int) -> Table:
 def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) -> dict[str, Any]:
     """Clear a table of ``settings.objects`` objects; write ``demo.gif`` and ``summary.json``."""
     console = console or Console()
-    world = SimWorld(SceneConfig(background=settings.background))
+    world = SimWorld(SceneConfig(background=settings.background, tray=settings.tray))
     layout = layouts.scattered(
         world, np.random.default_rng(settings.seed), n_objects=settings.objects
     )
@@ -104,7 +109,7 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
     camera = SimCamera(
         world,
         segmentation=settings.perception == "oracle",
-        depth=needs_depth(segmenter, settings.depth_filter),
+        depth=needs_depth(segmenter, settings),
     )
     gif_camera = SimCamera(
         world, width=settings.gif_size, height=settings.gif_size, segmentation=False
@@ -129,6 +134,7 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
         ),
         load_controller(settings.controller, settings.policy_model),
         robot,
+        settings=loop_settings(settings),
         identify=ground_truth_identity(camera),
     )
     names = [o.name for o in world.objects_on_table()]

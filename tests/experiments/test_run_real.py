@@ -61,14 +61,15 @@ def cell(tmp_path_factory: pytest.TempPathFactory) -> dict:
     layouts.apply(
         world, layouts.single(world, np.random.default_rng(0), class_name="corn", pose=CORN)
     )
-    with SimCamera(world, segmentation=False) as camera:
-        rgb = camera.read().rgb
+    with SimCamera(world, segmentation=False, depth=True) as camera:
+        frame = camera.read()
     (corn,) = world.objects_on_table()
     return {
         "corn": corn.pose,
         "calibration": calibration,
         "cell": cell_file,
-        "rgb": rgb,
+        "rgb": frame.rgb,
+        "depth": frame.depth,
         "intrinsics": (k.fx, k.fy, k.cx, k.cy),
         "folder": folder,
     }
@@ -78,7 +79,10 @@ def drivers(cell: dict, **ur: object) -> tuple[Drivers, FakeUR, FakeRealSense]:
     frame = BaseFromTable.planar(*TABLE_IN_BASE)
     fake_ur = FakeUR(frame, start=(0.0, -0.2, HOVER_Z, 0.0), **ur)
     camera = FakeRealSense(
-        script=["ok"] * 500, source=lambda: cell["rgb"], intrinsics=cell["intrinsics"]
+        script=["ok"] * 500,
+        source=lambda: cell["rgb"],
+        intrinsics=cell["intrinsics"],
+        depth_source=lambda: cell["depth"],
     )
     return (
         Drivers(rtde=fake_ur.modules(), modbus=FakeComputeBox(), realsense=camera),
@@ -131,6 +135,29 @@ def test_dry_run_plans_a_grasp_on_the_object_and_sends_no_motion(
     sent = {"moveL", "moveJ", "RTDEControlInterface", "setWatchdog"}
     assert not sent & set(fake_ur.calls)  # a dry run never takes control of the arm
     assert camera.stopped and json.loads(out.read_text())["n_trials"] == 1
+
+
+def test_with_the_grasp_planner_the_real_cell_streams_depth_and_grips_at_mid_height(
+    cell: dict,
+) -> None:
+    from decograsp.objects.catalog import get_class
+
+    fakes, _, camera = drivers(cell)
+    on = {"grasp_height": True, "landing": True, "memory": True}
+    report = run_real(
+        specs.get("transfer"),
+        settings(cell, **on),
+        CellConfig.load(cell["cell"]),
+        cell["folder"] / "transfer_planned.json",
+        lambda _: None,
+        fakes,
+    )
+    assert camera.depth_size is not None  # depth was streamed for the planner
+    motions = list(report.trials[0].planned_motions or ())
+    descent = json.loads(motions[motions.index("gripper grip") - 1].split(" v=")[0][6:])
+    z = BaseFromTable.planar(*TABLE_IN_BASE).table_pose(descent)[2]
+    top = get_class("corn").bounds()[2]  # measured through the fake SDK's 1 mm counts
+    assert z == pytest.approx(max(GRASP_Z, top / 2), abs=0.003)
 
 
 def test_the_cell_file_places_the_arm_twin_where_the_base_is() -> None:

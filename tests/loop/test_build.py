@@ -4,7 +4,7 @@ import numpy as np
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.experiments.settings import RunSettings, settings_from_json
-from decograsp.loop.build import make_detector
+from decograsp.loop.build import loop_settings, make_detector, needs_depth
 from decograsp.perception.depth import DepthFilter
 from decograsp.sim import layouts
 from decograsp.sim.world import SimWorld
@@ -34,3 +34,15 @@ def test_run_files_record_the_depth_and_arm_filters() -> None:
     on = {"trials": 1, "seed": 0, "depth_filter": True, "arm_filter": True}
     assert settings_from_json(on) == settings
     assert settings_from_json({"trials": 1, "seed": 0}).arm_filter is False
+
+
+def test_the_clearing_options_are_recorded_and_reach_the_loop_and_the_camera() -> None:
+    on = {"trials": 1, "seed": 0, "grasp_height": True, "landing": True, "memory": True}
+    settings = settings_from_json({**on, "tray": True})
+    assert settings == RunSettings(**on, tray=True)  # type: ignore[arg-type]
+    old = settings_from_json({"trials": 1, "seed": 0})  # a run file from before them
+    assert not (old.grasp_height or old.landing or old.memory or old.tray)
+    loop = loop_settings(settings, aim=False)
+    assert (loop.grasp_height, loop.landing, loop.memory, loop.aim) == (True, True, True, False)
+    assert needs_depth(None, settings) and not needs_depth(None, old)
+    assert needs_depth(None, RunSettings(trials=1, seed=0, landing=True))

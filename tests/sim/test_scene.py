@@ -236,3 +236,29 @@ def test_moving_object_stops_being_driven_once_grasped(world: SimWorld) -> None:
     result = robot.grasp()
     assert result.success and result.object_name == name
     assert world.driven_object is None  # released to the physics when the pads touched it
+
+
+def test_the_tray_rim_is_outside_the_image_and_keeps_a_pushed_object_in_view() -> None:
+    """Renders are the same with and without the rim; a shoved apple stops inside the view."""
+    from decograsp.cameras.sim import SimCamera
+    from decograsp.experiments.scoring import in_image
+    from decograsp.sim.scene import TRAY_INNER, TRAY_RIM_HEIGHT
+    from decograsp.sim.world import Placement, SimWorld
+
+    ends = {}
+    for tray in (False, True):
+        world = SimWorld(SceneConfig(background="brown", tray=tray))
+        world.place([Placement("apple", 0.25, 0.0, 0.0), Placement("banana", -0.2, 0.2, 0.4)])
+        world.settle(0.3)
+        with SimCamera(world, depth=True) as camera:
+            frame = camera.read()
+            ends[tray, "rgb"], ends[tray, "depth"] = frame.rgb, frame.depth
+            visible = in_image(camera.model)
+        world.data.qvel[world.object_dof["apple"]] = 1.2  # 1.2 m/s towards +x
+        world.settle(1.5)
+        ends[tray] = world.object_state("apple")
+        ends[tray, "seen"] = visible(ends[tray])
+    assert np.array_equal(ends[False, "rgb"], ends[True, "rgb"])
+    assert np.array_equal(ends[False, "depth"], ends[True, "depth"])
+    assert not ends[False, "seen"] and ends[True, "seen"]
+    assert ends[True].pose.x < TRAY_INNER and ends[True].z < TRAY_RIM_HEIGHT + 0.1

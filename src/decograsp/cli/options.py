@@ -266,3 +266,43 @@ def ship_path(path: Path) -> Path:
         return model_folder(path)
     except CheckpointError:
         return path
+
+
+GraspHeightOption = Annotated[
+    bool,
+    typer.Option(
+        "--grasp-height/--no-grasp-height",
+        help="Close the jaws at a height read from depth under the target (the camera "
+        "gives depth); --no-grasp-height: the paper's fixed height (docs/experiments.md).",
+    ),
+]
+LandingOption = Annotated[
+    bool,
+    typer.Option(
+        "--landing/--no-landing",
+        help="Check in depth that both fingers land free, try small yaw and offset changes "
+        "if not, and take targets with a free landing first.",
+    ),
+]
+MemoryOption = Annotated[
+    bool,
+    typer.Option(
+        "--memory/--no-memory",
+        help="Remember failed grasps by object: a retry changes the grasp, a twice-failed "
+        "object goes last, three failures and it is left (--no-memory: three failures in "
+        "a row end the table).",
+    ),
+]
+TrayOption = Annotated[
+    bool,
+    typer.Option(
+        "--tray/--no-tray",
+        help="A rim around the camera's view of the table keeps pushed objects in view "
+        "(outside the image; docs/simulator.md).",
+    ),
+]
+
+
+def clearing(grasp_height: bool, landing: bool, memory: bool, **cell: bool) -> dict[str, bool]:
+    """The clearing options as settings keywords (``cell``: the simulated cell's ``tray``)."""
+    return {"grasp_height": grasp_height, "landing": landing, "memory": memory, **cell}

@@ -13,9 +13,13 @@ from decograsp.cli.options import (
     THREADS,
     ArmFilterOption,
     DepthFilterOption,
+    GraspHeightOption,
+    LandingOption,
+    MemoryOption,
     PolicyFolder,
     SegmenterFolder,
     Threads,
+    clearing,
     job_count,
 )
 from decograsp.experiments.records import headline
@@ -61,6 +65,9 @@ def run_real(
     policy_model: PolicyFolder = Path(SHIPPED_POLICY),
     depth_filter: DepthFilterOption = False,
     arm_filter: ArmFilterOption = False,
+    grasp_height: GraspHeightOption = False,
+    landing: LandingOption = False,
+    memory: MemoryOption = False,
     threads: Threads = THREADS,
 ) -> None:
     """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
@@ -88,6 +95,7 @@ def run_real(
         policy_model=str(policy_model),
         depth_filter=depth_filter,
         arm_filter=arm_filter,
+        **clearing(grasp_height, landing, memory),
     )
     cell_config = CellConfig.load(cell)
     check_writable(json_out)  # before the log, the camera and the arm

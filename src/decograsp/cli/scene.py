@@ -17,12 +17,17 @@ from decograsp.cli.options import (
     ArmFilterOption,
     Background,
     DepthFilterOption,
+    GraspHeightOption,
     Height,
+    LandingOption,
     Layout,
+    MemoryOption,
     SceneSeed,
     Threads,
+    TrayOption,
     Viewer,
     Width,
+    clearing,
     finite,
 )
 from decograsp.inputs import check_writable, check_writable_folder
@@ -138,6 +143,10 @@ def demo(
     viewer: Viewer = False,
     depth_filter: DepthFilterOption = False,
     arm_filter: ArmFilterOption = False,
+    grasp_height: GraspHeightOption = False,
+    landing: LandingOption = False,
+    memory: MemoryOption = False,
+    tray: TrayOption = False,
     threads: Threads = THREADS,
 ) -> None:
     """Clear a simulated table with the whole system and the shipped models.
@@ -158,5 +167,6 @@ def demo(
         viewer=viewer,
         depth_filter=depth_filter,
         arm_filter=arm_filter,
+        **clearing(grasp_height, landing, memory, tray=tray),
     )
     run_demo(settings, out)

@@ -38,6 +38,7 @@ from decograsp.loop.build import (
     PerceptionKind,
     load_controller,
     load_perception,
+    loop_settings,
     needs_depth,
 )
 from decograsp.loop.system import GraspingSystem
@@ -138,7 +139,7 @@ def open_cell(
 ) -> tuple[RealSenseCamera, UR5Robot]:
     """Connect the camera (checked against the calibration) and the arm with its gripper.
 
-    ``depth``: stream depth (default: when ``settings.depth_filter`` asks for it).
+    ``depth``: stream depth (default: when the depth filter or the grasp planner asks).
 
     Raises:
         CalibrationError: the calibration file is unusable or for another camera mode.
@@ -152,7 +153,7 @@ def open_cell(
         width=k.width,
         height=k.height,
         rs_module=drivers.realsense,
-        depth=settings.depth_filter if depth is None else depth,
+        depth=needs_depth(None, settings) if depth is None else depth,
     )
     camera.connect()
     try:
@@ -218,7 +219,7 @@ class RealCell:
         self.controller = load_controller(ControllerKind.policy, settings.policy_model)
 
     def __enter__(self) -> RealCell:
-        depth = needs_depth(self.segmenter, self.settings.depth_filter)
+        depth = needs_depth(self.segmenter, self.settings)
         self.camera, self.robot = open_cell(self.settings, self.cell, self.drivers, depth)
         assert self.segmenter is not None  # Mask R-CNN perception always has one
         phantoms = DepthFilter(self.camera.model) if self.settings.depth_filter else None
@@ -248,7 +249,12 @@ class RealCell:
     def system(self, on_step: Callable[[], None]) -> GraspingSystem:
         """The loop on the live camera and the arm (real time)."""
         return GraspingSystem(
-            self.camera, self.detector, self.controller, self.robot, on_step=on_step
+            self.camera,
+            self.detector,
+            self.controller,
+            self.robot,
+            settings=loop_settings(self.settings),
+            on_step=on_step,
         )
 
     def present(self) -> list[str]:

@@ -48,6 +48,10 @@ class RunSettings:
         policy_model: Policy folder.
         depth_filter: Render depth and drop detections with no height above the table.
         arm_filter: Drop detections on the robot's own silhouette.
+        grasp_height: The grasp height from depth (:mod:`decograsp.loop.landing`).
+        landing: The fingers' free landing checked in depth, targets with one first.
+        memory: Failed grasps remembered by object (:mod:`decograsp.loop.memory`).
+        tray: A rim around the camera's view keeps objects in it (the cell's bound).
     """
 
     trials: int
@@ -63,6 +67,10 @@ class RunSettings:
     policy_model: str = SHIPPED_POLICY
     depth_filter: bool = False
     arm_filter: bool = False
+    grasp_height: bool = False
+    landing: bool = False
+    memory: bool = False
+    tray: bool = False
 
     def __post_init__(self) -> None:
         """Raises ConfigError on trials, seed, split or latency no run can use."""
@@ -91,6 +99,9 @@ class RealRunSettings:
         policy_model: Policy folder.
         depth_filter: Stream depth and drop detections with no height above the table.
         arm_filter: Drop detections on the robot's own silhouette.
+        grasp_height: The grasp height from depth (:mod:`decograsp.loop.landing`).
+        landing: The fingers' free landing checked in depth, targets with one first.
+        memory: Failed grasps remembered by object (:mod:`decograsp.loop.memory`).
     """
 
     trials: int
@@ -103,6 +114,9 @@ class RealRunSettings:
     policy_model: str = SHIPPED_POLICY
     depth_filter: bool = False
     arm_filter: bool = False
+    grasp_height: bool = False
+    landing: bool = False
+    memory: bool = False
 
     # What a real run always uses, named as a simulated run's settings name it.
     perception = PerceptionKind.maskrcnn

@@ -29,11 +29,12 @@ from decograsp.loop.build import (
     PerceptionKind,
     load_controller,
     load_perception,
+    loop_settings,
     make_detector,
     needs_depth,
 )
 from decograsp.loop.clock import Clock, SimulatedClock, WallClock
-from decograsp.loop.system import GraspingSystem, LoopSettings
+from decograsp.loop.system import GraspingSystem
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
 from decograsp.sim import layouts
@@ -109,7 +110,8 @@ class SimCell:
     def start(self, trial: int, background: str, speed: float | None) -> TrialStart:
         """Draw the trial's scene from the seed plan and set it."""
         p, s = self.spec, self.settings
-        world = self._worlds.setdefault(background, SimWorld(SceneConfig(background=background)))
+        world = self._worlds.get(background) or SimWorld(SceneConfig(background, tray=s.tray))
+        self._worlds[background] = world
         self.world, self.background = world, background
         layout_seed = job_seed(s.split, s.seed, trial)
         rng = np.random.default_rng(layout_seed)
@@ -128,7 +130,7 @@ class SimCell:
         self.camera = SimCamera(
             world,
             segmentation=s.perception == PerceptionKind.oracle,
-            depth=needs_depth(self.segmenter, s.depth_filter),
+            depth=needs_depth(self.segmenter, s),
         )
         self.names = [o.name for o in world.objects_on_table()]
         self.t_start = world.time
@@ -156,7 +158,7 @@ class SimCell:
             self.controller,
             self.robot,
             clock=clock,
-            settings=LoopSettings(descend=moving and s.descend, aim=s.aim),
+            settings=loop_settings(s, descend=moving and s.descend, aim=s.aim),
             on_step=on_step,
             identify=ground_truth_identity(self.camera),
         )

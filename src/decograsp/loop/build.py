@@ -7,13 +7,14 @@ The kinds are the command line's choices too: ``--perception maskrcnn|oracle`` a
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.policy.action import Controller
 
 if TYPE_CHECKING:
     from decograsp.cameras.sim import SimCamera
+    from decograsp.loop.system import LoopSettings
     from decograsp.perception.detect import Detector
     from decograsp.perception.segmenter import Segmenter
     from decograsp.sim.world import SimWorld
@@ -53,9 +54,36 @@ def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
     return load_segmenter(folder, classes=class_names(ObjectSet.world))
 
 
-def needs_depth(segmenter: Segmenter | None, depth_filter: bool) -> bool:
-    """Whether the loop's camera must give depth: for the phantom filter or an RGB-D model."""
-    return depth_filter or (segmenter is not None and segmenter.config.uses_depth)
+class LoopOptions(Protocol):
+    """What the demo's, a simulated run's and a real run's settings say about the loop."""
+
+    depth_filter: bool
+    grasp_height: bool
+    landing: bool
+    memory: bool
+
+
+def needs_depth(segmenter: Segmenter | None, options: LoopOptions) -> bool:
+    """Whether the camera must give depth: the phantom filter, the grasp planner or RGB-D."""
+    return (
+        options.depth_filter
+        or options.grasp_height
+        or options.landing
+        or (segmenter is not None and segmenter.config.uses_depth)
+    )
+
+
+def loop_settings(options: LoopOptions, descend: bool = False, aim: bool = True) -> LoopSettings:
+    """The loop's settings for ``options`` (the grasp planner and the failure memory)."""
+    from decograsp.loop.system import LoopSettings
+
+    return LoopSettings(
+        descend=descend,
+        aim=aim,
+        grasp_height=options.grasp_height,
+        landing=options.landing,
+        memory=options.memory,
+    )
 
 
 def make_detector(

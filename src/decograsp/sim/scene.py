@@ -45,6 +45,13 @@ ROBOT_BASE_YAW = -math.pi / 2
 CAMERA_HEIGHT = 1.0
 CAMERA_FOVY_DEG = 36.0  # at 1 m this sees +-0.325 m: the workspace plus a margin
 CAMERA_NAME = "overhead"
+# The tray's rim bounds the workspace where the camera's view meets the table: nothing
+# pushed by a grasp can leave the view, and the rim itself stays outside the image (its
+# inner face, at the view's edge at table height, is seen edge-on; its top is farther out
+# than the view at that height).
+TRAY_INNER = CAMERA_HEIGHT * math.tan(math.radians(CAMERA_FOVY_DEG / 2)) + 0.002
+TRAY_RIM_HEIGHT = 0.04
+TRAY_RIM_THICKNESS = 0.01
 PARK_ORIGIN = (-3.0, 3.0)  # parked objects float in a row from here, far out of view (m)
 
 _SHAPES = {
@@ -97,6 +104,8 @@ class SceneConfig:
         shadows: Render shadows (slower on a software renderer).
         board: A printed calibration marker board lying on the table (visual only), as
             ``decograsp calibrate --sim`` sees it; ``None`` for every other use.
+        tray: A rim around the camera's view of the table (``TRAY_INNER``), which keeps
+            pushed objects in view; outside the image, so renders do not change.
 
     """
 
@@ -107,6 +116,7 @@ class SceneConfig:
     timestep: float = 0.002
     shadows: bool = False
     board: MarkerBoard | None = None
+    tray: bool = False
 
     def __post_init__(self) -> None:
         parse_colour(self.background)
@@ -234,6 +244,23 @@ def park_position(slot: int) -> list[float]:
     return [PARK_ORIGIN[0] + 0.4 * slot, PARK_ORIGIN[1], -TABLE_HEIGHT / 2]
 
 
+def add_tray(world: mujoco.MjsBody, rgba: Sequence[float]) -> None:
+    """Four rim walls around the camera's view (``TRAY_INNER``), as the table coloured."""
+    half = TRAY_INNER + TRAY_RIM_THICKNESS / 2
+    length = TRAY_INNER + TRAY_RIM_THICKNESS
+    for name, pos, size in (
+        ("tray_px", (half, 0.0), (TRAY_RIM_THICKNESS / 2, length)),
+        ("tray_nx", (-half, 0.0), (TRAY_RIM_THICKNESS / 2, length)),
+        ("tray_py", (0.0, half), (length, TRAY_RIM_THICKNESS / 2)),
+        ("tray_ny", (0.0, -half), (length, TRAY_RIM_THICKNESS / 2)),
+    ):
+        rim = world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX)
+        rim.size = [size[0], size[1], TRAY_RIM_HEIGHT / 2]
+        rim.pos = [pos[0], pos[1], TRAY_RIM_HEIGHT / 2]
+        rim.rgba = list(rgba)
+        rim.friction = [0.6, 0.005, 0.0001]
+
+
 def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     """Build the specification of the whole cell for ``config``."""
     spec = mujoco.MjSpec()
@@ -272,6 +299,9 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
                 -(TABLE_HEIGHT + TABLE_THICKNESS) / 2,
             ]
             leg.rgba = [0.3, 0.3, 0.3, 1.0]
+
+    if config.tray:
+        add_tray(world, table.rgba)
 
     for k, pos in enumerate(((0.0, 0.0, 2.0), (-0.8, -0.6, 1.8), (0.8, 0.6, 1.8))):
         light = world.add_light(name=f"light{k}", pos=list(pos))
