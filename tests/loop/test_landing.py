@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from decograsp.cameras.model import PinholeCamera
-from decograsp.loop.landing import CLEARANCE, VARIANTS, LandingPlanner
+from decograsp.loop.landing import CLEARANCE, MIN_GRIP, VARIANTS, LandingPlanner
 from decograsp.robots.base import GRASP_Z, JawGeometry
 from decograsp.types import CameraIntrinsics, Detection, ObjectPose
 
@@ -105,6 +105,8 @@ def test_a_target_boxed_in_everywhere_is_not_free() -> None:
     planner = LandingPlanner(CAMERA)
     plan = planner.plan(carrot.pose, carrot, depth)
     assert not plan.free and not planner.is_free(carrot, depth)
+    # Taken anyway (nothing else left), it goes as deep as the pads still grip the carrot.
+    assert plan.z == pytest.approx(0.025 + JawGeometry().pad_half_height - MIN_GRIP, abs=1e-3)
 
 
 def test_tried_variants_are_skipped_and_the_robot_above_the_scene_is_no_obstacle() -> None:

@@ -20,7 +20,9 @@ is gripped where it is, a tall one near its middle, and no finger lands on a nei
 Candidates (:data:`VARIANTS`): the aimed grasp first, then small yaw changes, shifts along
 the target's main axis, other heights, and the other axis for a near-square target; the
 first free one is taken, skipping the variants already tried on this object (the failure
-memory, :mod:`decograsp.loop.memory`). Without depth evidence the aimed grasp is taken at
+memory, :mod:`decograsp.loop.memory`). A target with no free variant is taken last, and
+then grasped as deep as the pads still grip it, pushing what is in the way, as the
+paper's grasp would. Without depth evidence the aimed grasp is taken at
 ``GRASP_Z``, as in the paper. Points higher than the pads at hover height are the robot
 itself (nothing on the table reaches them) and are ignored, as are depth holes.
 """
@@ -244,8 +246,8 @@ class LandingPlanner:
             body_top - j.body_height + CLEARANCE,
         )
         high = max(GRASP_Z, top + j.pad_half_height - MIN_GRIP)  # the paper's height always grips
-        if self.height:
-            z_grasp = min(max(low, (floor + top) / 2 + v.dz), max(low, high))
+        if self.height:  # blocked (low > high): as deep as still grips, pushing the obstacle
+            z_grasp = min(max(low, (floor + top) / 2 + v.dz), high)
         else:
             z_grasp = GRASP_Z + max(v.dz, 0.0)
         excess = max(low - high, low - z_grasp)
