@@ -272,6 +272,10 @@ class Attempt:
             mask on it, at the last choice); None for a phantom or on a real cell.
         lifted: Every instance the grasp lifted (a double lift names two).
         removed: The instances that reached the drop zone and were taken away.
+        grasp: Where the jaws closed, ``(x, y, yaw, z)`` of the TCP (table frame, metres
+            and radians, rounded to 0.1 mm / 0.001 rad); None without a grasp.
+        variant: The grasp variant the planner took (:data:`decograsp.loop.landing.VARIANTS`);
+            None for the paper's rule or without a grasp.
     """
 
     target_class: str
@@ -283,6 +287,8 @@ class Attempt:
     target_instance: str | None = None
     lifted: tuple[str, ...] | None = None
     removed: tuple[str, ...] | None = None
+    grasp: tuple[float, float, float, float] | None = None
+    variant: int | None = None
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready fields."""

@@ -107,3 +107,6 @@ def test_a_failed_grasp_is_not_repeated_unchanged_and_the_other_object_goes_firs
         "apple"
     ]
     assert np.isfinite([a.compute_ms for a in attempts]).all()
+    # The records say which grasp each attempt made: three variants on the apple.
+    assert len({a.variant for a in attempts if a.target_class == "apple"}) == 3
+    assert all(a.grasp is not None and a.grasp[3] == GRASP_Z for a in attempts)

@@ -48,7 +48,7 @@ from decograsp.perception.detect import Detector
 from decograsp.perception.tracking import MIN_VISIBLE, TargetTracker
 from decograsp.policy.action import Controller, GraspTrigger, clip_action
 from decograsp.policy.observation import build_observation
-from decograsp.robots.base import HOVER_Z, Robot
+from decograsp.robots.base import GRASP_Z, HOVER_Z, Robot
 from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState, StepTimes
 
 HOVER_TOLERANCE = 0.01  # m: closer to HOVER_Z than this, the loop does not move there first
@@ -279,13 +279,14 @@ class GraspingSystem:
     def _grasp_now(
         self, target: _Target, wanted: str | None, steps: int, at: ObjectPose | None = None
     ) -> Attempt:
-        variant = None
         if at is None:  # the paper's rule: straight down, at its fixed height
-            result = self.robot.grasp()
+            where, z, variant = self.robot.state().tcp, GRASP_Z, None
         else:
             tried = () if self.memory is None else self.memory.tried(target.chosen)
             plan = self.planner.plan(at, target.chosen, target.depth, tried)
-            result, variant = self.robot.grasp(plan.pose, plan.z), plan.variant
+            where, z, variant = plan.pose, plan.z, plan.variant
+        result = self.robot.grasp(None if at is None else where, z)
+        grasp = (round(where.x, 4), round(where.y, 4), round(where.theta, 3), round(z, 4))
         # On hardware only "something was gripped" is known; in simulation, also what.
         ok = result.success and (wanted is None or result.object_class in (None, wanted))
         if self.memory is not None:
@@ -306,6 +307,8 @@ class GraspingSystem:
             target.instance,
             result.lifted,
             removed,
+            grasp,
+            variant,
         )
 
     def _no_grasp(self, target: _Target, outcome: str, steps: int) -> Attempt:
