@@ -87,6 +87,14 @@ def _variant(r: RunReport) -> str:
         variant += f", order {s.ordering}"
     if r.experiment == "moving" and s.descend:
         variant += ", descend"
+    added = (
+        ("depth height", s.grasp_height),
+        ("landing check", s.landing),
+        ("failure memory", s.memory),
+        ("tray", getattr(s, "tray", False)),  # a real cell's bound is not a setting
+    )
+    if any(on for _, on in added):
+        variant += ", " + " + ".join(name for name, on in added if on)
     return variant
 
 

@@ -131,6 +131,18 @@ class RealRunSettings:
         trial_seed(self.seed, 0)
 
 
+# What a run file written before these settings existed ran with, whatever the defaults
+# are now.
+BEFORE_THEY_EXISTED: dict[str, object] = {
+    "depth_filter": False,
+    "arm_filter": False,
+    "grasp_height": False,
+    "landing": False,
+    "memory": False,
+    "tray": False,
+}
+
+
 def settings_from_json(d: Mapping[str, object]) -> RunSettings | RealRunSettings:
     """The settings a run file records (a real run's name its robot).
 
@@ -138,7 +150,8 @@ def settings_from_json(d: Mapping[str, object]) -> RunSettings | RealRunSettings
         ConfigError: settings of neither kind.
     """
     known = {f.name for f in fields(RealRunSettings if "robot_ip" in d else RunSettings)}
-    kwargs: dict[str, Any] = {k: v for k, v in d.items() if k in known}
+    kwargs: dict[str, Any] = {**BEFORE_THEY_EXISTED, **d}
+    kwargs = {k: v for k, v in kwargs.items() if k in known}
     try:
         if "robot_ip" in d:
             return RealRunSettings(**kwargs)
