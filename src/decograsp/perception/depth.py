@@ -78,18 +78,31 @@ def mask_heights(
         PerceptionError: the depth image is not the camera's image size.
     """
     k = camera.intrinsics
+    depth = _checked(depth, camera)
+    vs, us = image_pixels(mask, scale, (k.height, k.width))
+    z = depth[vs, us].astype(np.float64)
+    valid = np.isfinite(z) & (z > 0)
+    return _back_project(us[valid], vs[valid], z[valid], camera)[:, 2]
+
+
+def _checked(depth: NDArray[np.floating], camera: PinholeCamera) -> NDArray[np.floating]:
+    k = camera.intrinsics
     depth = np.asarray(depth)
     if depth.shape != (k.height, k.width):
         raise PerceptionError(
             f"depth image {depth.shape} is not the camera's {(k.height, k.width)}"
         )
-    vs, us = image_pixels(mask, scale, (k.height, k.width))
-    z = depth[vs, us].astype(np.float64)
-    valid = np.isfinite(z) & (z > 0)
-    z, us, vs = z[valid], us[valid], vs[valid]
-    pc = np.stack([(us - k.cx) / k.fx * z, (vs - k.cy) / k.fy * z, z], axis=1)
+    return depth
+
+
+def _back_project(
+    us: NDArray[np.integer], vs: NDArray[np.integer], z: NDArray[np.float64], camera: PinholeCamera
+) -> NDArray[np.float64]:
+    """Table-frame points ``(..., 3)`` of pixels ``(us, vs)`` at depths ``z``."""
+    k = camera.intrinsics
+    pc = np.stack([(us - k.cx) / k.fx * z, (vs - k.cy) / k.fy * z, z], axis=-1)
     R, t = camera.T_table_camera[:3, :3], camera.T_table_camera[:3, 3]
-    return pc @ R[2] + t[2]
+    return pc @ R.T + t
 
 
 def table_points(
@@ -105,19 +118,12 @@ def table_points(
         PerceptionError: the depth image is not the camera's image size.
     """
     k = camera.intrinsics
-    depth = np.asarray(depth)
-    if depth.shape != (k.height, k.width):
-        raise PerceptionError(
-            f"depth image {depth.shape} is not the camera's {(k.height, k.width)}"
-        )
-    z = depth[window].astype(np.float64)
+    z = _checked(depth, camera)[window].astype(np.float64)
     z[~(np.isfinite(z) & (z > 0))] = np.nan
     vs, us = np.meshgrid(
         np.arange(k.height)[window[0]], np.arange(k.width)[window[1]], indexing="ij"
     )
-    pc = np.stack([(us - k.cx) / k.fx * z, (vs - k.cy) / k.fy * z, z], axis=-1)
-    R, t = camera.T_table_camera[:3, :3], camera.T_table_camera[:3, 3]
-    return pc @ R.T + t
+    return _back_project(us, vs, z, camera)
 
 
 def mask_height(
