@@ -19,6 +19,7 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
+from decograsp.cameras.depth_noise import D435
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError
 from decograsp.experiments import specs
@@ -110,6 +111,8 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
         world,
         segmentation=settings.perception == "oracle",
         depth=needs_depth(segmenter, settings),
+        depth_noise=D435,  # what the real cell's RealSense gives the loop
+        noise_seed=[settings.seed, 1],
     )
     gif_camera = SimCamera(
         world, width=settings.gif_size, height=settings.gif_size, segmentation=False

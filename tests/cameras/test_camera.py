@@ -51,3 +51,23 @@ def test_rays_that_miss_the_table_are_refused(world: SimWorld) -> None:
         model.pixel_to_table([[300.0, 300.0]], z=2.0)
     with pytest.raises(ConfigError):
         model.project([[0.0, 0.0, 1.5]])
+
+
+def test_a_sim_camera_with_depth_noise_degrades_each_frame_as_seeded(clean_world) -> None:
+    from decograsp.cameras.depth_noise import D435
+
+    clean_world.place([Placement("apple", 0.0, 0.0, 0.0)])
+    clean_world.settle(0.3)
+    with SimCamera(clean_world, depth=True) as exact:
+        truth = exact.read().depth
+    frames = []
+    for _ in range(2):
+        with SimCamera(clean_world, depth=True, depth_noise=D435, noise_seed=[7, 1]) as cam:
+            frames.append((cam.read().depth, cam.read().depth))
+    (a1, a2), (b1, b2) = frames
+    assert np.array_equal(a1, b1) and np.array_equal(a2, b2)  # the same seed, the same noise
+    assert not np.array_equal(a1, a2)  # a new draw every frame
+    valid = a1 > 0
+    assert 0.005 < 1 - valid.mean() < 0.1  # holes: edges and 1 % scattered
+    err = (a1 - truth)[valid]
+    assert 0.002 < err.std() < 0.006 and abs(np.median(err)) < 0.002  # ~3.8 mm at 1 m

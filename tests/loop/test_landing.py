@@ -133,3 +133,18 @@ def test_the_default_jaws_are_the_simulated_gripper() -> None:
 
     jaws = JawGeometry()
     assert jaws.opening == gripper.STROKE and jaws.pad_half_height == gripper.PAD_HALF_HEIGHT
+
+
+def test_with_a_realsense_noise_the_plans_hold_within_a_few_millimetres() -> None:
+    from decograsp.cameras.depth_noise import D435
+
+    block = (0.0, 0.0, 0.15, 0.15, 0.0, 0.030)
+    raised = (*CARROT[:5], 0.030 + 0.025)
+    for boxes, z_exact in (([CARROT], GRASP_Z), ([block, raised], 0.030 + 0.015 + CLEARANCE)):
+        depth, detections = scene(boxes)
+        target = detections[-1]
+        for seed in range(5):
+            noisy = D435.apply(depth, np.random.default_rng(seed))
+            plan = LandingPlanner(CAMERA).plan(target.pose, target, noisy)
+            assert plan.free and plan.variant == 0
+            assert z_exact - 1e-9 <= plan.z <= z_exact + 0.008

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from decograsp.raster import dilate
+
 
 @dataclass(frozen=True)
 class StereoDepthNoise:
@@ -63,13 +65,7 @@ class StereoDepthNoise:
         jump[:, :-1] |= across
         jump[1:, :] |= down
         jump[:-1, :] |= down
-        for _ in range(self.edge_band_px):  # grow the edges into bands (4-neighbour dilation)
-            grown = jump.copy()
-            grown[:, 1:] |= jump[:, :-1]
-            grown[:, :-1] |= jump[:, 1:]
-            grown[1:, :] |= jump[:-1, :]
-            grown[:-1, :] |= jump[1:, :]
-            jump = grown
+        jump = dilate(jump, self.edge_band_px)  # the edges grown into bands
         holes = jump | (rng.random((h, w)) < self.hole_fraction) | ~valid
         if self.unit > 0:
             noisy = np.round(noisy / self.unit) * self.unit

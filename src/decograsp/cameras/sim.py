@@ -14,12 +14,14 @@ a RealSense has noise and holes (:mod:`decograsp.perception.depth` allows for bo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.cameras.base import Camera
+from decograsp.cameras.depth_noise import StereoDepthNoise
 from decograsp.cameras.model import PinholeCamera
 from decograsp.errors import PerceptionError
 from decograsp.sim.scene import CAMERA_NAME
@@ -44,6 +46,9 @@ class SimCamera(Camera):
             request, from the world state kept when the frame was taken.
         depth: Also render depth (metres along the optical axis, aligned to the colour
             image) into :attr:`Frame.depth`; a third render per frame.
+        depth_noise: Degrade each depth frame as a stereo sensor does (e.g.
+            :data:`~decograsp.cameras.depth_noise.D435`); None: exact depth.
+        noise_seed: Seed of the depth noise, one draw per frame.
 
     """
 
@@ -55,6 +60,8 @@ class SimCamera(Camera):
         camera: str = CAMERA_NAME,
         segmentation: bool = True,
         depth: bool = False,
+        depth_noise: StereoDepthNoise | None = None,
+        noise_seed: int | Sequence[int] = 0,
     ) -> None:
         self.world = world
         self.width = width or world.config.width
@@ -63,6 +70,8 @@ class SimCamera(Camera):
         self.cam_id = world.model.camera(camera).id
         self.segmentation = segmentation
         self.depth = depth
+        self.depth_noise = depth_noise
+        self._noise_rng = np.random.default_rng(noise_seed)
         self._rgb: mujoco.Renderer | None = None
         self._seg: mujoco.Renderer | None = None
         self._depth: mujoco.Renderer | None = None
@@ -114,6 +123,8 @@ class SimCamera(Camera):
         if self._depth is not None:
             self._depth.update_scene(d, self.camera)
             depth = self._depth.render().astype(np.float32, copy=True)
+            if self.depth_noise is not None:
+                depth = self.depth_noise.apply(depth, self._noise_rng)
         self._index += 1
         self._states[self._index] = d.qpos.copy()
         self._states.pop(self._index - _KEPT_STATES, None)

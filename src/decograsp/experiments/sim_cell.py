@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from decograsp.cameras.depth_noise import D435
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import UnreachableError
 from decograsp.experiments.parallel import check_sharing, run_parallel
@@ -131,6 +132,8 @@ class SimCell:
             world,
             segmentation=s.perception == PerceptionKind.oracle,
             depth=needs_depth(self.segmenter, s),
+            depth_noise=D435,  # what the real cell's RealSense gives the loop
+            noise_seed=[layout_seed, 1],
         )
         self.names = [o.name for o in world.objects_on_table()]
         self.t_start = world.time

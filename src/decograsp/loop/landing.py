@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from decograsp.cameras.model import PinholeCamera
 from decograsp.perception.depth import MIN_VALID_PIXELS, image_pixels, table_points
+from decograsp.raster import dilate
 from decograsp.robots.base import GRASP_Z, HOVER_Z, JawGeometry
 from decograsp.types import Detection, ObjectPose
 
@@ -112,18 +113,6 @@ class _Scene:
     points: NDArray[np.float64]  # (n, 3), valid and below the robot only
     own: NDArray[np.bool_]  # (n,) the target's mask
     near_own: NDArray[np.bool_]  # (n,) the mask grown by OWN_DILATION pixels
-
-
-def _grow(mask: NDArray[np.bool_], pixels: int) -> NDArray[np.bool_]:
-    out = mask.copy()
-    for _ in range(pixels):
-        grown = out.copy()
-        grown[1:] |= out[:-1]
-        grown[:-1] |= out[1:]
-        grown[:, 1:] |= out[:, :-1]
-        grown[:, :-1] |= out[:, 1:]
-        out = grown
-    return out
 
 
 def _percentile(heights: NDArray[np.float64], q: float, least: int) -> float | None:
@@ -214,7 +203,7 @@ class LandingPlanner:
         own = own[rows, cols]
         points = table_points(depth, self.camera, (rows, cols))
         keep = np.isfinite(points[..., 2]) & (points[..., 2] < HOVER_Z - j.pad_half_height)
-        return _Scene(points[keep], own[keep], _grow(own, OWN_DILATION)[keep])
+        return _Scene(points[keep], own[keep], dilate(own, OWN_DILATION)[keep])
 
     def _check(self, scene: _Scene, aim: ObjectPose, index: int) -> tuple[GraspPlan | None, float]:
         """The plan of variant ``index`` and by how much it is blocked (<= 0: free)."""
