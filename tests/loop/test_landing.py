@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from decograsp.cameras.model import PinholeCamera
-from decograsp.loop.landing import CLEARANCE, MIN_GRIP, VARIANTS, LandingPlanner
+from decograsp.loop.landing import ABOVE_MIDDLE, CLEARANCE, VARIANTS, LandingPlanner
 from decograsp.robots.base import GRASP_Z, JawGeometry
 from decograsp.types import CameraIntrinsics, Detection, ObjectPose
 
@@ -62,6 +62,7 @@ def test_the_grasp_height_follows_an_object_raised_on_a_block() -> None:
     plan = LandingPlanner(CAMERA).plan(carrot.pose, carrot, depth)
     jaws = JawGeometry()
     assert plan.free and plan.floor == pytest.approx(0.030, abs=1e-3)
+    assert plan.base == pytest.approx(0.030, abs=1e-3)  # it lies on the block
     # The pads clear the block and grip the carrot's side, not the table's 2 cm.
     assert plan.z - jaws.pad_half_height == pytest.approx(0.030 + CLEARANCE, abs=1e-3)
     assert plan.z - jaws.pad_half_height < plan.top
@@ -76,11 +77,10 @@ def test_a_tall_object_is_gripped_near_its_middle_with_the_body_clear_of_its_top
     jaws = JawGeometry()
     assert plan.free and plan.z == pytest.approx(0.05, abs=1e-3)  # at half its height
     assert plan.z + jaws.body_height >= 0.10 + CLEARANCE  # the body stays above its top
-    # Below 7 cm of a taller object's top the body would hit it: the grasp goes higher.
+    # A 16 cm tower's middle is more than the body's 7 cm below its top: no free landing.
     tower = (0.0, 0.0, 0.033, 0.033, 0.0, 0.16)
     depth, (target,) = scene([tower])
-    high = LandingPlanner(CAMERA).plan(target.pose, target, depth)
-    assert high.z == pytest.approx(0.16 - jaws.body_height + CLEARANCE, abs=1e-3)
+    assert not LandingPlanner(CAMERA).plan(target.pose, target, depth).free
 
 
 def test_a_yaw_whose_finger_lands_on_a_neighbour_is_refused_and_the_free_one_found() -> None:
@@ -105,8 +105,8 @@ def test_a_target_boxed_in_everywhere_is_not_free() -> None:
     planner = LandingPlanner(CAMERA)
     plan = planner.plan(carrot.pose, carrot, depth)
     assert not plan.free and not planner.is_free(carrot, depth)
-    # Taken anyway (nothing else left), it goes as deep as the pads still grip the carrot.
-    assert plan.z == pytest.approx(0.025 + JawGeometry().pad_half_height - MIN_GRIP, abs=1e-3)
+    # Taken anyway (nothing else left), it is grasped where it grips: near its middle.
+    assert plan.z == pytest.approx(GRASP_Z + 0.0025, abs=1e-3) and plan.base == 0.0
 
 
 def test_tried_variants_are_skipped_and_the_robot_above_the_scene_is_no_obstacle() -> None:
@@ -148,3 +148,14 @@ def test_with_a_realsense_noise_the_plans_hold_within_a_few_millimetres() -> Non
             plan = LandingPlanner(CAMERA).plan(target.pose, target, noisy)
             assert plan.free and plan.variant == 0
             assert z_exact - 1e-9 <= plan.z <= z_exact + 0.008
+
+
+def test_a_round_object_beside_a_neighbour_is_not_gripped_above_its_middle() -> None:
+    """A finger over a 4 cm neighbour would lift the pads above a 6 cm potato's widest part."""
+    potato = (0.0, 0.0, 0.04, 0.03, 0.0, 0.06)
+    neighbour = (0.0, 0.075, 0.05, 0.03, 0.0, 0.04)  # under the +y finger, every variant
+    depth, (target, _) = scene([potato, neighbour])
+    plan = LandingPlanner(CAMERA).plan(target.pose, target, depth)
+    assert plan.base == pytest.approx(0.0) and plan.floor == pytest.approx(0.04, abs=1e-3)
+    assert not plan.free
+    assert plan.z == pytest.approx(0.03 + ABOVE_MIDDLE, abs=1e-3)  # as high as still holds

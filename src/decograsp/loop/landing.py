@@ -8,14 +8,18 @@ table frame (:func:`~decograsp.perception.depth.table_points`) instead:
 - ``top``: the target's top near the grasp line (its mask's pixels within the pads' width
   of the line the jaws close along), the 90th percentile of their heights;
 - ``floor``: under each open finger's footprint, the highest thing that is not the target
-  (the 95th percentile: one flying pixel at a depth edge is not an obstacle);
-- ``body``: under the gripper body's underside, the highest thing, the target included.
+  (the 80th percentile: flying pixels at depth edges and the sensor's noise are not one);
+- ``body``: under the gripper body's underside, the highest thing, the target included;
+- ``base``: what the target stands on, the 10th percentile of the heights in a ring just
+  outside its mask (the table, or the neighbour it lies on).
 
-The pads' centre goes to the middle of the target's exposed height, ``(floor + top) / 2``,
-raised until the pads clear the floor and the body clears what is under it by
-``CLEARANCE``, and never below ``GRASP_Z``. The landing is free when the pads then still
-reach ``MIN_GRIP`` below the target's top. So an object lying on a neighbour or on its side
-is gripped where it is, a tall one near its middle, and no finger lands on a neighbour.
+The pads' centre goes to the target's middle, ``(base + top) / 2``, raised until the pads
+clear the floor and the body clears what is under it by ``CLEARANCE``, and never below
+``GRASP_Z``. The landing is free when the pads then still reach ``MIN_GRIP`` below the
+target's top and their centre is at most ``ABOVE_MIDDLE`` above its middle: jaws closing
+above the widest part of a round object squeeze it out. So an object lying on a neighbour
+or on its side is gripped where it is, a tall one at its middle, and no finger lands on a
+neighbour.
 
 Candidates (:data:`VARIANTS`): the aimed grasp first, then small yaw changes, shifts along
 the target's main axis, other heights, and the other axis for a near-square target; the
@@ -44,9 +48,12 @@ from decograsp.types import Detection, ObjectPose
 
 CLEARANCE = 0.004  # m between the pads (or the body) and what they pass over
 MIN_GRIP = 0.010  # m of the target's side the pads must cover below its top
+ABOVE_MIDDLE = 0.010  # m the pads' centre may be above the target's middle
+BASE_PERCENTILE = 10.0
+RING = (3, 10)  # pixels: the ring around the mask whose heights give the base
 MARGIN = 0.004  # m added to every side of a footprint: aim and calibration error
 TOP_PERCENTILE = 90.0
-FLOOR_PERCENTILE = 95.0
+FLOOR_PERCENTILE = 80.0
 MIN_POINTS = 5  # fewer points under a footprint than this: nothing there (holes)
 OWN_DILATION = 2  # pixels: the target's mask edge is blurred by the mask head's resize
 
@@ -96,6 +103,7 @@ class GraspPlan:
         free: The landing check passed (True where nothing could be checked).
         top: The target's top height near the grasp line; None without depth evidence.
         floor: The highest obstacle under either finger; None without depth evidence.
+        base: What the target stands on; None without depth evidence.
     """
 
     pose: ObjectPose
@@ -104,6 +112,7 @@ class GraspPlan:
     free: bool = True
     top: float | None = None
     floor: float | None = None
+    base: float | None = None
 
 
 @dataclass(frozen=True)
@@ -113,6 +122,7 @@ class _Scene:
     points: NDArray[np.float64]  # (n, 3), valid and below the robot only
     own: NDArray[np.bool_]  # (n,) the target's mask
     near_own: NDArray[np.bool_]  # (n,) the mask grown by OWN_DILATION pixels
+    base: float  # what the target stands on, metres
 
 
 def _percentile(heights: NDArray[np.float64], q: float, least: int) -> float | None:
@@ -203,7 +213,9 @@ class LandingPlanner:
         own = own[rows, cols]
         points = table_points(depth, self.camera, (rows, cols))
         keep = np.isfinite(points[..., 2]) & (points[..., 2] < HOVER_Z - j.pad_half_height)
-        return _Scene(points[keep], own[keep], dilate(own, OWN_DILATION)[keep])
+        ring = dilate(own, RING[1]) & ~dilate(own, RING[0]) & keep
+        base = _percentile(points[..., 2][ring], BASE_PERCENTILE, MIN_POINTS) or 0.0
+        return _Scene(points[keep], own[keep], dilate(own, OWN_DILATION)[keep], max(base, 0.0))
 
     def _check(self, scene: _Scene, aim: ObjectPose, index: int) -> tuple[GraspPlan | None, float]:
         """The plan of variant ``index`` and by how much it is blocked (<= 0: free)."""
@@ -234,10 +246,13 @@ class LandingPlanner:
             floor + j.pad_half_height + CLEARANCE,
             body_top - j.body_height + CLEARANCE,
         )
-        high = max(GRASP_Z, top + j.pad_half_height - MIN_GRIP)  # the paper's height always grips
-        if self.height:  # blocked (low > high): as deep as still grips, pushing the obstacle
-            z_grasp = min(max(low, (floor + top) / 2 + v.dz), high)
+        middle = (min(scene.base, top) + top) / 2
+        # The paper's height is always allowed: the pads cannot go lower.
+        high = max(GRASP_Z, min(top + j.pad_half_height - MIN_GRIP, middle + ABOVE_MIDDLE))
+        if self.height:  # blocked (low > high): at the highest that still grips, pushing
+            z_grasp = min(max(low, middle + v.dz), high)
         else:
             z_grasp = GRASP_Z + max(v.dz, 0.0)
         excess = max(low - high, low - z_grasp)
-        return GraspPlan(pose, z_grasp, index, excess <= 0, top, floor), excess
+        plan = GraspPlan(pose, z_grasp, index, excess <= 0, top, floor, scene.base)
+        return plan, excess
