@@ -106,7 +106,7 @@ def test_a_target_boxed_in_everywhere_is_not_free() -> None:
     plan = planner.plan(carrot.pose, carrot, depth)
     assert not plan.free and not planner.is_free(carrot, depth)
     # Taken anyway (nothing else left), it is grasped where it grips: near its middle.
-    assert plan.z == pytest.approx(GRASP_Z + 0.0025, abs=1e-3) and plan.base == 0.0
+    assert plan.z == pytest.approx(0.025 / 2 + ABOVE_MIDDLE, abs=1e-3) and plan.base == 0.0
 
 
 def test_tried_variants_are_skipped_and_the_robot_above_the_scene_is_no_obstacle() -> None:

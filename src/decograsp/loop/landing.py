@@ -8,9 +8,10 @@ table frame (:func:`~decograsp.perception.depth.table_points`) instead:
 - ``top``: the target's top near the grasp line (its mask's pixels within the pads' width
   of the line the jaws close along), the 90th percentile of their heights;
 - ``floor``: under each open finger's footprint, the highest thing that is not the target
-  (the 80th percentile: flying pixels at depth edges and the sensor's noise are not one);
+  (the 90th percentile: a neighbour under a tenth of the footprint counts, flying pixels
+  at depth edges and the sensor's noise do not);
 - ``body``: under the gripper body's underside, the highest thing, the target included;
-- ``base``: what the target stands on, the 10th percentile of the heights in a ring just
+- ``base``: what the target stands on, the 25th percentile of the heights in a ring just
   outside its mask (the table, or the neighbour it lies on).
 
 The pads' centre goes to the target's middle, ``(base + top) / 2``, raised until the pads
@@ -46,14 +47,14 @@ from decograsp.raster import dilate
 from decograsp.robots.base import GRASP_Z, HOVER_Z, JawGeometry
 from decograsp.types import Detection, ObjectPose
 
-CLEARANCE = 0.004  # m between the pads (or the body) and what they pass over
+CLEARANCE = 0.003  # m between the pads (or the body) and what they pass over
 MIN_GRIP = 0.010  # m of the target's side the pads must cover below its top
-ABOVE_MIDDLE = 0.010  # m the pads' centre may be above the target's middle
-BASE_PERCENTILE = 10.0
+ABOVE_MIDDLE = 0.012  # m the pads' centre may be above the target's middle (3 mm of pad below it)
+BASE_PERCENTILE = 25.0
 RING = (3, 10)  # pixels: the ring around the mask whose heights give the base
 MARGIN = 0.004  # m added to every side of a footprint: aim and calibration error
 TOP_PERCENTILE = 90.0
-FLOOR_PERCENTILE = 80.0
+FLOOR_PERCENTILE = 90.0
 MIN_POINTS = 5  # fewer points under a footprint than this: nothing there (holes)
 OWN_DILATION = 2  # pixels: the target's mask edge is blurred by the mask head's resize
 
@@ -249,10 +250,8 @@ class LandingPlanner:
         middle = (min(scene.base, top) + top) / 2
         # The paper's height is always allowed: the pads cannot go lower.
         high = max(GRASP_Z, min(top + j.pad_half_height - MIN_GRIP, middle + ABOVE_MIDDLE))
-        if self.height:  # blocked (low > high): at the highest that still grips, pushing
-            z_grasp = min(max(low, middle + v.dz), high)
-        else:
-            z_grasp = GRASP_Z + max(v.dz, 0.0)
+        # Blocked (low > high): at the highest that still grips, pushing what is in the way.
+        z_grasp = min(max(low, middle + v.dz), high) if self.height else GRASP_Z + max(v.dz, 0.0)
         excess = max(low - high, low - z_grasp)
         plan = GraspPlan(pose, z_grasp, index, excess <= 0, top, floor, scene.base)
         return plan, excess
