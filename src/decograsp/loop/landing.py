@@ -26,8 +26,8 @@ Candidates (:data:`VARIANTS`): the aimed grasp first, then small yaw changes, sh
 the target's main axis, other heights, and the other axis for a near-square target; the
 first free one is taken, skipping the variants already tried on this object (the failure
 memory, :mod:`decograsp.loop.memory`). A target with no free variant is taken last, and
-then grasped as deep as the pads still grip it, pushing what is in the way, as the
-paper's grasp would. Without depth evidence the aimed grasp is taken at
+then grasped at the highest height where the pads still grip it, pushing what is in the
+way, as the paper's grasp would. Without depth evidence the aimed grasp is taken at
 ``GRASP_Z``, as in the paper. Points higher than the pads at hover height are the robot
 itself (nothing on the table reaches them) and are ignored, as are depth holes.
 """
