@@ -34,11 +34,13 @@ import numpy as np
 import torch
 
 import decograsp  # noqa: F401  (sets the GL backend before mujoco loads)
+from decograsp.cameras.depth_noise import D435
 from decograsp.cameras.sim import SimCamera
 from decograsp.geometry import wrap_half_turn
+from decograsp.loop.landing import LandingPlanner
 from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.checkpoint import load_segmenter
-from decograsp.perception.choose import largest_mask_ratio
+from decograsp.perception.choose import largest_mask_ratio, preferring
 from decograsp.perception.detect import detections_from_masks
 from decograsp.perception.tracking import TargetTracker
 from decograsp.policy.checkpoint import load_policy
@@ -80,6 +82,9 @@ def main() -> None:
     full_route: dict[str, list[float]] = {"segment": [], "poses": [], "loop": []}
     arm_filter = ArmFilter(ArmSilhouette(camera.model))
     arm_ms: list[float] = []
+    depth_camera = SimCamera(world, segmentation=False, depth=True, depth_noise=D435)
+    planner = LandingPlanner(camera.model, robot.jaws)
+    plan_ms: list[float] = []
     centre_gap: list[float] = []
     angle_gap: list[float] = []
     for i in range(args.frames + 1):
@@ -108,9 +113,16 @@ def main() -> None:
         t7 = time.perf_counter()
         arm_filter(dets, robot.state())
         t8 = time.perf_counter()
+        depth = depth_camera.read().depth  # not timed: the camera's depth stream
+        t9 = time.perf_counter()
+        if target is not None:  # the choice's landing check, then the grasp's plan
+            preferring(largest_mask_ratio, lambda d, z=depth: planner.is_free(d, z))(dets)
+            planner.plan(target.pose, target, depth)
+        t10 = time.perf_counter()
         if i == 0:
             continue  # warm-up
         arm_ms.append(1000 * (t8 - t7))
+        plan_ms.append(1000 * (t10 - t9))
         for k, v in zip(
             stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t5 - t1), strict=True
         ):
@@ -132,6 +144,9 @@ def main() -> None:
         for k, v in stages.items()
     ]
     rows.append(f"| arm filter (opt-in, not in loop) | {cells(arm_ms)} | - | - |")
+    rows.append(
+        f"| landing choice + grasp plan (opt-in, once per attempt) | {cells(plan_ms)} | - | - |"
+    )
     ratio = statistics.median(full_route["loop"]) / statistics.median(stages["loop"])
     write_section(
         "loop_latency",
