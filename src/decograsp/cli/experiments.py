@@ -43,7 +43,14 @@ from decograsp.experiments.records import RunReport, headline
 from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
 from decograsp.jobs.executor import BackendKind
-from decograsp.loop.build import ControllerKind, PerceptionKind
+from decograsp.loop.build import (
+    GRASP_HEIGHT,
+    LANDING,
+    MEMORY,
+    TRAY,
+    ControllerKind,
+    PerceptionKind,
+)
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
@@ -120,10 +127,10 @@ def experiment(
     policy_model: PolicyFolder = Path(SHIPPED_POLICY),
     depth_filter: DepthFilterOption = False,
     arm_filter: ArmFilterOption = False,
-    grasp_height: GraspHeightOption = False,
-    landing: LandingOption = False,
-    memory: MemoryOption = False,
-    tray: TrayOption = False,
+    grasp_height: GraspHeightOption = GRASP_HEIGHT,
+    landing: LandingOption = LANDING,
+    memory: MemoryOption = MEMORY,
+    tray: TrayOption = TRAY,
     threads: Threads = THREADS,
     workers: Workers = 1,
     backend: BackendOption = BackendKind.local,

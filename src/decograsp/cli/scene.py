@@ -31,7 +31,14 @@ from decograsp.cli.options import (
     finite,
 )
 from decograsp.inputs import check_writable, check_writable_folder
-from decograsp.loop.build import ControllerKind, PerceptionKind
+from decograsp.loop.build import (
+    GRASP_HEIGHT,
+    LANDING,
+    MEMORY,
+    TRAY,
+    ControllerKind,
+    PerceptionKind,
+)
 from decograsp.objects.catalog import CATALOG_COLUMNS, ObjectSet, catalog_rows
 from decograsp.sim.layouts import MAX_SLIDE_SPEED, LayoutKind, PathKind
 
@@ -143,10 +150,10 @@ def demo(
     viewer: Viewer = False,
     depth_filter: DepthFilterOption = False,
     arm_filter: ArmFilterOption = False,
-    grasp_height: GraspHeightOption = False,
-    landing: LandingOption = False,
-    memory: MemoryOption = False,
-    tray: TrayOption = False,
+    grasp_height: GraspHeightOption = GRASP_HEIGHT,
+    landing: LandingOption = LANDING,
+    memory: MemoryOption = MEMORY,
+    tray: TrayOption = TRAY,
     threads: Threads = THREADS,
 ) -> None:
     """Clear a simulated table with the whole system and the shipped models.

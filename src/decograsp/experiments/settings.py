@@ -15,7 +15,14 @@ from typing import Any
 
 from decograsp.errors import ConfigError
 from decograsp.experiments.specs import Ordering
-from decograsp.loop.build import ControllerKind, PerceptionKind
+from decograsp.loop.build import (
+    GRASP_HEIGHT,
+    LANDING,
+    MEMORY,
+    TRAY,
+    ControllerKind,
+    PerceptionKind,
+)
 from decograsp.splits import Split, job_seed, trial_seed
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
@@ -67,10 +74,10 @@ class RunSettings:
     policy_model: str = SHIPPED_POLICY
     depth_filter: bool = False
     arm_filter: bool = False
-    grasp_height: bool = False
-    landing: bool = False
-    memory: bool = False
-    tray: bool = False
+    grasp_height: bool = GRASP_HEIGHT
+    landing: bool = LANDING
+    memory: bool = MEMORY
+    tray: bool = TRAY
 
     def __post_init__(self) -> None:
         """Raises ConfigError on trials, seed, split or latency no run can use."""
@@ -114,9 +121,9 @@ class RealRunSettings:
     policy_model: str = SHIPPED_POLICY
     depth_filter: bool = False
     arm_filter: bool = False
-    grasp_height: bool = False
-    landing: bool = False
-    memory: bool = False
+    grasp_height: bool = GRASP_HEIGHT
+    landing: bool = LANDING
+    memory: bool = MEMORY
 
     # What a real run always uses, named as a simulated run's settings name it.
     perception = PerceptionKind.maskrcnn

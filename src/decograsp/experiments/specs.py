@@ -119,7 +119,7 @@ SPECS: dict[str, ExperimentSpec] = {
             "Dense clusters with occlusion, cleared in mask-ratio order",
             Task.clear,
             LayoutKind.cluster,
-            trials=10,
+            trials=30,
             backgrounds=("brown",),
             n_objects=(8, 10),
             paper={"grasp_success": 0.937, "remove_completion": 0.8},

@@ -1,10 +1,11 @@
 """The experiment runs a command asks for: one spec with its variants, or the whole report.
 
 ``experiments run --all`` runs :data:`ALL_RUNS` on the test split: every spec with the
-shipped models, the paper's grasp rule (no aim) beside the aimed grasp, then the variants
-that measure what a choice buys: clutter without the mask-ratio ordering, moving with the
-z descent, oracle masks (perception errors apart from control errors) and the scripted
-controller in the vision loop; then the end-to-end baseline and the report.
+shipped models, and multi-object and clutter with oracle masks too (perception errors
+apart from control errors): the runs the targets are set on. Then the paper's grasp rule
+(no aim) beside the aimed grasp, and the variants that measure what a choice buys: moving
+with the z descent, clutter without the mask-ratio ordering and the scripted controller in
+the vision loop; then the end-to-end baseline and the report.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("multi-object", "multi-object", {}),
     ("clutter", "clutter", {}),
     ("semantic", "semantic", {}),
+    ("multi-object_oracle", "multi-object", {"perception": PerceptionKind.oracle}),
+    ("clutter_oracle", "clutter", {"perception": PerceptionKind.oracle}),
     ("transfer_no_aim", "transfer", {"aim": False}),
     ("multi-object_no_aim", "multi-object", {"aim": False}),
     ("clutter_no_aim", "clutter", {"aim": False}),
@@ -42,8 +45,6 @@ ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("moving_descend", "moving", {"descend": True}),
     ("clutter_no_order", "clutter", {"ordering": Ordering.none}),
     ("transfer_scripted", "transfer", {"controller": ControllerKind.scripted}),
-    ("multi-object_oracle", "multi-object", {"perception": PerceptionKind.oracle}),
-    ("clutter_oracle", "clutter", {"perception": PerceptionKind.oracle}),
 )
 
 

@@ -54,6 +54,17 @@ def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
     return load_segmenter(folder, classes=class_names(ObjectSet.world))
 
 
+# The clearing options' defaults (the paper's loop is all four off). They were chosen
+# together on dev scenes no choice had used, by a rule written before those runs: the four
+# work as one (a height read from a poor mask needs the landing check, a blocked landing
+# needs the memory to move on), and one at a time some of them cost tables
+# (docs/experiments.md, "What each clearing ingredient buys").
+GRASP_HEIGHT = True
+LANDING = True
+MEMORY = True
+TRAY = True  # the simulated cell's rim; a real cell's is its tray (docs/real-robot.md)
+
+
 class LoopOptions(Protocol):
     """What the demo's, a simulated run's and a real run's settings say about the loop."""
 
