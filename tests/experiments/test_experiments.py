@@ -91,7 +91,8 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     result = runner.invoke(app, ["experiments", "report", str(tmp_path)])
     assert result.exit_code == 0, result.output
     text = (tmp_path / "REPORT.md").read_text()
-    assert "| transfer (`transfer`) | oracle + scripted, aimed grasp | dev | 1 |" in text
+    variant = "oracle + scripted, aimed grasp, depth height + landing check + failure memory"
+    assert f"| transfer (`transfer`) | {variant} + tray | dev | 1 |" in text  # the defaults
     assert "## Definitions" in text and "`grasp_success`: grasps that lifted" in text
     fates = json.loads((tmp_path / "clutter_oracle.json").read_text())["fates"]
     row = next(line for line in text.splitlines() if line.startswith("| clutter_oracle | "))

@@ -109,9 +109,10 @@ def test_dry_run_plans_a_grasp_on_the_object_and_sends_no_motion(
     fakes, fake_ur, camera = drivers(cell)
     prompts: list[str] = []
     out = cell["folder"] / f"transfer_{arm_filter}.json"
+    paper = {"grasp_height": False, "landing": False, "memory": False}  # the paper's grasp
     report = run_real(
         specs.get("transfer"),
-        settings(cell, arm_filter=arm_filter),
+        settings(cell, arm_filter=arm_filter, **paper),
         CellConfig.load(cell["cell"]),
         out,
         prompts.append,

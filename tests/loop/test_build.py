@@ -1,5 +1,7 @@
 """Building the loop's detector: each filter is one setting, for either perception."""
 
+from dataclasses import asdict
+
 import numpy as np
 
 from decograsp.cameras.sim import SimCamera
@@ -31,8 +33,7 @@ def test_depth_filter_setting_reaches_the_detector_and_drops_nothing_real(
 
 def test_run_files_record_the_depth_and_arm_filters() -> None:
     settings = RunSettings(trials=1, seed=0, depth_filter=True, arm_filter=True)
-    on = {"trials": 1, "seed": 0, "depth_filter": True, "arm_filter": True}
-    assert settings_from_json(on) == settings
+    assert settings_from_json(asdict(settings)) == settings
     assert settings_from_json({"trials": 1, "seed": 0}).arm_filter is False
 
 
