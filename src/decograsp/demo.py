@@ -28,10 +28,7 @@ from decograsp.experiments.scoring import REMOVED, in_image, object_fates, rates
 from decograsp.experiments.sim_cell import ground_truth_identity
 from decograsp.experiments.specs import MAX_FAILURES
 from decograsp.loop.build import (
-    GRASP_HEIGHT,
-    LANDING,
-    MEMORY,
-    TRAY,
+    CLEARING,
     ControllerKind,
     PerceptionKind,
     load_controller,
@@ -69,10 +66,10 @@ class DemoSettings:
     viewer: bool = False
     depth_filter: bool = False
     arm_filter: bool = False
-    grasp_height: bool = GRASP_HEIGHT
-    landing: bool = LANDING
-    memory: bool = MEMORY
-    tray: bool = TRAY
+    grasp_height: bool = CLEARING.grasp_height
+    landing: bool = CLEARING.landing
+    memory: bool = CLEARING.memory
+    tray: bool = CLEARING.tray
 
     def __post_init__(self) -> None:
         if self.objects < 1 or self.seed < 0 or not (32 <= self.gif_size <= 1024):

@@ -52,24 +52,24 @@ def test_the_clearing_options_are_recorded_and_reach_the_loop_and_the_camera() -
 def test_every_entry_point_defaults_to_the_same_clearing_options() -> None:
     from decograsp.demo import DemoSettings
     from decograsp.experiments.settings import RealRunSettings
-    from decograsp.loop.build import GRASP_HEIGHT, LANDING, MEMORY, TRAY
+    from decograsp.loop.build import CLEARING
     from decograsp.loop.system import LoopSettings
 
-    chosen = (GRASP_HEIGHT, LANDING, MEMORY)
+    chosen = (CLEARING.grasp_height, CLEARING.landing, CLEARING.memory)
     real = RealRunSettings(trials=1, seed=0, robot_ip="r", gripper_ip="g", calibration="c")
     for s in (RunSettings(trials=1, seed=0), DemoSettings(), real, LoopSettings()):
         assert (s.grasp_height, s.landing, s.memory) == chosen, type(s).__name__
-    assert RunSettings(trials=1, seed=0).tray == DemoSettings().tray == TRAY
+    assert RunSettings(trials=1, seed=0).tray == DemoSettings().tray == CLEARING.tray
 
 
 def test_the_command_line_defaults_to_the_same_clearing_options() -> None:
     import typer
 
     from decograsp.cli import app
-    from decograsp.loop.build import GRASP_HEIGHT, LANDING, MEMORY, TRAY
+    from decograsp.loop.build import CLEARING
 
     group = typer.main.get_command(app)
-    chosen = {"grasp_height": GRASP_HEIGHT, "landing": LANDING, "memory": MEMORY, "tray": TRAY}
+    chosen = asdict(CLEARING)
     for name in ("demo", "experiment", "run-real"):
         command = group.commands[name]  # type: ignore[attr-defined]
         defaults = {p.name: p.default for p in command.params if p.name in chosen}

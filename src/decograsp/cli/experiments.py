@@ -44,10 +44,7 @@ from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
 from decograsp.jobs.executor import BackendKind
 from decograsp.loop.build import (
-    GRASP_HEIGHT,
-    LANDING,
-    MEMORY,
-    TRAY,
+    CLEARING,
     ControllerKind,
     PerceptionKind,
 )
@@ -127,10 +124,10 @@ def experiment(
     policy_model: PolicyFolder = Path(SHIPPED_POLICY),
     depth_filter: DepthFilterOption = False,
     arm_filter: ArmFilterOption = False,
-    grasp_height: GraspHeightOption = GRASP_HEIGHT,
-    landing: LandingOption = LANDING,
-    memory: MemoryOption = MEMORY,
-    tray: TrayOption = TRAY,
+    grasp_height: GraspHeightOption = CLEARING.grasp_height,
+    landing: LandingOption = CLEARING.landing,
+    memory: MemoryOption = CLEARING.memory,
+    tray: TrayOption = CLEARING.tray,
     threads: Threads = THREADS,
     workers: Workers = 1,
     backend: BackendOption = BackendKind.local,

@@ -24,7 +24,7 @@ from decograsp.cli.options import (
 )
 from decograsp.experiments.records import headline
 from decograsp.inputs import check_writable
-from decograsp.loop.build import GRASP_HEIGHT, LANDING, MEMORY
+from decograsp.loop.build import CLEARING
 from decograsp.splits import SEEDS_PER_SPLIT
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
@@ -66,9 +66,9 @@ def run_real(
     policy_model: PolicyFolder = Path(SHIPPED_POLICY),
     depth_filter: DepthFilterOption = False,
     arm_filter: ArmFilterOption = False,
-    grasp_height: GraspHeightOption = GRASP_HEIGHT,
-    landing: LandingOption = LANDING,
-    memory: MemoryOption = MEMORY,
+    grasp_height: GraspHeightOption = CLEARING.grasp_height,
+    landing: LandingOption = CLEARING.landing,
+    memory: MemoryOption = CLEARING.memory,
     threads: Threads = THREADS,
 ) -> None:
     """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.

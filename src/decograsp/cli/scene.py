@@ -32,10 +32,7 @@ from decograsp.cli.options import (
 )
 from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.loop.build import (
-    GRASP_HEIGHT,
-    LANDING,
-    MEMORY,
-    TRAY,
+    CLEARING,
     ControllerKind,
     PerceptionKind,
 )
@@ -150,10 +147,10 @@ def demo(
     viewer: Viewer = False,
     depth_filter: DepthFilterOption = False,
     arm_filter: ArmFilterOption = False,
-    grasp_height: GraspHeightOption = GRASP_HEIGHT,
-    landing: LandingOption = LANDING,
-    memory: MemoryOption = MEMORY,
-    tray: TrayOption = TRAY,
+    grasp_height: GraspHeightOption = CLEARING.grasp_height,
+    landing: LandingOption = CLEARING.landing,
+    memory: MemoryOption = CLEARING.memory,
+    tray: TrayOption = CLEARING.tray,
     threads: Threads = THREADS,
 ) -> None:
     """Clear a simulated table with the whole system and the shipped models.

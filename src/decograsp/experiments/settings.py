@@ -16,10 +16,7 @@ from typing import Any
 from decograsp.errors import ConfigError
 from decograsp.experiments.specs import Ordering
 from decograsp.loop.build import (
-    GRASP_HEIGHT,
-    LANDING,
-    MEMORY,
-    TRAY,
+    CLEARING,
     ControllerKind,
     PerceptionKind,
 )
@@ -74,10 +71,10 @@ class RunSettings:
     policy_model: str = SHIPPED_POLICY
     depth_filter: bool = False
     arm_filter: bool = False
-    grasp_height: bool = GRASP_HEIGHT
-    landing: bool = LANDING
-    memory: bool = MEMORY
-    tray: bool = TRAY
+    grasp_height: bool = CLEARING.grasp_height
+    landing: bool = CLEARING.landing
+    memory: bool = CLEARING.memory
+    tray: bool = CLEARING.tray
 
     def __post_init__(self) -> None:
         """Raises ConfigError on trials, seed, split or latency no run can use."""
@@ -121,9 +118,9 @@ class RealRunSettings:
     policy_model: str = SHIPPED_POLICY
     depth_filter: bool = False
     arm_filter: bool = False
-    grasp_height: bool = GRASP_HEIGHT
-    landing: bool = LANDING
-    memory: bool = MEMORY
+    grasp_height: bool = CLEARING.grasp_height
+    landing: bool = CLEARING.landing
+    memory: bool = CLEARING.memory
 
     # What a real run always uses, named as a simulated run's settings name it.
     perception = PerceptionKind.maskrcnn

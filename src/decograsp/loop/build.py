@@ -6,6 +6,7 @@ The kinds are the command line's choices too: ``--perception maskrcnn|oracle`` a
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import StrEnum
 from typing import TYPE_CHECKING, Protocol
 
@@ -54,15 +55,30 @@ def load_perception(kind: PerceptionKind, folder: str) -> Segmenter | None:
     return load_segmenter(folder, classes=class_names(ObjectSet.world))
 
 
+@dataclass(frozen=True)
+class Clearing:
+    """The clearing options beyond the paper's loop (docs/experiments.md, "Definitions").
+
+    Attributes:
+        grasp_height: The jaws close at a height read from depth under the target.
+        landing: Both finger footprints checked free in depth, targets with one first.
+        memory: Failed grasps remembered by object for the trial.
+        tray: The simulated cell's rim around the camera's view (a real cell's is its
+            tray, docs/real-robot.md).
+    """
+
+    grasp_height: bool
+    landing: bool
+    memory: bool
+    tray: bool
+
+
 # The clearing options' defaults (the paper's loop is all four off). They were chosen
 # together on dev scenes no choice had used, by a rule written before those runs: the four
 # work as one (a height read from a poor mask needs the landing check, a blocked landing
 # needs the memory to move on), and one at a time some of them cost tables
 # (docs/experiments.md, "What each clearing ingredient buys").
-GRASP_HEIGHT = True
-LANDING = True
-MEMORY = True
-TRAY = True  # the simulated cell's rim; a real cell's is its tray (docs/real-robot.md)
+CLEARING = Clearing(grasp_height=True, landing=True, memory=True, tray=True)
 
 
 class LoopOptions(Protocol):

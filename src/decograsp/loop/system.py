@@ -40,7 +40,7 @@ import numpy as np
 from decograsp.cameras.base import Camera
 from decograsp.errors import UnreachableError
 from decograsp.loop.aiming import aim_point, followed, moved, step_motion
-from decograsp.loop.build import GRASP_HEIGHT, LANDING, MEMORY
+from decograsp.loop.build import CLEARING
 from decograsp.loop.clock import Clock, WallClock
 from decograsp.loop.landing import LandingPlanner
 from decograsp.loop.memory import FailureMemory
@@ -86,9 +86,9 @@ class LoopSettings:
     redetections: int = 2
     descend: bool = False
     aim: bool = True
-    grasp_height: bool = GRASP_HEIGHT
-    landing: bool = LANDING
-    memory: bool = MEMORY
+    grasp_height: bool = CLEARING.grasp_height
+    landing: bool = CLEARING.landing
+    memory: bool = CLEARING.memory
 
 
 @dataclass
