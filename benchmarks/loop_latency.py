@@ -16,7 +16,9 @@ Two pose routes run side by side on every frame, interleaved:
 Their table-frame centres and angles are compared instance by instance, so the speed-up's
 cost in accuracy is measured too. The opt-in arm filter (``--arm-filter``: the arm's
 silhouette rendered by its kinematic twin, then each mask's share on it) is timed on the
-same detections as its own row, outside ``loop``.
+same detections as its own row, outside ``loop``; so are the frame the default loop reads
+(colour and depth, with the D435 noise model) and the landing check of the choice with the
+grasp's plan, on by default (:mod:`decograsp.loop.landing`).
 """
 
 from __future__ import annotations
@@ -85,6 +87,7 @@ def main() -> None:
     depth_camera = SimCamera(world, segmentation=False, depth=True, depth_noise=D435)
     planner = LandingPlanner(camera.model, robot.jaws)
     plan_ms: list[float] = []
+    depth_render_ms: list[float] = []
     centre_gap: list[float] = []
     angle_gap: list[float] = []
     for i in range(args.frames + 1):
@@ -113,7 +116,7 @@ def main() -> None:
         t7 = time.perf_counter()
         arm_filter(dets, robot.state())
         t8 = time.perf_counter()
-        depth = depth_camera.read().depth  # not timed: the camera's depth stream
+        depth = depth_camera.read().depth  # the default loop's frame: colour and depth
         t9 = time.perf_counter()
         if target is not None:  # the choice's landing check, then the grasp's plan
             preferring(largest_mask_ratio, lambda d, z=depth: planner.is_free(d, z))(dets)
@@ -122,6 +125,7 @@ def main() -> None:
         if i == 0:
             continue  # warm-up
         arm_ms.append(1000 * (t8 - t7))
+        depth_render_ms.append(1000 * (t9 - t8))
         plan_ms.append(1000 * (t10 - t9))
         for k, v in zip(
             stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t5 - t1), strict=True
@@ -145,8 +149,10 @@ def main() -> None:
     ]
     rows.append(f"| arm filter (opt-in, not in loop) | {cells(arm_ms)} | - | - |")
     rows.append(
-        f"| landing choice + grasp plan (opt-in, once per attempt) | {cells(plan_ms)} | - | - |"
+        f"| render, colour + depth with D435 noise (the default frame) | {cells(depth_render_ms)}"
+        " | - | - |"
     )
+    rows.append(f"| landing choice + grasp plan (once per attempt) | {cells(plan_ms)} | - | - |")
     ratio = statistics.median(full_route["loop"]) / statistics.median(stages["loop"])
     write_section(
         "loop_latency",
