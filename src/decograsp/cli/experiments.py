@@ -43,11 +43,7 @@ from decograsp.experiments.records import RunReport, headline
 from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
 from decograsp.jobs.executor import BackendKind
-from decograsp.loop.build import (
-    CLEARING,
-    ControllerKind,
-    PerceptionKind,
-)
+from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 

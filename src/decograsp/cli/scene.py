@@ -31,11 +31,7 @@ from decograsp.cli.options import (
     finite,
 )
 from decograsp.inputs import check_writable, check_writable_folder
-from decograsp.loop.build import (
-    CLEARING,
-    ControllerKind,
-    PerceptionKind,
-)
+from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind
 from decograsp.objects.catalog import CATALOG_COLUMNS, ObjectSet, catalog_rows
 from decograsp.sim.layouts import MAX_SLIDE_SPEED, LayoutKind, PathKind
 

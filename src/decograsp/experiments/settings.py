@@ -15,11 +15,7 @@ from typing import Any
 
 from decograsp.errors import ConfigError
 from decograsp.experiments.specs import Ordering
-from decograsp.loop.build import (
-    CLEARING,
-    ControllerKind,
-    PerceptionKind,
-)
+from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind
 from decograsp.splits import Split, job_seed, trial_seed
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
