@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from decograsp.cameras.model import PinholeCamera
-from decograsp.loop.landing import ABOVE_MIDDLE, CLEARANCE, VARIANTS, LandingPlanner
+from decograsp.loop.landing import (
+    ABOVE_MIDDLE,
+    CLEARANCE,
+    OPENING_MARGIN,
+    VARIANTS,
+    LandingPlanner,
+)
 from decograsp.robots.base import GRASP_Z, JawGeometry
 from decograsp.types import CameraIntrinsics, Detection, ObjectPose
 
@@ -83,9 +89,25 @@ def test_a_tall_object_is_gripped_near_its_middle_with_the_body_clear_of_its_top
     assert not LandingPlanner(CAMERA).plan(target.pose, target, depth).free
 
 
-def test_a_yaw_whose_finger_lands_on_a_neighbour_is_refused_and_the_free_one_found() -> None:
-    # Closing along y: the +y finger spans y 55..69 mm, x -15..15 mm (margins included).
+def test_the_jaws_open_only_as_wide_as_the_target_needs() -> None:
+    depth, (carrot,) = scene([CARROT])
+    plan = LandingPlanner(CAMERA).plan(carrot.pose, carrot, depth)
+    assert plan.opening == pytest.approx(2 * (0.0125 + OPENING_MARGIN), abs=0.002)
+    # A neighbour where the fully open fingers would land (y 55..69 mm) is no obstacle.
     neighbour = (-0.016, 0.064, 0.008, 0.008, 0.0, 0.06)
+    depth, (carrot, _) = scene([CARROT, neighbour])
+    plan = LandingPlanner(CAMERA).plan(carrot.pose, carrot, depth)
+    assert plan.free and plan.variant == 0
+    # The paper's jaws (no landing check) open fully; so do they on a wide target.
+    assert LandingPlanner(CAMERA, landing=False).plan(carrot.pose, carrot, depth).opening is None
+    wide = (0.0, 0.0, 0.02, 0.05, 0.0, 0.03)  # 10 cm across the jaws
+    depth, (target,) = scene([wide])
+    assert LandingPlanner(CAMERA).plan(target.pose, target, depth).opening == JawGeometry().opening
+
+
+def test_a_yaw_whose_finger_lands_on_a_neighbour_is_refused_and_the_free_one_found() -> None:
+    # Closing along y: the +y finger spans y 20..43 mm, x -15..15 mm (margins included).
+    neighbour = (-0.016, 0.034, 0.008, 0.008, 0.0, 0.06)
     depth, (carrot, _) = scene([CARROT, neighbour])
     planner = LandingPlanner(CAMERA)
     blocked, _ = planner._check(planner._scene(carrot.pose, carrot, depth), carrot.pose, 0)
@@ -100,7 +122,7 @@ def test_a_yaw_whose_finger_lands_on_a_neighbour_is_refused_and_the_free_one_fou
 
 
 def test_a_target_boxed_in_everywhere_is_not_free() -> None:
-    walls = [(0.0, 0.065, 0.09, 0.01, 0.0, 0.08), (0.0, -0.065, 0.09, 0.01, 0.0, 0.08)]
+    walls = [(0.0, 0.035, 0.09, 0.01, 0.0, 0.08), (0.0, -0.035, 0.09, 0.01, 0.0, 0.08)]
     depth, (carrot, *_) = scene([CARROT, *walls])
     planner = LandingPlanner(CAMERA)
     plan = planner.plan(carrot.pose, carrot, depth)
@@ -110,7 +132,7 @@ def test_a_target_boxed_in_everywhere_is_not_free() -> None:
 
 
 def test_tried_variants_are_skipped_and_the_robot_above_the_scene_is_no_obstacle() -> None:
-    arm = (0.0, 0.06, 0.05, 0.02, 0.0, 0.40)  # the gripper at home, over a finger
+    arm = (0.0, 0.03, 0.05, 0.015, 0.0, 0.40)  # the gripper at home, over a finger
     depth, (carrot, _) = scene([CARROT, arm])
     planner = LandingPlanner(CAMERA)
     assert planner.plan(carrot.pose, carrot, depth).variant == 0

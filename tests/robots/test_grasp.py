@@ -79,6 +79,25 @@ def test_a_grasp_aimed_at_the_object_descends_to_it_the_short_way(robot: SimUR5)
     assert abs(here.yaw - wrist_before) == pytest.approx(math.radians(25), abs=0.02)
 
 
+def test_the_jaws_descend_at_the_opening_asked_for_and_still_grasp(robot: SimUR5) -> None:
+    world = robot.world
+    world.place([Placement("corn", 0.05, 0.02, 0.3)])  # 4.6 cm across
+    world.settle(0.5)
+    pose = world.object_state("corn").pose
+    robot.move_to_hover(pose)
+    widths: list[float] = []
+    move_to = robot.move_to
+
+    def recording(target, speed=None):
+        widths.append(world.gripper_width())
+        return move_to(target, speed)
+
+    robot.move_to = recording  # type: ignore[method-assign]
+    result = robot.grasp(at=pose, opening=0.07)
+    assert result.success and result.object_name == "corn"
+    assert widths[0] == pytest.approx(0.07, abs=0.002)  # during the descent
+
+
 def test_aimed_descents_stay_inside_the_workspace() -> None:
     limits = SafetyLimits()
     start = CartesianTarget(0.2, 0.0, 0.18, 0.0)

@@ -121,6 +121,23 @@ def test_reference_gripper_row_modbus_error_or_busy_stuck_fail_the_grasp_then_re
     assert box.write_count == 2
 
 
+def test_a_grasp_opens_the_fingers_to_its_width_before_the_descent() -> None:
+    box = FakeComputeBox(object_width=0.03)
+    robot, fake = make(box=box)
+    with robot.connect():
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0))
+        moves = fake.calls.count("moveL")
+        assert robot.grasp(opening=0.06).success
+        assert robot.planned_motions[-4] == "gripper to 60 mm"
+        assert robot.planned_motions[-3].startswith("moveL")  # then the descent
+        assert fake.calls.count("moveL") == moves + 2  # down and up
+        assert box.write_count == 2  # the width, then the grip
+    dry, _ = make(execute=False)
+    dry.connect()
+    dry.grasp(opening=0.2)  # beyond the stroke: the widest the RG2 opens
+    assert "gripper to 110 mm" in dry.planned_motions
+
+
 def test_dry_run_plans_every_motion_and_sends_none() -> None:
     robot, fake = make(execute=False)
     robot.connect()

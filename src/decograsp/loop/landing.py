@@ -14,7 +14,10 @@ table frame (:func:`~decograsp.perception.depth.table_points`) instead:
 - ``base``: what the target stands on, the 25th percentile of the heights in a ring just
   outside its mask (the table, or the neighbour it lies on).
 
-The pads' centre goes to the target's middle, ``(base + top) / 2``, raised until the pads
+The jaws open only as wide as the target needs across them (its mask's extent between the
+pads, plus ``OPENING_MARGIN`` a side), so that in a cluster the fingers land beside the
+target rather than on its neighbours; the footprints are checked at that opening. The
+pads' centre goes to the target's middle, ``(base + top) / 2``, raised until the pads
 clear the floor and the body clears what is under it by ``CLEARANCE``, and never below
 ``GRASP_Z``. The landing is free when the pads then still reach ``MIN_GRIP`` below the
 target's top and their centre is at most ``ABOVE_MIDDLE`` above its middle: jaws closing
@@ -53,6 +56,8 @@ ABOVE_MIDDLE = 0.012  # m the pads' centre may be above the target's middle (3 m
 BASE_PERCENTILE = 25.0
 RING = (3, 10)  # pixels: the ring around the mask whose heights give the base
 MARGIN = 0.004  # m added to every side of a footprint: aim and calibration error
+OPENING_MARGIN = 0.012  # m between each open pad and the target's side: aim and mask error
+MIN_OPENING = 0.030  # m: the narrowest opening a grasp descends with
 TOP_PERCENTILE = 90.0
 FLOOR_PERCENTILE = 90.0
 MIN_POINTS = 5  # fewer points under a footprint than this: nothing there (holes)
@@ -101,6 +106,7 @@ class GraspPlan:
         pose: Where the TCP closes the jaws: x, y and the jaw yaw (table frame).
         z: The TCP's height there, metres.
         variant: Index into :data:`VARIANTS`.
+        opening: The gap between the pads for the descent; None: fully open.
         free: The landing check passed (True where nothing could be checked).
         top: The target's top height near the grasp line; None without depth evidence.
         floor: The highest obstacle under either finger; None without depth evidence.
@@ -110,6 +116,7 @@ class GraspPlan:
     pose: ObjectPose
     z: float
     variant: int
+    opening: float | None = None
     free: bool = True
     top: float | None = None
     floor: float | None = None
@@ -233,7 +240,8 @@ class LandingPlanner:
             top = _percentile(z[scene.own], TOP_PERCENTILE, MIN_VALID_PIXELS)
         if top is None:
             return None, 0.0
-        inner, outer = j.opening / 2 - MARGIN, j.opening / 2 + j.finger_thickness + MARGIN
+        half = self._half_opening(np.abs(across[scene.own & band]))
+        inner, outer = half - MARGIN, half + j.finger_thickness + MARGIN
         floors = []
         for side in (1.0, -1.0):
             under = band & ~scene.near_own & (side * across >= inner) & (side * across <= outer)
@@ -253,5 +261,17 @@ class LandingPlanner:
         # Blocked (low > high): at the highest that still grips, pushing what is in the way.
         z_grasp = min(max(low, middle + v.dz), high) if self.height else GRASP_Z + max(v.dz, 0.0)
         excess = max(low - high, low - z_grasp)
-        plan = GraspPlan(pose, z_grasp, index, excess <= 0, top, floor, scene.base)
+        opening = 2 * half if self.landing else None
+        plan = GraspPlan(pose, z_grasp, index, opening, excess <= 0, top, floor, scene.base)
         return plan, excess
+
+    def _half_opening(self, across: NDArray[np.float64]) -> float:
+        """Half the opening that clears the target's pixels ``across`` the jaws by the margin.
+
+        The 98th percentile ignores a few flying pixels at the mask's edge; without the
+        landing check (or enough pixels) the jaws open fully, as the paper's.
+        """
+        full = self.jaws.opening / 2
+        if not self.landing or len(across) < MIN_POINTS:
+            return full
+        return min(max(float(np.percentile(across, 98.0)) + OPENING_MARGIN, MIN_OPENING / 2), full)

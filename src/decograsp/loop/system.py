@@ -281,12 +281,12 @@ class GraspingSystem:
         self, target: _Target, wanted: str | None, steps: int, at: ObjectPose | None = None
     ) -> Attempt:
         if at is None:  # the paper's rule: straight down, at its fixed height
-            where, z, variant = self.robot.state().tcp, GRASP_Z, None
+            where, z, variant, opening = self.robot.state().tcp, GRASP_Z, None, None
         else:
             tried = () if self.memory is None else self.memory.tried(target.chosen)
             plan = self.planner.plan(at, target.chosen, target.depth, tried)
-            where, z, variant = plan.pose, plan.z, plan.variant
-        result = self.robot.grasp(None if at is None else where, z)
+            where, z, variant, opening = plan.pose, plan.z, plan.variant, plan.opening
+        result = self.robot.grasp(None if at is None else where, z, opening)
         grasp = (round(where.x, 4), round(where.y, 4), round(where.theta, 3), round(z, 4))
         # On hardware only "something was gripped" is known; in simulation, also what.
         ok = result.success and (wanted is None or result.object_class in (None, wanted))

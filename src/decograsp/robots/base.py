@@ -32,7 +32,7 @@ class JawGeometry:
     Defaults: the RG2 as the simulated cell models it (:mod:`decograsp.sim.gripper`).
 
     Attributes:
-        opening: Gap between the pad faces when open.
+        opening: Gap between the pad faces when fully open.
         finger_thickness: Each finger's extent along the closing direction, pad face out.
         finger_width: Each finger's extent along the jaw faces.
         pad_half_height: How far the pads reach below the TCP (and above it).
@@ -116,12 +116,16 @@ class Robot(Closing, abc.ABC):
         """Move the TCP by a planar step (plus an optional descent ``dz``), clamped to the caps."""
 
     @abc.abstractmethod
-    def grasp(self, at: ObjectPose | None = None, z: float = GRASP_Z) -> GraspResult:
+    def grasp(
+        self, at: ObjectPose | None = None, z: float = GRASP_Z, opening: float | None = None
+    ) -> GraspResult:
         """Descend to the grasp height, close, lift, and check success (the paper's rule).
 
         ``at``: where the jaws close (table frame, see :func:`grasp_descent`); the descent
         is one straight line from the TCP to it. ``None``: straight below the TCP. ``z``:
-        the TCP's height there (default: the paper's fixed height).
+        the TCP's height there (default: the paper's fixed height). ``opening``: the gap
+        between the pads during the descent, so that the fingers land beside the target
+        rather than on its neighbours (None: fully open, as the paper).
         """
 
     @abc.abstractmethod

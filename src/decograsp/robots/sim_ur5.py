@@ -257,16 +257,22 @@ class SimUR5(Robot):
         self._ramp_fingers(0.0, hold=0.3)
 
     # -------------------------------------------------------------------------- grasp
-    def grasp(self, at: ObjectPose | None = None, z: float = GRASP_Z) -> GraspResult:
+    def grasp(
+        self, at: ObjectPose | None = None, z: float = GRASP_Z, opening: float | None = None
+    ) -> GraspResult:
         """The paper's 3-DOF grasp: descend to height ``z`` (at ``at``), close, lift.
+
+        The fingers move to ``opening`` (None: fully open) at the RG2's speed before the
+        descent.
 
         Success: some object rose by at least ``LIFT_CLEAR`` while touching the gripper,
         and the opening stayed above ``CLOSED_WIDTH`` (the fingers did not close fully).
         ``lifted`` names every object that rose that far, held or resting on what is.
         """
         w = self.world
-        if w.gripper_width() < STROKE - 0.002:
-            self.open_gripper()
+        half = STROKE / 2 if opening is None else min(max(opening, 0.0), STROKE) / 2
+        if abs(w.gripper_width() - 2 * half) > 0.002:
+            self._ramp_fingers(half, hold=0.1)
         z_before = {s.name: s.z for s in w.objects_on_table()}
         low = grasp_descent(self.current_target(), at, self.limits, z)
         self.move_to(low, speed=self.grasp_speed)

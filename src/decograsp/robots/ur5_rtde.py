@@ -46,7 +46,7 @@ from decograsp.robots.motion import (
     linear_move,
 )
 from decograsp.robots.motion import TCP_ACCELERATION as ACCELERATION
-from decograsp.robots.rg2 import RG2Gripper
+from decograsp.robots.rg2 import MAX_WIDTH, RG2Gripper
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.robots.units import BaseFromTable
 from decograsp.types import GraspResult, ObjectPose, RobotState
@@ -55,6 +55,7 @@ log = logging.getLogger(__name__)
 
 WATCHDOG_HZ = 0.5  # the controller stops the arm after 2 s without a kick
 CLOSED_WIDTH = 0.004  # m: below this the fingers closed on nothing
+PRE_GRASP_FORCE = 20.0  # N: the fingers' force while they move to the grasp's opening
 CLOSE_DEADLINE = 2.0  # s: longest close() waits for each stop / disconnect call
 DROP = CartesianTarget(0.42, 0.0, 0.22, 0.0)  # beside the workspace (table frame)
 
@@ -345,13 +346,25 @@ class UR5Robot(Robot):
         if self.execute:
             self.gripper.open()
 
-    def grasp(self, at: ObjectPose | None = None, z: float = GRASP_Z) -> GraspResult:
+    def grasp(
+        self, at: ObjectPose | None = None, z: float = GRASP_Z, opening: float | None = None
+    ) -> GraspResult:
         """Descend to TCP height ``z`` (at ``at``), close, lift; success = grip detected.
 
-        A gripper fault ends the grasp as failed (the arm has lifted or stays where it
-        is); the fault itself is logged.
+        ``opening``: the fingers are first driven to this width (None: they stay as they
+        are, fully open after the last grasp). A gripper fault ends the grasp as failed
+        (the arm has lifted, or never descended); the fault itself is logged.
         """
         low = grasp_descent(self.current_target(), at, self.limits, z)
+        if opening is not None:
+            width = min(max(opening, 0.0), MAX_WIDTH)
+            self.planned_motions.append(f"gripper to {width * 1000:.0f} mm")
+            if self.execute:
+                try:
+                    self.gripper.move(width, PRE_GRASP_FORCE)
+                except GripperError as e:
+                    log.error("grasp not started: %s", e)
+                    return GraspResult(False, 0.0, 0.0, None, False)
         self.move_to(low, speed=self.grasp_speed)
         self.planned_motions.append("gripper grip")
         gripped, width, fully_closed = False, 0.0, False
