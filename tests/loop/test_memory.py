@@ -67,13 +67,15 @@ class GripsNothingAt(SimUR5):
         self.where = where
         self.grasps: list[tuple[float, float, float, float]] = []
 
-    def grasp(self, at: ObjectPose | None = None, z: float = GRASP_Z) -> GraspResult:
+    def grasp(
+        self, at: ObjectPose | None = None, z: float = GRASP_Z, opening: float | None = None
+    ) -> GraspResult:
         assert at is not None
         self.grasps.append((at.x, at.y, at.theta, z))
         if math.hypot(at.x - self.where[0], at.y - self.where[1]) < 0.05:
             self.move_by(0.0, 0.0, 0.0, -0.05)  # down and back up, holding nothing
             return GraspResult(False, 0.0, 0.0, None, True)
-        return super().grasp(at, z)
+        return super().grasp(at, z, opening)
 
 
 def test_a_failed_grasp_is_not_repeated_unchanged_and_the_other_object_goes_first(

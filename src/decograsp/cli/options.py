@@ -280,8 +280,9 @@ LandingOption = Annotated[
     bool,
     typer.Option(
         "--landing/--no-landing",
-        help="Check in depth that both fingers land free, try small yaw and offset changes "
-        "if not, and take targets with a free landing first.",
+        help="Open the jaws only as wide as the target needs, check in depth that both "
+        "fingers land free, try small yaw and offset changes if not, and take targets "
+        "with a free landing first.",
     ),
 ]
 MemoryOption = Annotated[
