@@ -1,0 +1,56 @@
+"""The template tracker follows a rendered moving object between detections."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from decograsp.cameras.sim import SimCamera
+from decograsp.errors import PerceptionError
+from decograsp.perception.detect import OracleDetector
+from decograsp.perception.template_tracker import MaskTemplate
+from decograsp.sim import layouts
+from decograsp.sim.world import SimWorld
+
+
+def test_it_follows_a_sliding_mouse_within_a_few_millimetres(world: SimWorld) -> None:
+    layout = layouts.moving(world, np.random.default_rng(3), speed=0.10, path="straight")
+    layouts.apply(world, layout)
+    name = layout.moving[0]
+    camera = SimCamera(world)
+    frame = camera.read()
+    (detection,) = OracleDetector(world.class_of, camera.model).detect(frame)
+    start = world.object_state(name).pose
+    template = MaskTemplate(frame.rgb, detection, camera.model)
+    expected, errors, drift = detection.pose, [], []
+    for _ in range(20):  # 1 s at 20 frames a second: 10 cm, no detection in between
+        world.step(25)
+        match = template.locate(camera.read().rgb, expected, radius=0.03)
+        assert match is not None
+        truth = world.object_state(name).pose
+        errors.append(math.hypot(match.pose.x - truth.x, match.pose.y - truth.y))
+        moved = (match.pose.x - detection.pose.x, match.pose.y - detection.pose.y)
+        drift.append(math.hypot(moved[0] - (truth.x - start.x), moved[1] - (truth.y - start.y)))
+        expected = match.pose
+    assert math.hypot(truth.x - start.x, truth.y - start.y) > 0.08  # it did move
+    assert float(np.median(errors)) < 0.003  # issue 23's target, against ground truth
+    assert max(drift) < 0.0015  # the patch's shift itself is sub-millimetre
+    assert match.pose.theta == detection.pose.theta
+
+
+def test_a_hidden_object_is_no_match_and_a_maskless_detection_no_template(
+    world: SimWorld,
+) -> None:
+    layout = layouts.moving(world, np.random.default_rng(5), speed=0.0, path="straight")
+    layouts.apply(world, layout)
+    camera = SimCamera(world)
+    frame = camera.read()
+    (detection,) = OracleDetector(world.class_of, camera.model).detect(frame)
+    template = MaskTemplate(frame.rgb, detection, camera.model)
+    assert template.locate(frame.rgb, detection.pose, 0.03) is not None
+    covered = frame.rgb.copy()
+    covered[:] = frame.rgb[0, 0]  # the table's colour everywhere: as if the arm hid it
+    assert template.locate(covered, detection.pose, 0.03) is None
+    with pytest.raises(PerceptionError, match="mask"):
+        MaskTemplate(frame.rgb, replace(detection, mask=None), camera.model)
