@@ -126,6 +126,7 @@ class MotionFilter:
         self._fused: list[Measurement] = []  # after the anchor's, in time order
         self._state = self._anchor
         self._pending: Measurement | None = None  # out of the gate, awaiting confirmation
+        self.fused = 1  # measurements fused since the start (or the last restart)
         self.rejected = 0  # measurements dropped as glitches
         self.restarts = 0  # course changes: restarts from two measurements off the course
 
@@ -136,8 +137,12 @@ class MotionFilter:
         return self._state.time
 
     def predict(self, time: float) -> Estimate:
-        """The belief at ``time`` (no earlier than the latest measurement's)."""
-        return self._propagate(self._state, time)
+        """The belief at ``time``, from every measurement fused up to then.
+
+        A time before the latest measurement (a late detection's frame) is answered from
+        the measurements before it, as far back as the history keeps.
+        """
+        return self._propagate(self._state_until(time), time)
 
     def gate_radius(self, time: float, sigma: float) -> float:
         """How far from the prediction a measurement of ``sigma`` may fall and be fused, m."""
@@ -193,33 +198,34 @@ class MotionFilter:
         cov = (np.eye(4) - k @ _H) @ e.cov
         return Estimate(m.time, e.mean + k @ innovation, (cov + cov.T) / 2)
 
-    def _state_before(self, time: float) -> Estimate:
-        """The belief just before ``time``, from the measurements fused before it."""
-        if time > self._state.time:
+    def _state_until(self, time: float) -> Estimate:
+        """The belief after the measurements fused up to ``time``, at the last one's time."""
+        if time >= self._state.time:
             return self._state
         e = self._anchor
         for m in self._fused:
-            if m.time >= time:
+            if m.time > time:
                 break
             e = self._fuse(e, m)
         return e
 
     def _inside_gate(self, m: Measurement) -> bool:
-        e = self._propagate(self._state_before(m.time), m.time)
+        e = self.predict(m.time)
         s = _H @ e.cov @ _H.T + np.eye(2) * m.sigma**2
         d = np.array([m.x, m.y]) - _H @ e.mean
         return float(d @ np.linalg.solve(s, d)) <= self.noise.gate**2
 
     def _insert(self, m: Measurement) -> None:
+        self.fused += 1
         times = [f.time for f in self._fused]
         at = bisect.bisect_right(times, m.time)
         self._fused.insert(at, m)
         if at == len(self._fused) - 1:
             self._state = self._fuse(self._state, m)
-        else:  # a late one: fuse again from it on
-            e = self._state_before(m.time)
-            for later in self._fused[at:]:
-                e = self._fuse(e, later)
+        else:  # a late one: fuse them all again in time order
+            e = self._anchor
+            for f in self._fused:
+                e = self._fuse(e, f)
             self._state = e
         while len(self._fused) > HISTORY:  # fold the oldest into the anchor
             self._anchor = self._fuse(self._anchor, self._fused.pop(0))
@@ -231,6 +237,6 @@ class MotionFilter:
     def _restart(self, held: Measurement, m: Measurement) -> None:
         start = self._start(held, None)
         self._anchor, self._fused, self._pending = start, [], None
-        self.restarts += 1
+        self.restarts, self.fused = self.restarts + 1, 1
         self._state = start
         self._insert(m)

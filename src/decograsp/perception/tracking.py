@@ -131,15 +131,43 @@ def continuous_theta(
     return wrap_half_turn(theta)
 
 
-def footprint_reach(class_name: str, settings: TrackerSettings = DEFAULTS) -> float:
-    """Reach of a partial sighting: half the longest top-view side, at most ``max_jump``.
+def classify_view(
+    match: Detection | None,
+    detections: Sequence[Detection],
+    expected: ObjectPose,
+    gripper: ObjectPose | None,
+    best_pixels: float,
+    reach: float,
+    settings: TrackerSettings = DEFAULTS,
+) -> View:
+    """The classify stage: what one frame shows of the target (see :class:`View`).
 
     Args:
-        class_name: The target's class, looked up in the catalog.
-        settings: Gives ``max_jump`` and, for a class the catalog lacks, ``default_reach``.
+        match: The gate's detection, if any.
+        detections: The frame's detections (any class): they may give a partial sighting.
+        expected: Where the target is expected.
+        gripper: Where the TCP is (None: unknown, nothing counts as under it).
+        best_pixels: The largest area seen of the target, the reference of visible shares.
+        reach: How far from ``expected`` a partial sighting may be, m.
+        settings: Gives ``min_visible`` and ``under_gripper``.
+    """
+    if match is not None:
+        cut = match.n_pixels < settings.min_visible * best_pixels
+        return View.OCCLUDED if cut else View.SEEN
+    if gripper is not None and (
+        math.hypot(gripper.x - expected.x, gripper.y - expected.y) < settings.under_gripper
+    ):
+        return View.OCCLUDED
+    if any(math.hypot(d.pose.x - expected.x, d.pose.y - expected.y) <= reach for d in detections):
+        return View.PARTIAL
+    return View.MISSED
 
-    Returns:
-        Metres from the target's expected centre.
+
+def footprint_reach(class_name: str, settings: TrackerSettings = DEFAULTS) -> float:
+    """Reach of a partial sighting, metres from the expected centre.
+
+    Half the class's longest top-view side, at most ``max_jump``; ``default_reach`` for a
+    class the catalog lacks.
     """
     cls = CATALOG.get(class_name)
     if cls is None:
@@ -317,31 +345,10 @@ class TargetTracker:
         return min(s.max_radius, radius + 2 * math.hypot(*self.velocity) * hidden_for)
 
     def classify(
-        self,
-        match: Detection | None,
-        detections: Sequence[Detection],
-        expected: ObjectPose,
-        gripper: ObjectPose | None,
+        self, m: Detection | None, seen: Sequence[Detection], at: ObjectPose, tcp: ObjectPose | None
     ) -> View:
-        """The classify stage: what this frame shows of the target (see :class:`View`).
-
-        ``match`` is the gate's; ``detections`` (any class) may give a partial sighting;
-        ``gripper`` is where the TCP is (None: unknown, nothing counts as under it).
-        """
-        s = self.settings
-        if match is not None:
-            cut = match.n_pixels < s.min_visible * self.best_pixels
-            return View.OCCLUDED if cut else View.SEEN
-        if gripper is not None and (
-            math.hypot(gripper.x - expected.x, gripper.y - expected.y) < s.under_gripper
-        ):
-            return View.OCCLUDED
-        if any(
-            math.hypot(d.pose.x - expected.x, d.pose.y - expected.y) <= self.reach
-            for d in detections
-        ):
-            return View.PARTIAL
-        return View.MISSED
+        """The classify stage: what this frame shows of the target (:func:`classify_view`)."""
+        return classify_view(m, seen, at, tcp, self.best_pixels, self.reach, self.settings)
 
     def update(
         self,

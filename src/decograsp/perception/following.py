@@ -1,0 +1,212 @@
+"""Following the chosen target in every frame: detections and a template, fused in time.
+
+The detect-then-track tracker (issue 23; the loop still uses
+:class:`~decograsp.perception.tracking.TargetTracker` until this one is measured). It has
+the same interface, plus :meth:`FollowedTarget.track`, and three sources of truth:
+
+- **detections**, whenever a Mask R-CNN pass ends (:meth:`FollowedTarget.update`), for the
+  frame it was run on, which may be older than the frames tracked since: the gate and the
+  view classes of :mod:`~decograsp.perception.tracking` decide whether the pass saw the
+  target; a seen view is fused at its frame's time and renews the template;
+- the **template** of the last clean view, found again in every camera frame
+  (:class:`~decograsp.perception.template_tracker.MaskTemplate`);
+- the **motion filter** (:class:`~decograsp.perception.motion_filter.MotionFilter`), which
+  fuses both with their frames' capture times and predicts the target through the arm's
+  occlusion and to any later time. It replaces the velocity rules and the growing search
+  radius of ``TargetTracker``; the angle is the last seen view's, kept continuous.
+
+The target moves (:attr:`FollowedTarget.velocity` is not zero) once the filter's velocity
+is ``significance`` standard deviations from zero along its direction: a still object
+seen a few millimetres off once, the arm close by, is not set moving, and a moving one is
+known as soon as the views agree.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from decograsp.cameras.model import PinholeCamera
+from decograsp.errors import PerceptionError
+from decograsp.perception.motion_filter import FilterNoise, Measurement, MotionFilter
+from decograsp.perception.template_tracker import MaskTemplate
+from decograsp.perception.tracking import (
+    DEFAULTS,
+    TrackerSettings,
+    View,
+    classify_view,
+    continuous_theta,
+    footprint_reach,
+    gate,
+)
+from decograsp.types import Detection, ObjectPose
+
+
+@dataclass(frozen=True)
+class FollowSettings:
+    """The sources' noise and the tracker's limits.
+
+    Attributes:
+        detection_sigma: A seen detection's centre error, per axis, m.
+        template_sigma: A template match's centre error, per axis, m.
+        template: Track the template between detections; False: detections only.
+        significance: Standard deviations of its velocity estimate by which a target
+            must move for its motion to be believed.
+        noise: The motion filter's model.
+        views: The gate's and view classes' constants.
+    """
+
+    detection_sigma: float = 0.003
+    template_sigma: float = 0.002
+    template: bool = True
+    significance: float = 3.0
+    noise: FilterNoise = field(default_factory=FilterNoise)
+    views: TrackerSettings = DEFAULTS
+
+
+class FollowedTarget:
+    """One chosen object, followed across frames.
+
+    Args:
+        first: The chosen detection (with its mask, for the template).
+        rgb: The image it was detected in.
+        timestamp: That frame's capture time, seconds.
+        camera: The camera model the detections were computed with.
+        lost_frames: Frames in a row with no sign of the target (and it not under the
+            gripper) before it is lost.
+        velocity: The target's velocity, m/s, where it is known already; None: measured.
+        settings: The noise model and limits.
+    """
+
+    def __init__(
+        self,
+        first: Detection,
+        rgb: NDArray[np.uint8],
+        timestamp: float,
+        camera: PinholeCamera,
+        lost_frames: int = 5,
+        velocity: tuple[float, float] | None = None,
+        settings: FollowSettings | None = None,
+    ) -> None:
+        self.settings = s = settings or FollowSettings()
+        self.class_name = first.class_name
+        self.camera = camera
+        self.lost_frames = lost_frames
+        self.best_pixels = max(first.n_pixels, first.n_pixels / max(first.mask_ratio, 1e-3))
+        self.reach = footprint_reach(first.class_name, s.views)
+        p = first.pose
+        self.filter = MotionFilter(
+            Measurement(timestamp, p.x, p.y, s.detection_sigma), s.noise, velocity
+        )
+        self.theta = p.theta
+        self.handed_on = velocity is not None
+        self.template: MaskTemplate | None = None
+        self._renew(rgb, first)
+        self.missed = 0
+        self.view = View.SEEN
+
+    # ------------------------------------------------------------------------ queries
+    @property
+    def velocity(self) -> tuple[float, float]:
+        """The planar velocity, m/s: the filter's, or zero while it is not significant."""
+        e = self.filter.predict(self.filter.last_time)
+        v = np.array(e.velocity)
+        speed = float(np.linalg.norm(v))
+        if speed == 0.0:
+            return 0.0, 0.0
+        u = v / speed
+        sigma = float(np.sqrt(u @ e.cov[2:, 2:] @ u))
+        moving = speed >= self.settings.significance * sigma
+        return (float(v[0]), float(v[1])) if moving else (0.0, 0.0)
+
+    @property
+    def measured(self) -> bool:
+        """A velocity is known: measured from two views, or handed on."""
+        return self.handed_on or self.filter.fused > 1
+
+    @property
+    def occluded(self) -> bool:
+        """The last view showed the target hidden or cut, not missing."""
+        return self.view in (View.OCCLUDED, View.PARTIAL)
+
+    @property
+    def lost(self) -> bool:
+        """No sign of the target for ``lost_frames`` frames in a row."""
+        return self.missed >= self.lost_frames
+
+    def predict(self, timestamp: float) -> ObjectPose:
+        """Where the target is expected at ``timestamp``: moved on at :attr:`velocity`."""
+        last = self.filter.last_time
+        if timestamp < last:  # a late detection's frame: the belief then
+            x, y = self.filter.predict(timestamp).position
+            return ObjectPose(x, y, self.theta)
+        (x, y), (vx, vy) = self.filter.predict(last).position, self.velocity
+        return ObjectPose(x + vx * (timestamp - last), y + vy * (timestamp - last), self.theta)
+
+    # ------------------------------------------------------------------------ updates
+    def track(self, rgb: NDArray[np.uint8], timestamp: float, gripper: ObjectPose | None) -> bool:
+        """Find the template in the frame at ``timestamp``; whether it was found and fused."""
+        if self.template is None:
+            return False
+        sigma = self.settings.template_sigma
+        expected = self.predict(timestamp)
+        match = self.template.locate(rgb, expected, self.filter.gate_radius(timestamp, sigma))
+        found = match is not None and self.filter.update(
+            Measurement(timestamp, match.pose.x, match.pose.y, sigma)
+        )
+        self._count(found, expected, gripper)
+        return found
+
+    def update(
+        self,
+        detections: Sequence[Detection],
+        timestamp: float,
+        gripper: ObjectPose | None = None,
+        rgb: NDArray[np.uint8] | None = None,
+    ) -> ObjectPose | None:
+        """Take a detection pass on the frame at ``timestamp`` (``rgb``: that frame).
+
+        Returns:
+            The target's pose at ``timestamp`` (seen, or predicted); None once lost.
+        """
+        s = self.settings
+        expected = self.predict(timestamp)
+        radius = self.filter.gate_radius(timestamp, s.detection_sigma)
+        match = gate(detections, self.class_name, expected, radius)
+        self.view = classify_view(
+            match, detections, expected, gripper, self.best_pixels, self.reach, s.views
+        )
+        if self.view is View.SEEN and match is not None:
+            p = match.pose
+            if self.filter.update(Measurement(timestamp, p.x, p.y, s.detection_sigma)):
+                if not match.ambiguous:  # a round object's angle is arbitrary: keep the course
+                    self.theta = continuous_theta(p.theta, self.theta, s.views.wrap_hold)
+                clean = match.n_pixels >= s.views.clean_view * self.best_pixels
+                self.best_pixels = max(self.best_pixels, match.n_pixels)
+                if rgb is not None and clean:
+                    self._renew(rgb, match)
+                self.missed = 0
+        elif self.view is View.MISSED:
+            self.missed += 1
+        return None if self.lost else self.predict(timestamp)
+
+    # ---------------------------------------------------------------------- internals
+    def _renew(self, rgb: NDArray[np.uint8], seen: Detection) -> None:
+        """Take the template from a clean view (kept as it was when there is none)."""
+        if not self.settings.template or seen.mask is None:
+            return
+        with contextlib.suppress(PerceptionError):  # a sliver of a mask: keep the last one
+            self.template = MaskTemplate(rgb, seen, self.camera)
+
+    def _count(self, found: bool, expected: ObjectPose, gripper: ObjectPose | None) -> None:
+        """A frame with no sign of the target counts, unless it is under the gripper."""
+        if found:
+            self.missed = 0
+            return
+        views = self.settings.views
+        if classify_view(None, (), expected, gripper, 0.0, 0.0, views) is View.MISSED:
+            self.missed += 1
