@@ -43,7 +43,7 @@ from decograsp.experiments.records import RunReport, headline
 from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
 from decograsp.jobs.executor import BackendKind
-from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind
+from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind, TrackerKind
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
@@ -94,6 +94,14 @@ def experiment(
     ordering: Annotated[
         Ordering, typer.Option(help="Clearing order: mask_ratio (paper) or none (random).")
     ] = Ordering.mask_ratio,
+    tracker: Annotated[
+        TrackerKind,
+        typer.Option(
+            help="detections (a Mask R-CNN pass on every frame, the paper's loop) or template "
+            "(in development, not yet measured: passes at their own rate, and between them "
+            "a template tracker in every frame, fused by a motion filter)."
+        ),
+    ] = TrackerKind.detections,
     latency_ms: Annotated[
         float | None,
         finite(0.0, MAX_LATENCY_MS, "Moving: fixed loop latency, ms; default the measured one."),
@@ -152,6 +160,7 @@ def experiment(
         perception=perception,
         controller=controller,
         ordering=ordering,
+        tracker=tracker,
         latency_ms=latency_ms,
         descend=descend,
         aim=aim,

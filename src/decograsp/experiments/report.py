@@ -31,6 +31,7 @@ from decograsp.experiments.scoring import DEFINITIONS, FATE_MEANINGS, cleared, s
 from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
 from decograsp.experiments.specs import LATENCY_TARGET_MS, SPECS
 from decograsp.inputs import read_json
+from decograsp.loop.build import TrackerKind
 from decograsp.storage import atomic_write_bytes
 
 REPORT = "REPORT.md"
@@ -87,6 +88,8 @@ def _variant(r: RunReport) -> str:
         variant += f", order {s.ordering}"
     if r.experiment == "moving" and s.descend:
         variant += ", descend"
+    if s.tracker != TrackerKind.detections:
+        variant += f", {s.tracker} tracker"
     added = (
         ("depth height", s.grasp_height),
         ("landing check", s.landing),

@@ -15,7 +15,7 @@ from typing import Any
 
 from decograsp.errors import ConfigError
 from decograsp.experiments.specs import Ordering
-from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind
+from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind, TrackerKind
 from decograsp.splits import Split, job_seed, trial_seed
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
@@ -52,6 +52,8 @@ class RunSettings:
         landing: The fingers' free landing checked in depth, targets with one first.
         memory: Failed grasps remembered by object (:mod:`decograsp.loop.memory`).
         tray: A rim around the camera's view keeps objects in it (the cell's bound).
+        tracker: A detection pass on every frame, or passes at their own rate with the
+            target followed by a template between them (:mod:`decograsp.loop.passes`).
     """
 
     trials: int
@@ -71,6 +73,7 @@ class RunSettings:
     landing: bool = CLEARING.landing
     memory: bool = CLEARING.memory
     tray: bool = CLEARING.tray
+    tracker: TrackerKind = TrackerKind.detections
 
     def __post_init__(self) -> None:
         """Raises ConfigError on trials, seed, split or latency no run can use."""
@@ -124,6 +127,7 @@ class RealRunSettings:
     ordering = Ordering.mask_ratio
     aim = True
     descend = False
+    tracker = TrackerKind.detections
 
     def __post_init__(self) -> None:
         """Raises ConfigError on trials or a seed no run can use."""
@@ -140,6 +144,7 @@ BEFORE_THEY_EXISTED: dict[str, object] = {
     "landing": False,
     "memory": False,
     "tray": False,
+    "tracker": "detections",
 }
 
 
@@ -160,6 +165,7 @@ def settings_from_json(d: Mapping[str, object]) -> RunSettings | RealRunSettings
             ("perception", PerceptionKind),
             ("controller", ControllerKind),
             ("ordering", Ordering),
+            ("tracker", TrackerKind),
         ):
             if name in kwargs:
                 kwargs[name] = kind(kwargs[name])

@@ -33,6 +33,7 @@ from decograsp.loop.build import (
     loop_settings,
     make_detector,
     needs_depth,
+    simulated_passes,
 )
 from decograsp.loop.clock import Clock, SimulatedClock, WallClock
 from decograsp.loop.system import GraspingSystem
@@ -155,15 +156,19 @@ class SimCell:
         s, moving = self.settings, self.spec.task == Task.moving
         latency = None if s.latency_ms is None else s.latency_ms / 1000
         clock: Clock = SimulatedClock(self.world.settle, latency) if moving else WallClock()
+        detector = make_detector(
+            self.segmenter, self.world, self.camera, s.depth_filter, s.arm_filter
+        )
         return GraspingSystem(
             self.camera,
-            make_detector(self.segmenter, self.world, self.camera, s.depth_filter, s.arm_filter),
+            detector,
             self.controller,
             self.robot,
             clock=clock,
             settings=loop_settings(s, descend=moving and s.descend, aim=s.aim),
             on_step=on_step,
             identify=ground_truth_identity(self.camera),
+            passes=simulated_passes(s.tracker, detector),
         )
 
     def present(self) -> list[str]:

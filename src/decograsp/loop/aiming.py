@@ -12,15 +12,18 @@ TCP.
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
 
+from decograsp.errors import UnreachableError
 from decograsp.geometry import wrap_half_turn
 from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW, scale_action
-from decograsp.robots.base import GRASP_Z
+from decograsp.robots.base import GRASP_Z, HOVER_Z, Robot
 from decograsp.types import ObjectPose, RobotState
 
+HOVER_TOLERANCE = 0.01  # m: closer to HOVER_Z than this, the arm does not move there first
 FOLLOW_SPEED = 0.01  # m/s: slower tracked motion is taken for measurement noise
 DESCENT_STEP = 0.02  # m per control step (descend variant)
 DESCENT_FLOOR = GRASP_Z + 0.05  # m: the rest of the way is the grasp's own descent
@@ -73,3 +76,17 @@ def aim_point(
         ahead = math.hypot(x + vx * (age + lead) - tcp.x, y + vy * (age + lead) - tcp.y)
         lead = math.hypot(ahead, drop) / grasp_speed
     return ObjectPose(x + vx * (age + lead), y + vy * (age + lead), tcp.theta + dyaw)
+
+
+def go_to_hover(robot: Robot) -> bool:
+    """Lower the TCP to the hover height the policy was trained at; whether it moved.
+
+    Home is higher, so the arm's silhouette in the overhead view is larger there, and the
+    grasp's descent longer.
+    """
+    dz = HOVER_Z - robot.state().z
+    if abs(dz) < HOVER_TOLERANCE:
+        return False
+    with contextlib.suppress(UnreachableError):
+        robot.move_by(0.0, 0.0, 0.0, dz)
+    return True

@@ -15,6 +15,7 @@ from decograsp.policy.action import Controller
 
 if TYPE_CHECKING:
     from decograsp.cameras.sim import SimCamera
+    from decograsp.loop.passes import DetectionPasses
     from decograsp.loop.system import LoopSettings
     from decograsp.perception.detect import Detector
     from decograsp.perception.segmenter import Segmenter
@@ -26,6 +27,13 @@ class PerceptionKind(StrEnum):
 
     maskrcnn = "maskrcnn"  # the shipped (or a given) Mask R-CNN: the paper's perception
     oracle = "oracle"  # the simulator's true masks, through the same PCA and calibration
+
+
+class TrackerKind(StrEnum):
+    """How the loop follows its target between control steps."""
+
+    detections = "detections"  # a detection pass on every frame, as the paper's loop
+    template = "template"  # passes at their own rate; a template and a motion filter between
 
 
 class ControllerKind(StrEnum):
@@ -111,6 +119,13 @@ def loop_settings(options: LoopOptions, descend: bool = False, aim: bool = True)
         landing=options.landing,
         memory=options.memory,
     )
+
+
+def simulated_passes(kind: TrackerKind, detector: Detector) -> DetectionPasses | None:
+    """A simulated cell's detection passes for ``kind`` (None: a pass on every frame)."""
+    from decograsp.loop.passes import SimulatedPasses
+
+    return SimulatedPasses(detector) if kind == TrackerKind.template else None
 
 
 def make_detector(

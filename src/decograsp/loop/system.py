@@ -20,7 +20,9 @@ last (:mod:`decograsp.loop.memory`).
 The trigger and the action scaling are the training env's own
 (:mod:`decograsp.policy.action`), so the policy acts exactly as it was trained. Where the
 grasp aims and how a moving target is followed is :mod:`decograsp.loop.aiming`; how the
-world's time passes while the loop computes, :mod:`decograsp.loop.clock`.
+world's time passes while the loop computes, :mod:`decograsp.loop.clock`. With
+``passes`` (:mod:`decograsp.loop.passes`) Mask R-CNN runs at its own rate and the target
+is followed in every frame between its passes, by a template and a motion filter.
 
 The same loop runs on the simulated cell and on a real one: only the camera, robot,
 detector and clock passed in differ (and, in simulation, ``identify``: which ground-truth
@@ -39,20 +41,20 @@ import numpy as np
 
 from decograsp.cameras.base import Camera
 from decograsp.errors import UnreachableError
-from decograsp.loop.aiming import aim_point, followed, moved, step_motion
+from decograsp.loop.aiming import aim_point, followed, go_to_hover, moved, step_motion
 from decograsp.loop.build import CLEARING
 from decograsp.loop.clock import Clock, WallClock
 from decograsp.loop.landing import LandingPlanner
 from decograsp.loop.memory import FailureMemory
+from decograsp.loop.passes import DetectionPasses, follow
 from decograsp.perception.choose import Chooser, confirmed, largest_mask_ratio, preferring
 from decograsp.perception.detect import Detector
+from decograsp.perception.following import FollowedTarget
 from decograsp.perception.tracking import MIN_VISIBLE, TargetTracker
 from decograsp.policy.action import Controller, GraspTrigger, clip_action
 from decograsp.policy.observation import build_observation
-from decograsp.robots.base import GRASP_Z, HOVER_Z, Robot
+from decograsp.robots.base import GRASP_Z, Robot
 from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState, StepTimes
-
-HOVER_TOLERANCE = 0.01  # m: closer to HOVER_Z than this, the loop does not move there first
 
 Look = tuple[float, float]  # seconds of the camera read and of perception
 
@@ -96,7 +98,7 @@ class _Target:
     """What one attempt knows about its target."""
 
     chosen: Detection
-    tracker: TargetTracker
+    tracker: TargetTracker | FollowedTarget
     instance: str | None  # ground truth (simulation), for scoring
     redetections: int
     depth: np.ndarray | None  # of the frame it was chosen in
@@ -122,6 +124,8 @@ class GraspingSystem:
         on_step: Called after every control step (videos, logs).
         identify: Which ground-truth instance a detection in a frame is (simulation);
             None on a real cell.
+        passes: Detection passes at their own rate, the target followed in every frame
+            between them (:mod:`decograsp.loop.passes`); None: a pass on every frame.
     """
 
     def __init__(
@@ -134,12 +138,14 @@ class GraspingSystem:
         settings: LoopSettings | None = None,
         on_step: Callable[[], None] | None = None,
         identify: Callable[[Detection, Frame], str | None] | None = None,
+        passes: DetectionPasses | None = None,
     ) -> None:
         self.camera, self.detector, self.policy, self.robot = camera, detector, policy, robot
         self.clock = clock or WallClock()
         self.settings = settings or LoopSettings()
         self.on_step = on_step
         self.identify = identify
+        self.passes = passes
         self.times = StepTimes()
         self.compute_s = 0.0  # every look and policy call, measured (seconds)
         self._look: Look = (0.0, 0.0)  # the last look of _look_once
@@ -160,7 +166,7 @@ class GraspingSystem:
         if first is None:  # named as the class asked for, if any
             return Attempt(wanted or "", "nothing to grasp", False, 0, 0.0)
         target = self._track(first, frame, self.settings.redetections)
-        stale = self._hover()  # the choosing frame shows the world before that motion
+        stale = go_to_hover(self.robot)  # the choosing frame shows the world before it
         for step in range(1, self.settings.max_steps + 1):
             pose, look = self._perceive(target, fresh=step > 1 or stale)
             if pose is None and target.redetections > 0:
@@ -220,7 +226,12 @@ class GraspingSystem:
         velocity: tuple[float, float] | None = None,
     ) -> _Target:
         """Start following ``chosen`` (seen in ``frame``)."""
-        tracker = TargetTracker(chosen, frame.timestamp, self.settings.lost_frames, velocity)
+        lost, t = self.settings.lost_frames, frame.timestamp
+        tracker = (
+            TargetTracker(chosen, t, lost, velocity)
+            if self.passes is None
+            else FollowedTarget(chosen, frame.rgb, t, self.camera.model, lost, velocity)
+        )
         instance = None if self.identify is None else self.identify(chosen, frame)
         return _Target(chosen, tracker, instance, redetections, frame.depth)
 
@@ -231,9 +242,12 @@ class GraspingSystem:
         t0 = time.perf_counter()
         frame, arm = self._read()
         t1 = time.perf_counter()
-        detections = self.detector.detect(frame)
-        pose = target.tracker.update(detections, frame.timestamp, arm.tcp)  # arm has not moved
-        look = (t1 - t0, time.perf_counter() - t1)
+        tracker, offloaded = target.tracker, 0.0
+        if isinstance(tracker, FollowedTarget) and self.passes is not None:
+            pose, offloaded = follow(tracker, self.passes, frame, arm.tcp)
+        else:  # the arm has not moved since the frame
+            pose = tracker.update(self.detector.detect(frame), frame.timestamp, arm.tcp)
+        look = (t1 - t0, time.perf_counter() - t1 - offloaded)
         self.compute_s += sum(look)
         return pose, look
 
@@ -256,7 +270,7 @@ class GraspingSystem:
         same = again.class_name == old.class_name and old.measured
         new = self._track(again, frame, left, old.velocity if same else None)
         new.compute = target.compute
-        self._hover()
+        go_to_hover(self.robot)
         return new, again.pose, self._look
 
     def _decide(self, pose: ObjectPose, look: Look, target: _Target) -> tuple[np.ndarray, float]:
@@ -376,16 +390,3 @@ class GraspingSystem:
         self._depth = frame.depth
         self.compute_s += sum(self._look)
         return seen, frame
-
-    def _hover(self) -> bool:
-        """Go to the hover height the policy was trained at; whether the arm moved.
-
-        Home is higher, so the arm's silhouette in the overhead view is larger there, and
-        the grasp's descent longer.
-        """
-        dz = HOVER_Z - self.robot.state().z
-        if abs(dz) < HOVER_TOLERANCE:
-            return False
-        with contextlib.suppress(UnreachableError):
-            self.robot.move_by(0.0, 0.0, 0.0, dz)
-        return True

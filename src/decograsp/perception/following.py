@@ -147,6 +147,18 @@ class FollowedTarget:
         (x, y), (vx, vy) = self.filter.predict(last).position, self.velocity
         return ObjectPose(x + vx * (timestamp - last), y + vy * (timestamp - last), self.theta)
 
+    def search_radius(self, timestamp: float, sigma: float) -> float:
+        """How far from the prediction a view of ``sigma`` is looked for at ``timestamp``, m.
+
+        The filter's gate, widened by where a target that changed course since its last
+        view could be at the tracker's ``max_speed`` (at most ``max_radius``): a view found
+        out there is not fused at once but waits for the next to confirm the new course
+        (:meth:`MotionFilter.update <decograsp.perception.motion_filter.MotionFilter.update>`).
+        """
+        v = self.settings.views
+        since = max(0.0, timestamp - self.filter.last_time)
+        return min(v.max_radius, self.filter.gate_radius(timestamp, sigma) + v.max_speed * since)
+
     # ------------------------------------------------------------------------ updates
     def track(self, rgb: NDArray[np.uint8], timestamp: float, gripper: ObjectPose | None) -> bool:
         """Find the template in the frame at ``timestamp``; whether it was found and fused."""
@@ -154,7 +166,7 @@ class FollowedTarget:
             return False
         sigma = self.settings.template_sigma
         expected = self.predict(timestamp)
-        match = self.template.locate(rgb, expected, self.filter.gate_radius(timestamp, sigma))
+        match = self.template.locate(rgb, expected, self.search_radius(timestamp, sigma))
         found = match is not None and self.filter.update(
             Measurement(timestamp, match.pose.x, match.pose.y, sigma)
         )
@@ -175,7 +187,7 @@ class FollowedTarget:
         """
         s = self.settings
         expected = self.predict(timestamp)
-        radius = self.filter.gate_radius(timestamp, s.detection_sigma)
+        radius = self.search_radius(timestamp, s.detection_sigma)
         match = gate(detections, self.class_name, expected, radius)
         self.view = classify_view(
             match, detections, expected, gripper, self.best_pixels, self.reach, s.views

@@ -1,0 +1,95 @@
+"""Detection passes at their own rate, the target followed in every frame between them."""
+
+import time
+
+import numpy as np
+
+from decograsp.cameras.sim import SimCamera
+from decograsp.loop.clock import SimulatedClock
+from decograsp.loop.passes import SimulatedPasses, ThreadedPasses
+from decograsp.loop.system import GraspingSystem
+from decograsp.perception.detect import OracleDetector
+from decograsp.perception.following import FollowedTarget
+from decograsp.policy.scripted import ScriptedController
+from decograsp.robots.sim_ur5 import SimUR5
+from decograsp.sim import layouts
+from decograsp.types import Frame
+
+PASS_S = 0.15  # a Mask R-CNN pass on 2 cores
+
+
+class SlowDetector(OracleDetector):
+    """Ground-truth masks that take a Mask R-CNN's time."""
+
+    def detect(self, frame: Frame):
+        time.sleep(PASS_S)
+        return super().detect(frame)
+
+
+def test_between_passes_the_loop_follows_its_target_and_grasps_it(clean_world) -> None:
+    layout = layouts.moving(clean_world, np.random.default_rng(1), speed=0.0)
+    layouts.apply(clean_world, layout)
+    camera = SimCamera(clean_world)
+    detector = SlowDetector(clean_world.class_of, camera.model)
+    passes = SimulatedPasses(detector)
+    system = GraspingSystem(
+        camera,
+        detector,
+        ScriptedController(),
+        SimUR5(clean_world),
+        clock=SimulatedClock(clean_world.settle),  # the world moves on by measured compute
+        passes=passes,
+    )
+    with camera:
+        attempt = system.grasp()
+    assert attempt.success and attempt.held == layout.moving[0]
+    # Fewer passes than control steps: between them the loop ran on the template.
+    assert 0 < len(passes.seconds) < attempt.steps
+    # The loop's own perception never waited for a pass (they run beside it).
+    assert max(system.times.perception) < PASS_S
+
+
+def test_a_pass_is_released_at_its_frames_time_plus_its_compute(clean_world) -> None:
+    camera = SimCamera(clean_world)
+    passes = SimulatedPasses(SlowDetector(clean_world.class_of, camera.model))
+    with camera:
+        frame = camera.read()
+    spent = passes.start(frame)
+    assert spent >= PASS_S and not passes.idle
+    assert passes.start(frame) == 0.0 and len(passes.seconds) == 1  # one at a time
+    assert passes.finished(frame.timestamp + 0.5 * spent) is None
+    done = passes.finished(frame.timestamp + spent)
+    assert done is not None and done.frame is frame and passes.idle
+
+
+def test_a_real_cells_pass_runs_on_its_own_thread(clean_world) -> None:
+    camera = SimCamera(clean_world)
+    passes = ThreadedPasses(SlowDetector(clean_world.class_of, camera.model))
+    with camera:
+        frame = camera.read()
+    t0 = time.perf_counter()
+    assert passes.start(frame) == 0.0 and time.perf_counter() - t0 < PASS_S  # not waited for
+    assert passes.finished(0.0) is None
+    deadline = time.monotonic() + 10
+    while (done := passes.finished(0.0)) is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    passes.close()
+    assert done is not None and done.seconds >= PASS_S and passes.idle
+
+
+def test_the_followed_target_type_is_the_loops_with_passes(clean_world) -> None:
+    layout = layouts.moving(clean_world, np.random.default_rng(2), speed=0.0)
+    layouts.apply(clean_world, layout)
+    camera = SimCamera(clean_world)
+    detector = OracleDetector(clean_world.class_of, camera.model)
+    system = GraspingSystem(
+        camera,
+        detector,
+        ScriptedController(),
+        SimUR5(clean_world),
+        passes=SimulatedPasses(detector),
+    )
+    with camera:
+        seen, frame = system._look_once()
+    target = system._track(seen[0], frame, 0)
+    assert isinstance(target.tracker, FollowedTarget) and target.tracker.template is not None
