@@ -38,6 +38,7 @@ from decograsp.perception.tracking import (
     DEFAULTS,
     TrackerSettings,
     View,
+    ViewCount,
     classify_view,
     continuous_theta,
     footprint_reach,
@@ -68,7 +69,7 @@ class FollowSettings:
     views: TrackerSettings = DEFAULTS
 
 
-class FollowedTarget:
+class FollowedTarget(ViewCount):
     """One chosen object, followed across frames.
 
     Args:
@@ -127,16 +128,6 @@ class FollowedTarget:
     def measured(self) -> bool:
         """A velocity is known: measured from two views, or handed on."""
         return self.handed_on or self.filter.fused > 1
-
-    @property
-    def occluded(self) -> bool:
-        """The last view showed the target hidden or cut, not missing."""
-        return self.view in (View.OCCLUDED, View.PARTIAL)
-
-    @property
-    def lost(self) -> bool:
-        """No sign of the target for ``lost_frames`` frames in a row."""
-        return self.missed >= self.lost_frames
 
     def predict(self, timestamp: float) -> ObjectPose:
         """Where the target is expected at ``timestamp``: moved on at :attr:`velocity`."""

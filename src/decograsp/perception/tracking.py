@@ -142,14 +142,9 @@ def classify_view(
 ) -> View:
     """The classify stage: what one frame shows of the target (see :class:`View`).
 
-    Args:
-        match: The gate's detection, if any.
-        detections: The frame's detections (any class): they may give a partial sighting.
-        expected: Where the target is expected.
-        gripper: Where the TCP is (None: unknown, nothing counts as under it).
-        best_pixels: The largest area seen of the target, the reference of visible shares.
-        reach: How far from ``expected`` a partial sighting may be, m.
-        settings: Gives ``min_visible`` and ``under_gripper``.
+    ``match`` is the gate's; ``detections`` (any class) may give a partial sighting within
+    ``reach`` m of ``expected``; ``gripper`` is the TCP (None: nothing is under it);
+    ``best_pixels`` is the largest area seen of the target, the reference of visible shares.
     """
     if match is not None:
         cut = match.n_pixels < settings.min_visible * best_pixels
@@ -259,7 +254,25 @@ class VelocityEstimator:
         return cos >= math.cos(s.moving_agree)
 
 
-class TargetTracker:
+class ViewCount:
+    """What a tracker's last views showed (``view``) and how many missed in a row."""
+
+    view: View
+    missed: int
+    lost_frames: int
+
+    @property
+    def occluded(self) -> bool:
+        """The last view showed the target hidden or cut, not missing (the prediction)."""
+        return self.view in (View.OCCLUDED, View.PARTIAL)
+
+    @property
+    def lost(self) -> bool:
+        """True once the target has been missed ``lost_frames`` times in a row."""
+        return self.missed >= self.lost_frames
+
+
+class TargetTracker(ViewCount):
     """Follows one chosen object across frames (the stages: see the module docstring).
 
     Args:
@@ -314,16 +327,6 @@ class TargetTracker:
     def measured(self) -> bool:
         """A velocity is known (measured, or handed on): worth handing on after a loss."""
         return self.estimator.measured
-
-    @property
-    def occluded(self) -> bool:
-        """The last frame showed the target hidden or cut, not missing (the prediction)."""
-        return self.view in (View.OCCLUDED, View.PARTIAL)
-
-    @property
-    def lost(self) -> bool:
-        """True once the target has been missed ``lost_frames`` times in a row."""
-        return self.missed >= self.lost_frames
 
     def predict(self, timestamp: float) -> ObjectPose:
         """Where the target is expected at ``timestamp``: the last pose moved on."""
