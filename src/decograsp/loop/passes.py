@@ -40,6 +40,13 @@ class Pass:
     seconds: float
 
 
+def timed_pass(detector: Detector, frame: Frame) -> Pass:
+    """One detection pass on ``frame``, its compute time measured."""
+    t0 = time.perf_counter()
+    detections = detector.detect(frame)
+    return Pass(frame, detections, time.perf_counter() - t0)
+
+
 class DetectionPasses(Protocol):
     """Runs one detection pass at a time beside the loop."""
 
@@ -76,12 +83,10 @@ class SimulatedPasses:
         """Compute a pass on ``frame`` now (if idle); the seconds it took."""
         if self._running is not None:
             return 0.0
-        t0 = time.perf_counter()
-        detections = self.detector.detect(frame)
-        seconds = time.perf_counter() - t0
-        self.seconds.append(seconds)
-        self._running = (Pass(frame, detections, seconds), frame.timestamp + seconds)
-        return seconds
+        done = timed_pass(self.detector, frame)
+        self.seconds.append(done.seconds)
+        self._running = (done, frame.timestamp + done.seconds)
+        return done.seconds
 
     def finished(self, now: float) -> Pass | None:
         """The pass, once ``now`` has reached the time it ends."""
@@ -123,11 +128,9 @@ class ThreadedPasses:
         self._pool.shutdown(wait=True)
 
     def _run(self, frame: Frame) -> Pass:
-        t0 = time.perf_counter()
-        detections = self.detector.detect(frame)
-        seconds = time.perf_counter() - t0
-        self.seconds.append(seconds)
-        return Pass(frame, detections, seconds)
+        done = timed_pass(self.detector, frame)
+        self.seconds.append(done.seconds)
+        return done
 
 
 def follow(
