@@ -72,6 +72,20 @@ def test_a_finished_run_resumes_without_rerunning_and_refuses_other_settings(tmp
     assert clash.exit_code == 2 and "different run" in clash.output
 
 
+def test_a_run_file_from_before_a_setting_existed_resumes_as_what_it_ran(tmp_path) -> None:
+    out = tmp_path / "t.json"
+    first = run("transfer", out)
+    record = json.loads(out.read_text())
+    del record["settings"]["tracker"]  # its default then and now
+    out.write_text(json.dumps(record))
+    assert run("transfer", out)["trials"] == first["trials"]
+    del record["settings"]["landing"]  # it ran without the landing check, on by default now
+    out.write_text(json.dumps(record))
+    args = ["--trials", "1", "--seed", "3", "--perception", "oracle", "--controller", "scripted"]
+    clash = runner.invoke(app, ["experiment", "transfer", *args, "--json", str(out)])
+    assert clash.exit_code == 2 and "different run" in clash.output
+
+
 def test_unknown_experiment_is_a_clear_error() -> None:
     result = runner.invoke(app, ["experiment", "juggling"])
     assert result.exit_code == 2 and "unknown experiment" in result.output

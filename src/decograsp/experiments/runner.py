@@ -33,7 +33,7 @@ from decograsp.experiments.records import (
     write_run,
 )
 from decograsp.experiments.scoring import grasps, summarise, target_lifted, trial_goal
-from decograsp.experiments.settings import RealRunSettings, RunSettings
+from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
 from decograsp.experiments.specs import MAX_FAILURES, ExperimentSpec, Ordering, Task
 from decograsp.inputs import check_writable
 from decograsp.loop.system import GraspingSystem
@@ -274,7 +274,9 @@ def resume_report(
     if not out.is_file():
         return fresh
     old = read_run(out)
-    if (old.experiment, old.settings, old.speeds, old.backgrounds) != (
+    # A file written before a setting existed records what it ran with, not today's default.
+    recorded = json.loads(json.dumps(asdict(settings_from_json(old.settings))))
+    if (old.experiment, recorded, old.speeds, old.backgrounds) != (
         fresh.experiment,
         fresh.settings,
         fresh.speeds,
@@ -284,6 +286,7 @@ def resume_report(
             f"{out} holds a different run ({old.experiment}, {old.settings}, "
             f"backgrounds {list(old.backgrounds)}); choose another --json path"
         )
+    old.settings = fresh.settings
     return old
 
 
