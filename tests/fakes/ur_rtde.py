@@ -22,6 +22,10 @@
   called within ``1 / hz`` seconds.
 - ``getForwardKinematics(q)`` returns a pose; the fake's kinematics is a stand-in (the
   first joint turns a fixed arm about the base).
+- ``speedL(xd, acceleration, time)`` returns at once (True); the TCP then moves at the tool
+  speed ``xd`` (base frame, linear and angular; at once, no ramp) for ``time`` seconds of
+  wall time, or until ``speedL``, ``speedStop``, ``stopL`` or ``stopScript`` replaces it.
+  ``speedStop(a)`` returns None, as ur_rtde's does.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from decograsp.geometry import matrix_to_rotvec, rotvec_to_matrix
 from decograsp.robots.units import BaseFromTable
 
 
@@ -62,6 +67,7 @@ class FakeUR:
         self.moves = 0
         self.watchdog_period: float | None = None
         self.last_kick = time.monotonic()
+        self.speeding: tuple[float, list[float], float] | None = None  # since, xd, time
 
     # -- the two modules -----------------------------------------------------------
     def modules(self) -> tuple[SimpleNamespace, SimpleNamespace]:
@@ -141,6 +147,30 @@ class FakeUR:
         self.pose = self.c_getForwardKinematics(q)
         return True
 
+    def c_speedL(self, xd: list[float], acceleration: float, t: float) -> bool:
+        if self._io("speedL") or not self.control_connected or self._stopped():
+            return False
+        self._stop_speed()
+        self.speeding = (time.monotonic(), list(xd), t)
+        return True
+
+    def c_speedStop(self, acceleration: float) -> None:
+        self._io("speedStop")
+        self._stop_speed()
+
+    def _speed_pose(self) -> list[float]:
+        """The TCP pose now, moved on by the tool speed in force."""
+        if self.speeding is None:
+            return list(self.pose)
+        since, xd, t = self.speeding
+        dt = min(time.monotonic() - since, t)
+        p = np.asarray(self.pose[:3]) + dt * np.asarray(xd[:3])
+        r = rotvec_to_matrix(dt * np.asarray(xd[3:])) @ rotvec_to_matrix(self.pose[3:])
+        return [float(v) for v in (*p, *matrix_to_rotvec(r))]
+
+    def _stop_speed(self) -> None:
+        self.pose, self.speeding = self._speed_pose(), None
+
     def c_getForwardKinematics(self, q: list[float]) -> list[float]:
         self._io("getForwardKinematics")
         r = 0.45
@@ -163,10 +193,12 @@ class FakeUR:
 
     def c_stopL(self, acceleration: float) -> None:
         self._interrupt.set()  # the stop reaches the controller before any fault applies
+        self._stop_speed()
         self._io("stopL")
 
     def c_stopScript(self) -> None:
         self._interrupt.set()
+        self._stop_speed()
         self._io("stopScript")
 
     def c_disconnect(self) -> None:
@@ -179,7 +211,7 @@ class FakeUR:
     # -- receive ---------------------------------------------------------------------
     def r_getActualTCPPose(self) -> list[float]:
         self._io("getActualTCPPose")
-        return list(self.pose)
+        return self._speed_pose()
 
     def r_getActualQ(self) -> list[float]:
         self._io("getActualQ")

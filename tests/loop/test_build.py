@@ -52,8 +52,7 @@ def test_the_clearing_options_are_recorded_and_reach_the_loop_and_the_camera() -
 def test_every_entry_point_defaults_to_the_same_clearing_options() -> None:
     from decograsp.demo import DemoSettings
     from decograsp.experiments.settings import RealRunSettings
-    from decograsp.loop.build import CLEARING
-    from decograsp.loop.system import LoopSettings
+    from decograsp.loop.build import CLEARING, LoopSettings
 
     chosen = (CLEARING.grasp_height, CLEARING.landing, CLEARING.memory)
     real = RealRunSettings(trials=1, seed=0, robot_ip="r", gripper_ip="g", calibration="c")

@@ -5,9 +5,10 @@ import math
 import numpy as np
 
 from decograsp.cameras.sim import SimCamera
+from decograsp.loop.build import LoopSettings
 from decograsp.loop.clock import SimulatedClock
 from decograsp.loop.memory import FailureMemory
-from decograsp.loop.system import GraspingSystem, LoopSettings
+from decograsp.loop.system import GraspingSystem
 from decograsp.perception.choose import largest_mask_ratio, preferring
 from decograsp.perception.detect import OracleDetector
 from decograsp.policy.scripted import ScriptedController

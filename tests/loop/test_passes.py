@@ -5,6 +5,7 @@ import time
 import numpy as np
 
 from decograsp.cameras.sim import SimCamera
+from decograsp.loop.build import LoopSettings
 from decograsp.loop.clock import SimulatedClock
 from decograsp.loop.passes import SimulatedPasses, ThreadedPasses
 from decograsp.loop.system import GraspingSystem
@@ -38,6 +39,7 @@ def test_between_passes_the_loop_follows_its_target_and_grasps_it(clean_world) -
         ScriptedController(),
         SimUR5(clean_world),
         clock=SimulatedClock(clean_world.settle),  # the world moves on by measured compute
+        settings=LoopSettings(stream=True),  # steps as short as the loop's compute
         passes=passes,
     )
     with camera:
@@ -93,3 +95,27 @@ def test_the_followed_target_type_is_the_loops_with_passes(clean_world) -> None:
         seen, frame = system._look_once()
     target = system._track(seen[0], frame, 0)
     assert isinstance(target.tracker, FollowedTarget) and target.tracker.template is not None
+
+
+def test_streamed_steps_run_at_camera_rate_and_catch_a_moving_target(clean_world) -> None:
+    layout = layouts.moving(clean_world, np.random.default_rng(1), speed=0.05)
+    layouts.apply(clean_world, layout)
+    camera = SimCamera(clean_world)
+    detector = SlowDetector(clean_world.class_of, camera.model)
+    step_times: list[float] = []
+    system = GraspingSystem(
+        camera,
+        detector,
+        ScriptedController(),
+        SimUR5(clean_world),
+        clock=SimulatedClock(clean_world.settle),
+        settings=LoopSettings(stream=True),
+        on_step=lambda: step_times.append(clean_world.time),
+        passes=SimulatedPasses(detector),
+    )
+    with camera:
+        attempt = system.grasp()
+    assert attempt.success and attempt.held == layout.moving[0]
+    # No step waits for a move to end: each lasts the loop's own compute (a blocking
+    # 3 cm step at the UR5's accelerations takes about 0.85 s).
+    assert float(np.median(np.diff(step_times))) < 0.3

@@ -82,7 +82,7 @@ def assert_refused_without_driver_calls(robot: UR5Robot, fake: FakeUR, box: Fake
 def wait_until_returned(robot: UR5Robot) -> None:
     """Wait (briefly) for released fake calls to leave the driver."""
     deadline = time.monotonic() + 2.0
-    while robot._guard.still_running() and time.monotonic() < deadline:
+    while robot.link.guard.still_running() and time.monotonic() < deadline:
         time.sleep(0.01)
 
 

@@ -1,13 +1,14 @@
 """The UR5 adapter against faithful fakes of ur_rtde and the Compute Box (no network)."""
 
 import math
+import time
 
 import numpy as np
 import pytest
 
 from decograsp.errors import GripperError, RobotError, SafetyViolation
 from decograsp.robots.rg2 import RG2Gripper
-from decograsp.robots.safety import CartesianTarget
+from decograsp.robots.safety import CartesianTarget, TcpVelocity
 from decograsp.robots.units import BaseFromTable
 from decograsp.robots.ur5_rtde import UR5Robot
 from fakes.compute_box import FakeComputeBox
@@ -149,3 +150,47 @@ def test_dry_run_plans_every_motion_and_sends_none() -> None:
     assert fake.calls.count("moveL") == fake.calls.count("moveJ") == 0
     assert "RTDEControlInterface" not in fake.calls  # never took control of the arm
     assert sum(m.startswith("moveL") for m in robot.planned_motions) >= 6
+
+
+def test_a_streamed_velocity_is_one_speed_l_in_the_base_frame_stopped_before_a_move() -> None:
+    robot, fake = make()
+    with robot.connect():
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0))
+        x0 = robot.state().tcp.x
+        sent = robot.stream(TcpVelocity(0.05, 0.0, 0.0, 0.2), hold=0.3)
+        assert sent == TcpVelocity(0.05, 0.0, 0.0, 0.2)
+        xd = fake.speeding[1]  # the table's x is the base's y (FRAME turns it a quarter)
+        np.testing.assert_allclose(xd, [0.0, 0.05, 0.0, 0.0, 0.0, 0.2], atol=1e-12)
+        time.sleep(0.1)
+        state = robot.state()
+        assert 0.05 * 0.08 < state.tcp.x - x0 < 0.05 * 0.3  # it moved on by itself
+        assert state.tcp.theta == pytest.approx(0.2 * (state.tcp.x - x0) / 0.05, abs=0.01)
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0))
+        assert fake.calls.index("speedStop") < len(fake.calls) - fake.calls[::-1].index("moveL")
+
+
+def test_a_streamed_velocity_stops_at_the_workspace_edge_and_a_fault_refuses_it() -> None:
+    robot, fake = make(stop_after_moves=2)
+    robot.connect()
+    edge = robot.limits.workspace_x[1]
+    robot.move_to(CartesianTarget(edge, 0.0, 0.18, 0.0))
+    assert robot.stream(TcpVelocity(0.1, 0.02)).vx == 0.0  # outward: none; along: kept
+    with pytest.raises(SafetyViolation, match="non-finite"):
+        robot.stream(TcpVelocity(math.nan))
+    assert fake.calls.count("speedL") == 1
+    with pytest.raises(RobotError, match="protective"):
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0))
+    with pytest.raises(RobotError, match="faulted"):
+        robot.stream(TcpVelocity(-0.05, 0.0))
+    assert fake.calls.count("speedL") == 1
+
+
+def test_a_dry_run_streams_nothing_but_its_plan_moves_on() -> None:
+    robot, fake = make(execute=False)
+    robot.connect()
+    x0 = robot.current_target().x
+    robot.stream(TcpVelocity(0.05, 0.0), hold=0.05)
+    time.sleep(0.1)  # past the hold: the plan stops where the command ran out
+    assert robot.current_target().x == pytest.approx(x0 + 0.05 * 0.05)
+    assert robot.planned_motions[-1].startswith("speedL")
+    assert "speedL" not in fake.calls

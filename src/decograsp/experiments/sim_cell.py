@@ -28,6 +28,7 @@ from decograsp.experiments.specs import ExperimentSpec, Task
 from decograsp.jobs.executor import Backend
 from decograsp.loop.build import (
     PerceptionKind,
+    TrackerKind,
     load_controller,
     load_perception,
     loop_settings,
@@ -154,8 +155,12 @@ class SimCell:
     def system(self, on_step: Callable[[], None]) -> GraspingSystem:
         """The loop on this trial's world; a moving scene runs on for the compute time."""
         s, moving = self.settings, self.spec.task == Task.moving
+        # At camera rate the arm's motion is streamed: the world runs while the loop computes.
+        stream = s.tracker == TrackerKind.template
         latency = None if s.latency_ms is None else s.latency_ms / 1000
-        clock: Clock = SimulatedClock(self.world.settle, latency) if moving else WallClock()
+        clock: Clock = (
+            SimulatedClock(self.world.settle, latency) if moving or stream else WallClock()
+        )
         detector = make_detector(
             self.segmenter, self.world, self.camera, s.depth_filter, s.arm_filter
         )
@@ -165,7 +170,7 @@ class SimCell:
             self.controller,
             self.robot,
             clock=clock,
-            settings=loop_settings(s, descend=moving and s.descend, aim=s.aim),
+            settings=loop_settings(s, moving and s.descend, s.aim, stream),
             on_step=on_step,
             identify=ground_truth_identity(self.camera),
             passes=simulated_passes(s.tracker, detector),

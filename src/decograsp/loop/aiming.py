@@ -21,12 +21,17 @@ from decograsp.errors import UnreachableError
 from decograsp.geometry import wrap_half_turn
 from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW, scale_action
 from decograsp.robots.base import GRASP_Z, HOVER_Z, Robot
+from decograsp.robots.safety import TcpVelocity
 from decograsp.types import ObjectPose, RobotState
 
 HOVER_TOLERANCE = 0.01  # m: closer to HOVER_Z than this, the arm does not move there first
 FOLLOW_SPEED = 0.01  # m/s: slower tracked motion is taken for measurement noise
 DESCENT_STEP = 0.02  # m per control step (descend variant)
 DESCENT_FLOOR = GRASP_Z + 0.05  # m: the rest of the way is the grasp's own descent
+# s: a streamed step closes the action's offset at this rate (1 / the loop's gain), slow
+# enough against the camera-rate loop's period and the arm's lag to keep it stable.
+STREAM_HORIZON = 0.3
+DESCENT_SPEED = DESCENT_STEP / STREAM_HORIZON  # m/s while streaming (descend variant)
 
 Velocity = tuple[float, float]
 STILL: Velocity = (0.0, 0.0)
@@ -54,6 +59,19 @@ def step_motion(
     dx, dy, dyaw = scale_action(action)
     dz = -min(DESCENT_STEP, max(0.0, z - DESCENT_FLOOR)) if descend else 0.0
     return dx + velocity[0] * carry, dy + velocity[1] * carry, dyaw, dz
+
+
+def stream_velocity(action: np.ndarray, velocity: Velocity, z: float, descend: bool) -> TcpVelocity:
+    """The TCP velocity of one streamed control step (:meth:`Robot.stream`).
+
+    The scaled action, as an offset to close in ``STREAM_HORIZON``, plus the target's own
+    motion; in the descend variant the TCP (at height ``z``) also sinks at
+    ``DESCENT_SPEED``, down to ``DESCENT_FLOOR``.
+    """
+    dx, dy, dyaw = scale_action(action)
+    vz = -DESCENT_SPEED if descend and z > DESCENT_FLOOR else 0.0
+    h = STREAM_HORIZON
+    return TcpVelocity(dx / h + velocity[0], dy / h + velocity[1], vz, dyaw / h)
 
 
 def aim_point(

@@ -16,7 +16,6 @@ from decograsp.policy.action import Controller
 if TYPE_CHECKING:
     from decograsp.cameras.sim import SimCamera
     from decograsp.loop.passes import DetectionPasses
-    from decograsp.loop.system import LoopSettings
     from decograsp.perception.detect import Detector
     from decograsp.perception.segmenter import Segmenter
     from decograsp.sim.world import SimWorld
@@ -89,6 +88,44 @@ class Clearing:
 CLEARING = Clearing(grasp_height=True, landing=True, memory=True, tray=True)
 
 
+@dataclass(frozen=True)
+class LoopSettings:
+    """Limits of one grasp attempt.
+
+    Attributes:
+        max_steps: Control steps before the attempt gives up (the training env allows 40;
+            the vision loop gets more for re-detections and moving targets).
+        lost_frames: Frames in a row without the target before it counts as lost.
+        redetections: Times a lost target is looked for again from home (with the same
+            choice rule) before the attempt ends as lost.
+        descend: The paper's variant for moving objects: lower the TCP while tracking
+            (:func:`~decograsp.loop.aiming.step_motion`), so that the final grasp has
+            less far to go.
+        aim: Aim the grasp at the target (:mod:`decograsp.loop.aiming`); False: the
+            paper's rule, straight down from where the trigger left the TCP.
+        grasp_height: Close the jaws at a height read from depth (the camera must give
+            it); False: the paper's fixed height.
+        landing: Check in depth that the fingers land free, try the grasp's variants, and
+            take a target whose landing is free first.
+        memory: While clearing, remember failed grasps by object: change the grasp on a
+            retry, defer a twice-failed object, stop at none left untried; False: stop
+            after ``max_failures`` failures in a row.
+        stream: Stream each step's motion as a velocity (:meth:`Robot.stream`) and go
+            on to the next frame at once, rather than wait for a step's move to end. The
+            world must run while the loop computes (a real cell, or a simulated clock).
+    """
+
+    max_steps: int = 60
+    lost_frames: int = 5
+    redetections: int = 2
+    descend: bool = False
+    aim: bool = True
+    grasp_height: bool = CLEARING.grasp_height
+    landing: bool = CLEARING.landing
+    memory: bool = CLEARING.memory
+    stream: bool = False
+
+
 class LoopOptions(Protocol):
     """What the demo's, a simulated run's and a real run's settings say about the loop."""
 
@@ -108,16 +145,17 @@ def needs_depth(segmenter: Segmenter | None, options: LoopOptions) -> bool:
     )
 
 
-def loop_settings(options: LoopOptions, descend: bool = False, aim: bool = True) -> LoopSettings:
+def loop_settings(
+    options: LoopOptions, descend: bool = False, aim: bool = True, stream: bool = False
+) -> LoopSettings:
     """The loop's settings for ``options`` (the grasp planner and the failure memory)."""
-    from decograsp.loop.system import LoopSettings
-
     return LoopSettings(
         descend=descend,
         aim=aim,
         grasp_height=options.grasp_height,
         landing=options.landing,
         memory=options.memory,
+        stream=stream,
     )
 
 

@@ -41,8 +41,15 @@ import numpy as np
 
 from decograsp.cameras.base import Camera
 from decograsp.errors import UnreachableError
-from decograsp.loop.aiming import aim_point, followed, go_to_hover, moved, step_motion
-from decograsp.loop.build import CLEARING
+from decograsp.loop.aiming import (
+    aim_point,
+    followed,
+    go_to_hover,
+    moved,
+    step_motion,
+    stream_velocity,
+)
+from decograsp.loop.build import LoopSettings
 from decograsp.loop.clock import Clock, WallClock
 from decograsp.loop.landing import LandingPlanner
 from decograsp.loop.memory import FailureMemory
@@ -57,40 +64,6 @@ from decograsp.robots.base import GRASP_Z, Robot
 from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState, StepTimes
 
 Look = tuple[float, float]  # seconds of the camera read and of perception
-
-
-@dataclass(frozen=True)
-class LoopSettings:
-    """Limits of one grasp attempt.
-
-    Attributes:
-        max_steps: Control steps before the attempt gives up (the training env allows 40;
-            the vision loop gets more for re-detections and moving targets).
-        lost_frames: Frames in a row without the target before it counts as lost.
-        redetections: Times a lost target is looked for again from home (with the same
-            choice rule) before the attempt ends as lost.
-        descend: The paper's variant for moving objects: lower the TCP while tracking
-            (:func:`~decograsp.loop.aiming.step_motion`), so that the final grasp has
-            less far to go.
-        aim: Aim the grasp at the target (:mod:`decograsp.loop.aiming`); False: the
-            paper's rule, straight down from where the trigger left the TCP.
-        grasp_height: Close the jaws at a height read from depth (the camera must give
-            it); False: the paper's fixed height.
-        landing: Check in depth that the fingers land free, try the grasp's variants, and
-            take a target whose landing is free first.
-        memory: While clearing, remember failed grasps by object: change the grasp on a
-            retry, defer a twice-failed object, stop at none left untried; False: stop
-            after ``max_failures`` failures in a row.
-    """
-
-    max_steps: int = 60
-    lost_frames: int = 5
-    redetections: int = 2
-    descend: bool = False
-    aim: bool = True
-    grasp_height: bool = CLEARING.grasp_height
-    landing: bool = CLEARING.landing
-    memory: bool = CLEARING.memory
 
 
 @dataclass
@@ -287,6 +260,9 @@ class GraspingSystem:
     def _step(self, action: np.ndarray, velocity: tuple[float, float]) -> None:
         """Move by the scaled action, carried along with the target's motion."""
         z = self.robot.state().z
+        if self.settings.stream:
+            self.robot.stream(stream_velocity(action, velocity, z, self.settings.descend))
+            return
         motion = step_motion(action, velocity, self._step_s, z, self.settings.descend)
         with contextlib.suppress(UnreachableError):  # refused before moving: decide anew
             self._step_s = self.robot.move_by(*motion).duration

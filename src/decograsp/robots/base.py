@@ -16,7 +16,8 @@ from numpy.typing import NDArray
 from decograsp.closing import Closing
 from decograsp.geometry import wrap_half_turn
 from decograsp.robots.motion import GRASP_SPEED
-from decograsp.robots.safety import CartesianTarget, SafetyLimits
+from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity
+from decograsp.robots.streaming import STREAM_HOLD
 from decograsp.types import GraspResult, ObjectPose, RobotState
 
 # The heights of the paper's 3-DOF grasp, shared by every robot (sim and real).
@@ -114,6 +115,16 @@ class Robot(Closing, abc.ABC):
     @abc.abstractmethod
     def move_by(self, dx: float, dy: float, dyaw: float, dz: float = 0.0) -> MoveReport:
         """Move the TCP by a planar step (plus an optional descent ``dz``), clamped to the caps."""
+
+    @abc.abstractmethod
+    def stream(self, velocity: TcpVelocity, hold: float = STREAM_HOLD) -> TcpVelocity:
+        """Stream a TCP velocity (``speedL``) and return at once; the arm moves on meanwhile.
+
+        The arm accelerates toward ``velocity`` under its caps and keeps it until the next
+        command; ``hold`` seconds without one, it brakes to a stop. Any other motion stops
+        the stream first. Returns the command as the safety layer bounded it
+        (:meth:`~decograsp.robots.safety.SafetyLimits.clamp_velocity`).
+        """
 
     @abc.abstractmethod
     def grasp(

@@ -45,6 +45,24 @@ class CartesianTarget:
 
 
 @dataclass(frozen=True)
+class TcpVelocity:
+    """A streamed TCP velocity in the table frame (m/s, and rad/s for the jaws' yaw)."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    vz: float = 0.0
+    vyaw: float = 0.0
+
+    def values(self) -> tuple[float, float, float, float]:
+        """``(vx, vy, vz, vyaw)``."""
+        return (self.vx, self.vy, self.vz, self.vyaw)
+
+    def scaled(self, f: float) -> TcpVelocity:
+        """Every component times ``f``."""
+        return TcpVelocity(self.vx * f, self.vy * f, self.vz * f, self.vyaw * f)
+
+
+@dataclass(frozen=True)
 class SafetyLimits:
     """Limits of the cell; the defaults fit the simulated cell and the paper's setup.
 
@@ -136,3 +154,58 @@ class SafetyLimits:
         if (cx, cy) != (x, y):
             flags.append("workspace")
         return CartesianTarget(cx, cy, current.z + dz, current.yaw + dyaw), tuple(flags)
+
+    def clamp_velocity(
+        self,
+        current: CartesianTarget,
+        velocity: TcpVelocity,
+        hold: float,
+        speed: float,
+        acceleration: float,
+    ) -> tuple[TcpVelocity, tuple[str, ...]]:
+        """Bound a streamed command from ``current``, lasting ``hold`` seconds.
+
+        The linear speed is capped at ``speed`` (and ``max_speed``), the yaw rate at
+        ``max_yaw_rate``; then each axis's component is cut so that the TCP, braking at
+        ``acceleration`` once the command ends, stops inside the workspace (x, y) and
+        between ``min_z`` and ``max_z``: at the boundary, the outward component is zero and
+        the TCP slides along it.
+
+        Returns:
+            The velocity and the names of the clamps that acted (``"speed"``,
+            ``"yaw_rate"``, ``"workspace"``).
+
+        Raises:
+            SafetyViolation: if any input is non-finite, or ``hold``, ``speed`` or
+                ``acceleration`` is not positive.
+        """
+        values = (*velocity.values(), *current.values(), hold, speed, acceleration)
+        if not all(math.isfinite(v) for v in values):
+            raise SafetyViolation(f"non-finite velocity command {velocity}: command rejected")
+        if min(hold, speed, acceleration) <= 0.0:
+            raise SafetyViolation(f"hold {hold} s, speed {speed}, acceleration {acceleration}")
+        flags = []
+        cap = min(speed, self.max_speed)
+        linear = math.sqrt(velocity.vx**2 + velocity.vy**2 + velocity.vz**2)
+        if linear > cap:
+            velocity = velocity.scaled(cap / linear)
+            flags.append("speed")
+        vyaw = velocity.vyaw
+        if abs(vyaw) > self.max_yaw_rate:
+            vyaw = math.copysign(self.max_yaw_rate, vyaw)
+            flags.append("yaw_rate")
+        bounded = []
+        for here, v, (lo, hi) in (
+            (current.x, velocity.vx, self.workspace_x),
+            (current.y, velocity.vy, self.workspace_y),
+            (current.z, velocity.vz, (self.min_z, self.max_z)),
+        ):
+            room = max(0.0, (hi - here) if v > 0 else (here - lo))
+            # The fastest |v| that covers v * hold, then brakes in v^2 / 2a, within room.
+            a = acceleration
+            top = a * (math.sqrt(hold * hold + 2 * room / a) - hold)
+            if abs(v) > top:
+                v = math.copysign(top, v)
+                flags.append("workspace")
+            bounded.append(float(v))
+        return TcpVelocity(*bounded, vyaw), tuple(dict.fromkeys(flags))

@@ -26,7 +26,8 @@ from decograsp.robots.motion import (
     Trapezoid,
     linear_move,
 )
-from decograsp.robots.safety import CartesianTarget, SafetyLimits
+from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity
+from decograsp.robots.streaming import CONTROL_PERIOD, STREAM_HOLD, VelocityRamp
 from decograsp.sim.gripper import STROKE
 from decograsp.sim.ik import DLSSolver, down_quat
 from decograsp.sim.ur5 import JOINT_NAMES
@@ -79,6 +80,9 @@ class SimUR5(Robot):
         self.grasp_speed = grasp_speed
         self._carried: tuple[str, ...] = ()  # what the last grasp lifted
         self.ik = DLSSolver(world.model, JOINT_NAMES, world.gripper.tcp_site)
+        self._ramp: VelocityRamp | None = None  # a streamed motion's setpoint
+        self._q_stream = world.arm_joints()  # its last joint target
+        self._last_tick = 0.0  # the streaming controller's last tick (simulated s)
 
     # ------------------------------------------------------------------------- queries
     def state(self) -> RobotState:
@@ -145,7 +149,54 @@ class SimUR5(Robot):
         self.limits.check_target(target)
         return self._move(target, self.speed, clamped)
 
+    def stream(self, velocity: TcpVelocity, hold: float = STREAM_HOLD) -> TcpVelocity:
+        """Stream a TCP velocity (``speedL``): returns at once, the arm goes on meanwhile.
+
+        The controller ramps toward ``velocity`` under the acceleration cap at 125 Hz as
+        the world runs, and brakes to a stop ``hold`` seconds on unless another command
+        comes. A waypoint out of reach stops the stream where it is. Returns the command
+        as the safety layer bounded it.
+        """
+        here = self.current_target()
+        acceleration = self.acceleration or TCP_ACCELERATION
+        velocity, _ = self.limits.clamp_velocity(here, velocity, hold, self.speed, acceleration)
+        if self._ramp is None or self.world.controller != self._tick:
+            self._ramp = VelocityRamp(here, acceleration)
+            self._q_stream = self.world.arm_joints()
+            self._last_tick = self.world.time
+            self.world.control(self._tick)
+        self._ramp.send(velocity, self.world.time + hold)
+        return velocity
+
+    def _tick(self) -> None:
+        """The streaming controller, before a physics step: a new joint target at 125 Hz."""
+        ramp, now = self._ramp, self.world.time
+        if ramp is None or now < self._last_tick + CONTROL_PERIOD - 1e-9:
+            return
+        setpoint = ramp.advance(now, now - self._last_tick)
+        self._last_tick = now
+        try:
+            self._q_stream = self.solve(setpoint, self._q_stream)
+        except UnreachableError:
+            ramp.send(TcpVelocity(), now)
+            ramp.velocity = TcpVelocity()
+        self.world.data.ctrl[self.world.arm_act] = self._q_stream
+        if not ramp.moving:
+            self._end_stream()
+
+    def _end_stream(self) -> None:
+        """Brake a streamed motion to a stop (``speedStop``) before any other motion."""
+        ramp = self._ramp
+        if ramp is not None and self.world.controller == self._tick:
+            ramp.send(TcpVelocity(), self.world.time)
+            while ramp.moving and self.world.controller == self._tick:
+                self.world.step()
+        if self.world.controller == self._tick:
+            self.world.control(None)
+        self._ramp = None
+
     def _move(self, target: CartesianTarget, speed: float, clamped: tuple[str, ...]) -> MoveReport:
+        self._end_stream()
         start = self.current_target()
         t0 = self.world.time
         dyaw = wrap_half_turn(target.yaw - start.yaw)
@@ -206,6 +257,7 @@ class SimUR5(Robot):
 
     def _joint_move(self, q_goal: NDArray[np.float64]) -> None:
         """A ``moveJ``: the leading joint follows the UR5's joint-space trapezoid."""
+        self._end_stream()
         q_start = self.world.data.ctrl[self.world.arm_act].copy()
         profile = Trapezoid(float(np.abs(q_goal - q_start).max()), JOINT_SPEED, JOINT_ACCELERATION)
         self._follow([q_start, q_goal], max(profile.duration, 0.05), profile)

@@ -71,6 +71,15 @@ class BaseFromTable:
         rv = matrix_to_rotvec(r @ down_rotation(yaw))
         return [float(v) for v in (*p, *rv)]
 
+    def twist(self, vx: float, vy: float, vz: float, vyaw: float) -> list[float]:
+        """ur_rtde tool speed ``[vx, vy, vz, wx, wy, wz]`` (base frame) of a table-frame one.
+
+        ``vyaw`` turns the jaws about the table's z axis (the tool points down).
+        """
+        r = self._r()
+        v, w = r @ np.array([vx, vy, vz]), r @ np.array([0.0, 0.0, vyaw])
+        return [float(x) for x in (*v, *w)]
+
     def table_pose(self, pose: Sequence[float]) -> tuple[float, float, float, float]:
         """Table-frame ``(x, y, z, yaw)`` of a ur_rtde base-frame TCP pose (tool down)."""
         r = self._r()

@@ -4,17 +4,10 @@ Safety first, in this order, for every motion:
 
 1. the shared safety layer (:class:`~decograsp.robots.safety.SafetyLimits`) rejects
    non-finite, out-of-box and too-fast commands before anything reaches the driver;
-2. before each command both RTDE links are checked (``isConnected()``), then the stop
-   state, then the watchdog is kicked;
-3. a robot that faulted (protective or emergency stop, a motion call returning False, a
-   call past its deadline or raising anything, a link down) refuses every further command
-   without calling the driver, until an operator has cleared the cause and called
-   :meth:`UR5Robot.recover`; nothing is ever retried automatically;
-4. **every** driver call, status reads included, runs on its own daemon thread under the
-   deadline (:mod:`decograsp.robots.guarded`): a hung call raises :class:`RobotError` at the
-   deadline and cannot keep the process alive, and :meth:`UR5Robot.close` sends ``stopL``
-   and ``stopScript`` on fresh threads, so a stuck motion call cannot hold the stop back;
-5. the controller's watchdog stops the arm if this process stops talking to it.
+2. the RTDE links (:class:`~decograsp.robots.rtde_link.RTDELink`) check both links, the
+   stop state and kick the watchdog before each command, run every driver call under its
+   deadline, and latch any fault until an operator calls :meth:`UR5Robot.recover`;
+3. the controller's watchdog stops the arm if this process stops talking to it.
 
 **Dry run** (the default): every planned motion is logged and nothing is sent; the state
 then follows the plan from the pose read at connection, so a whole task can be rehearsed.
@@ -28,16 +21,14 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.errors import GripperError, MissingDependency, RobotError
+from decograsp.errors import GripperError, RobotError
 from decograsp.geometry import wrap_half_turn
 from decograsp.robots.base import GRASP_Z, HOVER_Z, LIFT_Z, MoveReport, Robot, grasp_descent
-from decograsp.robots.guarded import CallFailed, GuardedCalls
 from decograsp.robots.motion import (
     GRASP_SPEED,
     JOINT_ACCELERATION,
@@ -47,28 +38,17 @@ from decograsp.robots.motion import (
 )
 from decograsp.robots.motion import TCP_ACCELERATION as ACCELERATION
 from decograsp.robots.rg2 import MAX_WIDTH, RG2Gripper
-from decograsp.robots.safety import CartesianTarget, SafetyLimits
+from decograsp.robots.rtde_link import RTDELink
+from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity
+from decograsp.robots.streaming import STREAM_HOLD
 from decograsp.robots.units import BaseFromTable
 from decograsp.types import GraspResult, ObjectPose, RobotState
 
 log = logging.getLogger(__name__)
 
-WATCHDOG_HZ = 0.5  # the controller stops the arm after 2 s without a kick
 CLOSED_WIDTH = 0.004  # m: below this the fingers closed on nothing
 PRE_GRASP_FORCE = 20.0  # N: the fingers' force while they move to the grasp's opening
-CLOSE_DEADLINE = 2.0  # s: longest close() waits for each stop / disconnect call
 DROP = CartesianTarget(0.42, 0.0, 0.22, 0.0)  # beside the workspace (table frame)
-
-
-def _import_rtde() -> tuple[Any, Any]:
-    try:
-        import rtde_control
-        import rtde_receive
-    except ImportError:
-        raise MissingDependency(
-            "the UR5 adapter needs ur_rtde: pip install 'decograsp[real]'"
-        ) from None
-    return rtde_control, rtde_receive
 
 
 class UR5Robot(Robot):
@@ -105,37 +85,23 @@ class UR5Robot(Robot):
         self.home_q = np.asarray(home_q, dtype=np.float64)
         self.limits = limits or SafetyLimits()
         self.limits.check_speed(speed)
-        self.speed, self.deadline, self.execute = speed, deadline, execute
+        self.speed, self.execute = speed, execute
         self.grasp_speed = GRASP_SPEED
-        self._rtde = rtde
-        self._control: Any = None
-        self._receive: Any = None
-        self._fault: str | None = None
+        self.link = RTDELink(host, deadline, execute, rtde)
         self._planned: CartesianTarget | None = None  # dry run: where the plan has the TCP
         self._connect_target: CartesianTarget | None = None
-        self._guard = GuardedCalls(deadline)  # checks the deadline too
+        self._streaming = False  # a speedL is in force (a moveL must stop it first)
+        self._dry_stream: tuple[float, TcpVelocity, float] | None = None  # since, what, hold
         self.planned_motions: list[str] = []
 
     # ------------------------------------------------------------------ connection
     def connect(self) -> UR5Robot:
-        """Open RTDE (control + receive) under the deadline, arm the watchdog, read the pose.
+        """Open RTDE (control + receive), arm the watchdog, connect the gripper, read the pose.
 
         On any failure what was opened is closed again (a stop is sent if control was taken).
         """
-        control_mod, receive_mod = self._rtde or _import_rtde()
+        self.link.open()
         try:
-            self._receive = self._call(
-                "RTDEReceiveInterface", receive_mod.RTDEReceiveInterface, self.host
-            )
-            if self.execute:
-                # Uploads ur_rtde's script and stops any program (the pendant must be in
-                # Remote Control on PolyScope > 5.5).
-                self._control = self._call(
-                    "RTDEControlInterface", control_mod.RTDEControlInterface, self.host
-                )
-                ok = self._call("setWatchdog", self._control.setWatchdog, WATCHDOG_HZ)
-                self._check(ok, "setWatchdog")
-            self._check_links()
             self.gripper.connect()
             self._planned = self._connect_target = self._actual_target()
         except BaseException:
@@ -144,140 +110,45 @@ class UR5Robot(Robot):
         return self
 
     def close(self) -> None:
-        """Stop any motion, then close RTDE and the gripper (idempotent, bounded time).
-
-        Each call goes out on its own thread with a short wait, whatever is stuck: a hung
-        ``moveL`` does not hold back ``stopL``, and a failed ``stopL`` does not skip
-        ``stopScript``. Failures are logged; there is nothing more to send.
-        """
-        control, self._control = self._control, None
-        receive, self._receive = self._receive, None
-        if control is not None:
-            self._send_quietly("stopL", control.stopL, ACCELERATION)
-            self._send_quietly("stopScript", control.stopScript)
-            self._send_quietly("control disconnect", control.disconnect)
-        if receive is not None:
-            self._send_quietly("receive disconnect", receive.disconnect)
+        """Stop any motion, then close RTDE and the gripper (idempotent, bounded time)."""
+        self.link.close()
         self.gripper.close()
 
-    def _send_quietly(self, what: str, fn: Callable[..., Any], *args: Any) -> None:
-        try:
-            self._guard.call(what, fn, *args, deadline=min(self.deadline, CLOSE_DEADLINE))
-        except CallFailed as e:
-            log.error("while closing: %s", e)
-
-    # --------------------------------------------------------------- guarded calls
-    def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> Any:
-        """A driver call under the deadline; any exception or a timeout faults the robot."""
-        try:
-            return self._guard.call(what, fn, *args)
-        except CallFailed as e:
-            self._fault = str(e)
-        except BaseException:  # Ctrl-C while waiting: the call's outcome is unknown
-            self._fault = f"{what} was interrupted before it returned"
-            raise
-        raise RobotError(f"{self._fault}; the robot accepts no commands until recover()")
-
-    def _latch(self, fault: str, advice: str) -> RobotError:
-        self._fault = fault
-        return RobotError(f"{fault}; {advice}")
-
-    def _check(self, ok: bool, what: str) -> None:
-        """ur_rtde answers a refused or interrupted motion with False, not an exception."""
-        if ok:
-            return
-        fault = f"{what} returned False"
-        try:
-            if self._stopped():
-                fault += " (protective/emergency stop)"
-        except RobotError:
-            fault += f"; then {self._fault}"
-        raise self._latch(fault, "clear it on the pendant, then call recover()")
-
-    def _stopped(self) -> bool:
-        return bool(
-            self._call("isProtectiveStopped", self._receive.isProtectiveStopped)
-            or self._call("isEmergencyStopped", self._receive.isEmergencyStopped)
-        )
-
-    def _check_links(self) -> None:
-        """ur_rtde's receive getters return the last values after a link drops: ask first."""
-        links = [("receive", self._receive)]
-        if self._control is not None:
-            links.append(("control", self._control))
-        for name, interface in links:
-            if not self._call(f"{name} isConnected", interface.isConnected):
-                raise self._latch(
-                    f"the RTDE {name} link is down (isConnected() is False)",
-                    "reconnect the cell, then call recover()",
-                )
-
-    def _ready(self) -> None:
-        if self._receive is None:
-            raise RobotError("robot not connected: call connect() first")
-        if self._fault is not None:
-            raise RobotError(f"robot faulted ({self._fault}); call recover() after clearing it")
-        self._check_links()
-        if self._stopped():
-            raise self._latch(
-                "protective or emergency stop",
-                "the robot is stopped (protective or emergency); call recover()",
-            )
-        if self._control is not None:
-            self._check(self._call("kickWatchdog", self._control.kickWatchdog), "kickWatchdog")
-
     def recover(self) -> None:
-        """Operator-initiated recovery after the cause of a fault has been cleared.
-
-        A protective stop must be unlocked on the pendant (or the Dashboard server, at least
-        5 s after the stop); this checks that no abandoned call is still inside the driver,
-        that both links are up and the arm is no longer stopped (each read under the
-        deadline), re-uploads ur_rtde's control script, re-arms and kicks the watchdog, and
-        only then clears the fault. Any failure on the way keeps the robot faulted.
-        """
-        if self._receive is None:
-            raise RobotError("robot not connected: call connect() first")
-        stuck = self._guard.still_running()
-        if stuck:
-            raise RobotError(
-                f"{', '.join(stuck)} from before is still running in the driver: "
-                "close() and connect again"
-            )
-        self._check_links()
-        if self._stopped():
-            raise RobotError("still stopped: unlock the protective / emergency stop first")
-        if self._control is not None:
-            ok = self._call("reuploadScript", self._control.reuploadScript)
-            self._check(ok, "reuploadScript")
-            self._check(
-                self._call("setWatchdog", self._control.setWatchdog, WATCHDOG_HZ), "setWatchdog"
-            )
-            self._check(self._call("kickWatchdog", self._control.kickWatchdog), "kickWatchdog")
-        planned = self._actual_target()
-        self._fault = None
-        self._planned = planned
+        """Operator-initiated recovery once a fault is cleared (:meth:`RTDELink.recover`)."""
+        self.link.recover()
+        self._planned = self._actual_target()
 
     # ----------------------------------------------------------------------- state
     def _actual_target(self) -> CartesianTarget:
-        pose = self._call("getActualTCPPose", self._receive.getActualTCPPose)
+        pose = self.link.call("getActualTCPPose", self.link.receive.getActualTCPPose)
         x, y, z, yaw = self.frame.table_pose(pose)
         return CartesianTarget(x, y, z, yaw)
 
     def current_target(self) -> CartesianTarget:
         """The TCP now (dry run: where the plan has put it); refused while faulted."""
-        self._ready()
+        self.link.ready()
         return self._here()
 
     def _here(self) -> CartesianTarget:
         if not self.execute and self._planned is not None:
-            return self._planned
+            return self._dry_streamed(self._planned)
         return self._actual_target()
+
+    def _dry_streamed(self, planned: CartesianTarget) -> CartesianTarget:
+        """A dry run's plan moved on by the streamed velocity since it was sent (no ramps)."""
+        if self._dry_stream is None:
+            return planned
+        since, v, hold = self._dry_stream
+        t = min(time.monotonic() - since, hold)
+        x, y, z, yaw = planned.values()
+        return CartesianTarget(x + v.vx * t, y + v.vy * t, z + v.vz * t, yaw + v.vyaw * t)
 
     def state(self) -> RobotState:
         """TCP pose (table frame), joints and gripper opening."""
-        self._ready()
+        self.link.ready()
         t = self._here()
-        joints = tuple(float(q) for q in self._call("getActualQ", self._receive.getActualQ))
+        joints = tuple(float(q) for q in self.link.call("getActualQ", self.link.receive.getActualQ))
         return RobotState(ObjectPose(t.x, t.y, t.yaw), t.z, joints, self.gripper.status().width)
 
     # --------------------------------------------------------------------- motions
@@ -290,13 +161,41 @@ class UR5Robot(Robot):
 
     def move_by(self, dx: float, dy: float, dyaw: float, dz: float = 0.0) -> MoveReport:
         """Relative step, clamped to the step caps and the workspace."""
-        self._ready()
+        self.link.ready()
         target, clamped = self.limits.clamp_step(self._here(), dx, dy, dyaw, dz)
         self.limits.check_target(target)
         return self._move(target, self.speed, clamped)
 
+    def stream(self, velocity: TcpVelocity, hold: float = STREAM_HOLD) -> TcpVelocity:
+        """``speedL``: the TCP accelerates to ``velocity`` (table frame) and keeps it.
+
+        Returns at once, with the command as the safety layer bounded it. The controller
+        brakes to a stop ``hold`` seconds on (speedL's ``time``) unless another command
+        comes, and its watchdog stops the arm if this process goes silent.
+        """
+        self.link.ready()
+        here = self._here()
+        velocity, _ = self.limits.clamp_velocity(here, velocity, hold, self.speed, ACCELERATION)
+        xd = self.frame.twist(*velocity.values())
+        self.planned_motions.append(f"speedL {np.round(xd, 4).tolist()} t={hold}")
+        if not self.execute:
+            self._planned, self._dry_stream = here, (time.monotonic(), velocity, hold)
+            return velocity
+        self._streaming = True
+        self.link.command("speedL", xd, ACCELERATION, hold)
+        return velocity
+
+    def _stop_stream(self) -> None:
+        """``speedStop`` before any other motion (ur_rtde's speedStop returns nothing)."""
+        if self._dry_stream is not None and self._planned is not None:
+            self._planned, self._dry_stream = self._here(), None
+        if self._streaming:
+            self._streaming = False
+            self.link.call("speedStop", self.link.control.speedStop, ACCELERATION)
+
     def _move(self, target: CartesianTarget, speed: float, clamped: tuple[str, ...]) -> MoveReport:
-        self._ready()
+        self.link.ready()
+        self._stop_stream()
         start = self._here()
         pose = self.frame.tcp_pose(target.x, target.y, target.z, target.yaw)
         self.planned_motions.append(f"moveL {np.round(pose, 4).tolist()} v={speed}")
@@ -307,7 +206,9 @@ class UR5Robot(Robot):
             planned = linear_move(dist, wrap_half_turn(target.yaw - start.yaw), speed, ACCELERATION)
             return MoveReport(target, clamped, 0.0, 0.0, planned.duration)
         t0 = time.monotonic()
-        self._check(self._call("moveL", self._control.moveL, pose, speed, ACCELERATION), "moveL")
+        self.link.check(
+            self.link.call("moveL", self.link.control.moveL, pose, speed, ACCELERATION), "moveL"
+        )
         duration = time.monotonic() - t0
         reached = self._actual_target()
         err = math.dist((reached.x, reached.y, reached.z), (target.x, target.y, target.z))
@@ -315,20 +216,25 @@ class UR5Robot(Robot):
 
     def set_joints(self, q: NDArray[np.float64]) -> None:
         """Joint move, after checking its forward kinematics against the motion box."""
-        self._ready()
+        self.link.ready()
         q = np.asarray(q, dtype=np.float64)
         if q.shape != (6,) or not np.all(np.isfinite(q)):
             raise RobotError(f"joint target must be 6 finite angles, got {q!r}")
-        if self._control is not None:
-            pose = self._call("getForwardKinematics", self._control.getForwardKinematics, list(q))
+        self._stop_stream()
+        if self.link.control is not None:
+            pose = self.link.call(
+                "getForwardKinematics", self.link.control.getForwardKinematics, list(q)
+            )
             x, y, z, yaw = self.frame.table_pose(pose)
             self.limits.check_target(CartesianTarget(x, y, z, yaw))
         self.planned_motions.append(f"moveJ {np.round(q, 4).tolist()}")
         if not self.execute:
             log.info("dry run: %s", self.planned_motions[-1])
             return
-        ok = self._call("moveJ", self._control.moveJ, list(q), JOINT_SPEED, JOINT_ACCELERATION)
-        self._check(ok, "moveJ")
+        ok = self.link.call(
+            "moveJ", self.link.control.moveJ, list(q), JOINT_SPEED, JOINT_ACCELERATION
+        )
+        self.link.check(ok, "moveJ")
 
     def home(self) -> None:
         """Joint move to the home configuration."""
@@ -341,7 +247,7 @@ class UR5Robot(Robot):
     # --------------------------------------------------------------------- gripper
     def open_gripper(self) -> None:
         """Open fully (GripperError on any gripper fault)."""
-        self._ready()
+        self.link.ready()
         self.planned_motions.append("gripper open")
         if self.execute:
             self.gripper.open()

@@ -103,6 +103,7 @@ class SimWorld:
         self.gripper_geoms = np.flatnonzero(np.isin(m.geom_bodyid, list(robot_bodies)))
         self._drive: _Drive | None = None
         self._observer: Callable[[], None] | None = None
+        self._controller: Callable[[], None] | None = None
         self._observer_period = 0.0
         self._observer_next = 0.0
         self.reset()
@@ -117,6 +118,7 @@ class SimWorld:
         """Return to a clean state: arm at ``arm_q`` (default home), gripper open, all parked."""
         mujoco.mj_resetData(self.model, self.data)
         self._drive = None
+        self._controller = None
         for slot, name in enumerate(self.object_names):
             self._write_object(name, park_position(slot), 0.0)
             self._set_active(name, False)
@@ -252,6 +254,8 @@ class SimWorld:
         for _ in range(n):
             if self._drive is not None:
                 self._apply_drive()
+            if self._controller is not None:
+                self._controller()
             mujoco.mj_step(m, d)
             if self._observer is not None and d.time >= self._observer_next:
                 self._observer_next = d.time + self._observer_period
@@ -262,6 +266,19 @@ class SimWorld:
                 w.name for w, b, a in zip(_WATCHED_WARNINGS, before, after, strict=True) if a != b
             ]
             raise SimulationError(f"physics diverged at t={d.time:.3f} s ({', '.join(bad)})")
+
+    def control(self, callback: Callable[[], None] | None) -> None:
+        """Call ``callback`` before every physics step (None: stop).
+
+        The robot's own controller, running beside the world whoever steps it: a streamed
+        motion goes on while the loop computes (:mod:`decograsp.robots.streaming`).
+        """
+        self._controller = callback
+
+    @property
+    def controller(self) -> Callable[[], None] | None:
+        """The callback of :meth:`control` (None after a reset)."""
+        return self._controller
 
     def observe(self, callback: Callable[[], None] | None, period: float = 0.2) -> None:
         """Call ``callback`` every ``period`` seconds of simulated time (None: stop).

@@ -1,0 +1,180 @@
+"""How far the followed target's estimate is from the truth, on a moving target.
+
+Dev-split moving scenes (the toy mouse on a straight, bouncing path): the loop's
+detect-then-track pipeline (:func:`decograsp.loop.passes.follow`) runs on every camera
+frame, Mask R-CNN passes at their own rate beside it, while the arm streams after the
+estimate at hover height, as the loop's tracking does, so that it hides the target as it
+would. The world runs on by each frame's measured compute. In every frame the estimate
+at the frame's time is compared with the mouse's true position then; each pass's
+detection of it too (the noise the filter is set with). The mouse's true centre is its
+body's origin; the oracle detector's (true mask, the same PCA) is reported as well, so that
+the offset of a mask's centre from it is known.
+
+Run alone on the machine: the compute time sets how far the world moves between frames.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import argparse
+import statistics
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import decograsp  # noqa: F401  (sets the GL backend before mujoco loads)
+from decograsp.cameras.sim import SimCamera
+from decograsp.loop.aiming import STREAM_HORIZON
+from decograsp.loop.passes import SimulatedPasses, follow
+from decograsp.perception.checkpoint import load_segmenter
+from decograsp.perception.choose import largest_mask_ratio
+from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
+from decograsp.perception.following import FollowedTarget
+from decograsp.robots.safety import TcpVelocity
+from decograsp.robots.sim_ur5 import SimUR5
+from decograsp.sim import layouts
+from decograsp.sim.world import SimWorld
+from decograsp.splits import Split, job_seed
+from decograsp.types import Detection, Frame
+from report import write_section
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class Witness:
+    """A detector that also records how far its detection of the target is from the truth."""
+
+    def __init__(self, inner: Detector, truth: dict[float, tuple[float, float]]) -> None:
+        self.inner, self.truth = inner, truth
+        self.errors_mm: list[float] = []
+
+    def detect(self, frame: Frame) -> list[Detection]:
+        found = self.inner.detect(frame)
+        x, y = self.truth[frame.timestamp]
+        if found:
+            nearest = min(found, key=lambda d: np.hypot(d.pose.x - x, d.pose.y - y))
+            gap = 1000 * float(np.hypot(nearest.pose.x - x, nearest.pose.y - y))
+            if gap < 30.0:  # the target, not another object
+                self.errors_mm.append(gap)
+        return found
+
+
+def run_trial(
+    world: SimWorld, camera: SimCamera, detector: Detector, seed: int, speed: float, seconds: float
+) -> tuple[list[float], list[float], bool]:
+    """One scene: estimate errors (mm), detection errors (mm), and whether it was lost."""
+    robot = SimUR5(world)
+    world.reset()
+    layout = layouts.moving(world, np.random.default_rng(seed), speed=speed)
+    layouts.apply(world, layout)
+    name = layout.moving[0]
+    truth: dict[float, tuple[float, float]] = {}
+    witness = Witness(detector, truth)
+
+    def read() -> Frame:
+        frame = replace(camera.read(), arm=robot.state())
+        p = world.object_state(name).pose
+        truth[frame.timestamp] = (p.x, p.y)
+        return frame
+
+    frame = read()
+    first = largest_mask_ratio(witness.detect(frame))
+    if first is None:
+        return [], witness.errors_mm, True
+    robot.move_to_hover(first.pose)
+    target = FollowedTarget(first, frame.rgb, frame.timestamp, camera.model)
+    passes = SimulatedPasses(witness)
+    errors: list[float] = []
+    t_end = world.time + seconds
+    while world.time < t_end:
+        t0 = time.perf_counter()
+        frame = read()
+        pose, offloaded = follow(target, passes, frame, frame.arm.tcp if frame.arm else None)
+        if pose is None:
+            return errors, witness.errors_mm, True
+        x, y = truth[frame.timestamp]
+        errors.append(1000 * float(np.hypot(pose.x - x, pose.y - y)))
+        tcp = robot.state().tcp
+        vx, vy = target.velocity
+        robot.stream(
+            TcpVelocity(
+                (pose.x - tcp.x) / STREAM_HORIZON + vx, (pose.y - tcp.y) / STREAM_HORIZON + vy
+            )
+        )
+        world.settle(max(time.perf_counter() - t0 - offloaded, world.model.opt.timestep))
+    return errors, witness.errors_mm, False
+
+
+def cells(v: list[float]) -> str:
+    """Median and p90, or dashes for none."""
+    if not v:
+        return "- | -"
+    return f"{statistics.median(v):.1f} | {np.percentile(v, 90):.1f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--trials", type=int, default=10)
+    parser.add_argument("--speeds", type=float, nargs="+", default=[0.05, 0.08])
+    parser.add_argument("--seconds", type=float, default=4.0, help="simulated s per scene")
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    world = SimWorld()
+    camera = SimCamera(world)
+    sources: dict[str, Detector] = {
+        "Mask R-CNN": SegmenterDetector(
+            load_segmenter(ROOT / "models" / "perception"), camera.model
+        ),
+        "oracle masks": OracleDetector(world.class_of, camera.model),
+    }
+    rows = []
+    with camera:
+        for speed in args.speeds:
+            for label, detector in sources.items():
+                est: list[float] = []
+                det: list[float] = []
+                frames = lost = 0
+                for i in range(args.trials):
+                    seed = job_seed(Split.dev, 0, i)
+                    e, d, was_lost = run_trial(world, camera, detector, seed, speed, args.seconds)
+                    est += e
+                    det += d
+                    frames += len(e)
+                    lost += was_lost
+                rows.append(
+                    f"| {100 * speed:.0f} cm/s | {label} | {cells(est)} | {cells(det)} "
+                    f"| {frames} | {lost}/{args.trials} |"
+                )
+                print(rows[-1], flush=True)
+    write_section(
+        "tracker_error",
+        "\n".join(
+            [
+                "## Tracking error on a moving target (`tracker_error`)",
+                "",
+                f"{args.trials} dev-split moving scenes per speed (the toy mouse, straight "
+                f"bouncing path), {args.seconds:.0f} simulated s each; the arm streams after "
+                "the estimate at hover height. Every camera frame: the followed estimate "
+                "(template + motion filter, detection passes beside the loop) against the "
+                "true position at the frame's time; every pass: its detection of the target. "
+                f"Torch with {args.threads} threads; the world runs on by each frame's "
+                "measured compute.",
+                "",
+                "| speed | detections | estimate error median mm | p90 mm | detection error "
+                "median mm | p90 mm | frames | lost |",
+                "|---|---|---|---|---|---|---|---|",
+                *rows,
+            ]
+        ),
+    )
+
+
+if __name__ == "__main__":
+    main()
