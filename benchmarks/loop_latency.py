@@ -18,7 +18,11 @@ cost in accuracy is measured too. The opt-in arm filter (``--arm-filter``: the a
 silhouette rendered by its kinematic twin, then each mask's share on it) is timed on the
 same detections as its own row, outside ``loop``; so are the frame the default loop reads
 (colour and depth, with the D435 noise model) and the landing check of the choice with the
-grasp's plan, on by default (:mod:`decograsp.loop.landing`).
+grasp's plan, on by default (:mod:`decograsp.loop.landing`). The camera-rate loop of
+``--tracker template`` is timed on the same frames too: its per-frame stage is following
+the target (the template matched around the prediction, fused by the motion filter:
+:class:`~decograsp.perception.following.FollowedTarget`), Mask R-CNN running beside it;
+its control rate is one over that stage plus the policy.
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.choose import largest_mask_ratio, preferring
 from decograsp.perception.detect import detections_from_masks
+from decograsp.perception.following import FollowedTarget
 from decograsp.perception.tracking import TargetTracker
 from decograsp.policy.checkpoint import load_policy
 from decograsp.policy.observation import build_observation
@@ -88,6 +93,8 @@ def main() -> None:
     planner = LandingPlanner(camera.model, robot.jaws)
     plan_ms: list[float] = []
     depth_render_ms: list[float] = []
+    follow_ms: list[float] = []
+    camera_rate: list[float] = []  # follow + policy
     centre_gap: list[float] = []
     angle_gap: list[float] = []
     for i in range(args.frames + 1):
@@ -122,6 +129,14 @@ def main() -> None:
             preferring(largest_mask_ratio, lambda d, z=depth: planner.is_free(d, z))(dets)
             planner.plan(target.pose, target, depth)
         t10 = time.perf_counter()
+        if target is not None:  # the camera-rate loop's stage, on the next frame's time
+            followed = FollowedTarget(target, frame.rgb, 0.0, camera.model)
+            t11 = time.perf_counter()
+            followed.track(frame.rgb, 0.033, robot.state().tcp)
+            followed.predict(0.033)
+            if i > 0:
+                follow_ms.append(1000 * (time.perf_counter() - t11))
+                camera_rate.append(follow_ms[-1] + 1000 * (t5 - t4))
         if i == 0:
             continue  # warm-up
         arm_ms.append(1000 * (t8 - t7))
@@ -153,6 +168,10 @@ def main() -> None:
         " | - | - |"
     )
     rows.append(f"| landing choice + grasp plan (once per attempt) | {cells(plan_ms)} | - | - |")
+    rows.append(
+        f"| follow: template + filter (`--tracker template`) | {cells(follow_ms)} | - | - |"
+    )
+    rows.append(f"| camera-rate loop: follow + policy | {cells(camera_rate)} | - | - |")
     ratio = statistics.median(full_route["loop"]) / statistics.median(stages["loop"])
     write_section(
         "loop_latency",
@@ -175,6 +194,11 @@ def main() -> None:
                 f"{statistics.median(centre_gap):.2f} mm (p90 {np.percentile(centre_gap, 90):.2f}),"
                 f" angle median {statistics.median(angle_gap):.2f} deg "
                 f"(p90 {np.percentile(angle_gap, 90):.2f}, unambiguous instances).",
+                "",
+                f"Control rate: **{1000 / statistics.median(stages['loop']):.1f} Hz** with a "
+                "Mask R-CNN pass in every step, **"
+                f"{1000 / statistics.median(camera_rate):.0f} Hz** with the camera-rate loop "
+                "(the camera's own rate, 30 fps on a D435, and the render are not counted).",
             ]
         ),
     )

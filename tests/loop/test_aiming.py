@@ -1,12 +1,13 @@
-"""Where the loop aims a grasp (loop/aiming.py): capped corrections, leading a moving target."""
+"""Where the loop aims a grasp (loop/aiming.py): capped corrections, moving targets."""
 
 import math
 
 import pytest
 
-from decograsp.loop.aiming import aim_point
+from decograsp.loop.aiming import aim_point, track_down
 from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW
 from decograsp.robots.base import GRASP_Z
+from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.types import ObjectPose, RobotState
 
 
@@ -46,3 +47,28 @@ def test_a_moving_target_is_led_by_its_motion_over_the_descent() -> None:
     # The descent is longer than the drop, since it also runs along with the target.
     assert at.x == 0.0 and lead > 0.2 + 1.6
     assert lead - 0.2 == pytest.approx(math.hypot(0.16, at.y) / 0.1, abs=0.01)
+
+
+def test_a_streamed_descent_follows_the_target_through_a_bounce(robot: SimUR5) -> None:
+    world = robot.world
+    robot.move_to_hover(ObjectPose(0.0, 0.0, 0.0))
+    t0 = world.time
+
+    def target_at(t: float) -> tuple[ObjectPose, tuple[float, float]]:
+        # 6 cm/s along x, bouncing back off a wall 3 cm away after 0.5 s
+        if t < 0.5:
+            return ObjectPose(0.06 * t, 0.0, 0.0), (0.06, 0.0)
+        return ObjectPose(0.03 - 0.06 * (t - 0.5), 0.0, 0.0), (-0.06, 0.0)
+
+    def where() -> tuple[ObjectPose, tuple[float, float]]:
+        world.settle(0.08)  # a frame's compute
+        return target_at(world.time - t0)
+
+    carry = track_down(robot, where, GRASP_Z)
+    state = robot.state()
+    target, velocity = target_at(world.time - t0)
+    assert state.z == pytest.approx(GRASP_Z, abs=0.004)
+    assert abs(state.tcp.x - target.x) < 0.006 and abs(state.tcp.y) < 0.003
+    assert (carry.vx, carry.vy) == velocity  # the jaws close carried along with it
+    # A prediction made at the top would have the jaws 8 cm on, past the wall.
+    assert world.time - t0 > 1.3

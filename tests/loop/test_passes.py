@@ -119,3 +119,38 @@ def test_streamed_steps_run_at_camera_rate_and_catch_a_moving_target(clean_world
     # No step waits for a move to end: each lasts the loop's own compute (a blocking
     # 3 cm step at the UR5's accelerations takes about 0.85 s).
     assert float(np.median(np.diff(step_times))) < 0.3
+
+
+class Circling:
+    """A controller that never lets the trigger fire: full speed in a circle."""
+
+    def __init__(self) -> None:
+        self.k = 0
+
+    def predict(self, observation, deterministic: bool = True):
+        self.k += 1
+        return np.array([np.cos(self.k / 5), np.sin(self.k / 5), 0.0]), None
+
+
+def test_a_streamed_attempt_gives_up_after_its_seconds_of_frames(clean_world) -> None:
+    layout = layouts.moving(clean_world, np.random.default_rng(1), speed=0.0)
+    layouts.apply(clean_world, layout)
+    camera = SimCamera(clean_world)
+    detector = OracleDetector(clean_world.class_of, camera.model)
+    frames: list[float] = []
+    system = GraspingSystem(
+        camera,
+        detector,
+        Circling(),
+        SimUR5(clean_world),
+        clock=SimulatedClock(clean_world.settle),
+        settings=LoopSettings(stream=True, max_track_s=1.5, max_steps=3),
+        on_step=lambda: frames.append(clean_world.time),
+        passes=SimulatedPasses(detector),
+    )
+    with camera:
+        attempt = system.grasp()
+    assert attempt.outcome == "step limit"
+    assert attempt.steps > 3  # the step count is not the streamed loop's budget
+    # The budget counts from the choosing frame, the move to the hover height included.
+    assert 0.5 < frames[-1] - frames[0] < 1.5

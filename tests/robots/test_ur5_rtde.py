@@ -194,3 +194,19 @@ def test_a_dry_run_streams_nothing_but_its_plan_moves_on() -> None:
     assert robot.current_target().x == pytest.approx(x0 + 0.05 * 0.05)
     assert robot.planned_motions[-1].startswith("speedL")
     assert "speedL" not in fake.calls
+
+
+def test_a_carried_grasp_closes_under_speed_l_and_lifts_from_where_it_ended() -> None:
+    robot, fake = make(box=FakeComputeBox(object_width=0.04))
+    with robot.connect():
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.02, 0.0))  # streamed down, in the loop
+        moves = fake.calls.count("moveL")
+        result = robot.grasp(z=0.02, carry=TcpVelocity(0.05, 0.0))
+        assert result.success
+        last_stop = max(k for k, call in enumerate(fake.calls) if call == "speedStop")
+        assert fake.calls.index("speedL") < last_stop  # stopped before the lift
+        assert fake.calls.count("moveL") == moves + 1  # the lift only: no descent of its own
+        lifted = robot.state()
+        assert lifted.z == pytest.approx(0.20) and lifted.tcp.x > 0.0  # carried on, then up
+        assert robot.planned_motions[-3].startswith("speedL")
+        assert robot.planned_motions[-2] == "gripper grip"

@@ -8,12 +8,18 @@ while tracking, each step carries the TCP along with the target's motion
 (:func:`step_motion`), so that it keeps up and the trigger, trained on still objects,
 can fire. ``aim=False`` is the paper's rule: straight down from where the trigger left the
 TCP.
+
+Streamed at camera rate (``LoopSettings(stream=True)``), a step is a velocity
+(:func:`stream_velocity`), and the descent itself follows the target frame by frame
+(:func:`track_down`): a prediction over the 1-2 s of a descent from the top misses a
+target that turns or bounces meanwhile.
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -30,8 +36,10 @@ DESCENT_STEP = 0.02  # m per control step (descend variant)
 DESCENT_FLOOR = GRASP_Z + 0.05  # m: the rest of the way is the grasp's own descent
 # s: a streamed step closes the action's offset at this rate (1 / the loop's gain), slow
 # enough against the camera-rate loop's period and the arm's lag to keep it stable.
-STREAM_HORIZON = 0.3
-DESCENT_SPEED = DESCENT_STEP / STREAM_HORIZON  # m/s while streaming (descend variant)
+STREAM_HORIZON = 0.15
+DESCENT_SPEED = 0.03  # m/s while streaming (descend variant): about 2 cm a blocking step
+Z_REACHED = 0.003  # m: a streamed descent this close to its height has arrived
+MAX_DESCENT_FRAMES = 300  # a streamed descent gives up after this many frames
 
 Velocity = tuple[float, float]
 STILL: Velocity = (0.0, 0.0)
@@ -72,6 +80,35 @@ def stream_velocity(action: np.ndarray, velocity: Velocity, z: float, descend: b
     vz = -DESCENT_SPEED if descend and z > DESCENT_FLOOR else 0.0
     h = STREAM_HORIZON
     return TcpVelocity(dx / h + velocity[0], dy / h + velocity[1], vz, dyaw / h)
+
+
+def track_down(
+    robot: Robot, where: Callable[[], tuple[ObjectPose, Velocity] | None], z: float
+) -> TcpVelocity:
+    """Stream the jaws down to TCP height ``z`` over a moving target, following it.
+
+    Every frame, ``where`` says where the target is now and how it moves (None: not seen
+    this frame, the last command is renewed); the TCP moves with it, closes the offset in
+    ``STREAM_HORIZON`` and sinks at the robot's grasp speed. So the jaws arrive over the
+    target where it is then, bounces included, rather than where a prediction made at the
+    top said it would be. Returns the target's velocity at the bottom: the jaws close
+    carried along at it (``Robot.grasp(carry=...)``).
+    """
+    h, command, carry = STREAM_HORIZON, TcpVelocity(), TcpVelocity()
+    for _ in range(MAX_DESCENT_FRAMES):
+        seen = where()
+        state = robot.state()
+        if state.z <= z + Z_REACHED:
+            break
+        if seen is not None:
+            pose, (vx, vy) = seen
+            carry = TcpVelocity(vx, vy)
+            dyaw = wrap_half_turn(pose.theta - state.tcp.theta)
+            vz = -min(robot.grasp_speed, (state.z - z) / h)
+            dx, dy = pose.x - state.tcp.x, pose.y - state.tcp.y
+            command = TcpVelocity(vx + dx / h, vy + dy / h, vz, dyaw / h)
+        robot.stream(command)
+    return carry
 
 
 def aim_point(

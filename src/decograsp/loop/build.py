@@ -95,6 +95,9 @@ class LoopSettings:
     Attributes:
         max_steps: Control steps before the attempt gives up (the training env allows 40;
             the vision loop gets more for re-detections and moving targets).
+        max_track_s: Streamed, the seconds of frames (capture time from the choosing
+            one) before the attempt gives up: steps are then as short as the loop's
+            compute, and their number says little.
         lost_frames: Frames in a row without the target before it counts as lost.
         redetections: Times a lost target is looked for again from home (with the same
             choice rule) before the attempt ends as lost.
@@ -111,11 +114,14 @@ class LoopSettings:
             retry, defer a twice-failed object, stop at none left untried; False: stop
             after ``max_failures`` failures in a row.
         stream: Stream each step's motion as a velocity (:meth:`Robot.stream`) and go
-            on to the next frame at once, rather than wait for a step's move to end. The
+            on to the next frame at once, rather than wait for a step's move to end; the
+            aimed grasp's descent then follows the target frame by frame and the jaws
+            close carried along with it (:func:`~decograsp.loop.aiming.track_down`). The
             world must run while the loop computes (a real cell, or a simulated clock).
     """
 
     max_steps: int = 60
+    max_track_s: float = 30.0
     lost_frames: int = 5
     redetections: int = 2
     descend: bool = False

@@ -48,6 +48,7 @@ from decograsp.loop.aiming import (
     moved,
     step_motion,
     stream_velocity,
+    track_down,
 )
 from decograsp.loop.build import LoopSettings
 from decograsp.loop.clock import Clock, WallClock
@@ -126,6 +127,7 @@ class GraspingSystem:
         self.memory: FailureMemory | None = None  # the failures of the table being cleared
         self._planner: LandingPlanner | None = None
         self._depth: np.ndarray | None = None  # of the last look's frame
+        self._frame_time = 0.0  # the capture time of the last frame read
 
     def grasp(self, choose: Chooser = largest_mask_ratio, wanted: str | None = None) -> Attempt:
         """One closed-loop attempt: choose a target, track it, move, grasp, place.
@@ -140,7 +142,9 @@ class GraspingSystem:
             return Attempt(wanted or "", "nothing to grasp", False, 0, 0.0)
         target = self._track(first, frame, self.settings.redetections)
         stale = go_to_hover(self.robot)  # the choosing frame shows the world before it
-        for step in range(1, self.settings.max_steps + 1):
+        step, started = 0, frame.timestamp
+        while not self._spent(step, started):
+            step += 1
             pose, look = self._perceive(target, fresh=step > 1 or stale)
             if pose is None and target.redetections > 0:
                 target, pose, look = self._look_again(target, choose)
@@ -161,7 +165,7 @@ class GraspingSystem:
             if self.on_step is not None:
                 self.on_step()
         self.robot.home()
-        return self._no_grasp(target, "step limit", self.settings.max_steps)
+        return self._no_grasp(target, "step limit", step)
 
     def clear(
         self,
@@ -189,6 +193,11 @@ class GraspingSystem:
             if on_attempt is not None:
                 on_attempt(attempt)
         return attempts
+
+    def _spent(self, steps: int, started: float) -> bool:
+        """The attempt's budget is used up: its steps, or streamed, its seconds of frames."""
+        s = self.settings
+        return self._frame_time - started >= s.max_track_s if s.stream else steps >= s.max_steps
 
     # ------------------------------------------------------------------ the stages
     def _track(
@@ -223,6 +232,15 @@ class GraspingSystem:
         look = (t1 - t0, time.perf_counter() - t1 - offloaded)
         self.compute_s += sum(look)
         return pose, look
+
+    def _where(self, target: _Target) -> tuple[ObjectPose, tuple[float, float]] | None:
+        """The target now, in a new frame, and its motion (None: not in this frame)."""
+        pose, look = self._perceive(target, fresh=True)
+        elapsed = self.clock.elapse(sum(look), 1.0)
+        if pose is None:
+            return None
+        velocity = followed(target.tracker.velocity, self.settings.aim)
+        return moved(pose, velocity, elapsed), velocity
 
     def _look_again(
         self, target: _Target, choose: Chooser
@@ -276,7 +294,11 @@ class GraspingSystem:
             tried = () if self.memory is None else self.memory.tried(target.chosen)
             plan = self.planner.plan(at, target.chosen, target.depth, tried)
             where, z, variant, opening = plan.pose, plan.z, plan.variant, plan.opening
-        result = self.robot.grasp(None if at is None else where, z, opening)
+        carry = None
+        if at is not None and self.settings.stream:  # down with the target, in its frame
+            carry = track_down(self.robot, lambda: self._where(target), z)
+            where = self.robot.state().tcp
+        result = self.robot.grasp(None if at is None else where, z, opening, carry)
         grasp = (round(where.x, 4), round(where.y, 4), round(where.theta, 3), round(z, 4))
         # On hardware only "something was gripped" is known; in simulation, also what.
         ok = result.success and (wanted is None or result.object_class in (None, wanted))
@@ -354,7 +376,9 @@ class GraspingSystem:
     def _read(self) -> tuple[Frame, RobotState]:
         """A camera frame stamped with the arm's state (perception masks the robot out)."""
         arm = self.robot.state()
-        return replace(self.camera.read(), arm=arm), arm
+        frame = replace(self.camera.read(), arm=arm)
+        self._frame_time = frame.timestamp
+        return frame, arm
 
     def _look_once(self) -> tuple[list[Detection], Frame]:
         """One frame and its detections; their compute time is kept for the first step."""

@@ -128,7 +128,11 @@ class Robot(Closing, abc.ABC):
 
     @abc.abstractmethod
     def grasp(
-        self, at: ObjectPose | None = None, z: float = GRASP_Z, opening: float | None = None
+        self,
+        at: ObjectPose | None = None,
+        z: float = GRASP_Z,
+        opening: float | None = None,
+        carry: TcpVelocity | None = None,
     ) -> GraspResult:
         """Descend to the grasp height, close, lift, and check success (the paper's rule).
 
@@ -136,7 +140,9 @@ class Robot(Closing, abc.ABC):
         is one straight line from the TCP to it. ``None``: straight below the TCP. ``z``:
         the TCP's height there (default: the paper's fixed height). ``opening``: the gap
         between the pads during the descent, so that the fingers land beside the target
-        rather than on its neighbours (None: fully open, as the paper).
+        rather than on its neighbours (None: fully open, as the paper). ``carry``: the
+        caller has streamed the jaws down to ``z`` over a moving target; they close while
+        the TCP keeps this velocity (the target's), with no descent of their own.
         """
 
     @abc.abstractmethod

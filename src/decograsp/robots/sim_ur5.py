@@ -38,6 +38,7 @@ LIFT_CLEAR = 0.05  # an object counts as lifted when it rose at least this much 
 CLOSED_WIDTH = 0.004  # below this opening the gripper closed on nothing (m)
 DROP_TARGET = CartesianTarget(0.42, 0.0, 0.22, 0.0)  # above the drop zone
 DROP_ZONE_X = 0.36  # m: the drop zone is the table beyond this x, outside the camera's view
+CARRY_HOLD = 2.0  # s: a carried close lasts at most this long (the RG2's full stroke is 1 s)
 FINGER_SPEED = 0.055  # half-opening rate, m/s (110 mm/s full stroke, like the RG2)
 WAYPOINT_STEP = 0.01  # Cartesian path resolution, m
 
@@ -310,7 +311,11 @@ class SimUR5(Robot):
 
     # -------------------------------------------------------------------------- grasp
     def grasp(
-        self, at: ObjectPose | None = None, z: float = GRASP_Z, opening: float | None = None
+        self,
+        at: ObjectPose | None = None,
+        z: float = GRASP_Z,
+        opening: float | None = None,
+        carry: TcpVelocity | None = None,
     ) -> GraspResult:
         """The paper's 3-DOF grasp: descend to height ``z`` (at ``at``), close, lift.
 
@@ -326,9 +331,14 @@ class SimUR5(Robot):
         if abs(w.gripper_width() - 2 * half) > 0.002:
             self._ramp_fingers(half, hold=0.1)
         z_before = {s.name: s.z for s in w.objects_on_table()}
-        low = grasp_descent(self.current_target(), at, self.limits, z)
-        self.move_to(low, speed=self.grasp_speed)
-        self.close_gripper()
+        if carry is None:
+            low = grasp_descent(self.current_target(), at, self.limits, z)
+            self.move_to(low, speed=self.grasp_speed)
+            self.close_gripper()
+        else:  # closing rides along with the target; the lift brakes it
+            self.stream(carry, hold=CARRY_HOLD)
+            self.close_gripper()
+            low = self.current_target()
         self.move_to(CartesianTarget(low.x, low.y, LIFT_Z, low.yaw), speed=self.grasp_speed)
         w.settle(0.3)
         width = w.gripper_width()

@@ -49,6 +49,7 @@ log = logging.getLogger(__name__)
 CLOSED_WIDTH = 0.004  # m: below this the fingers closed on nothing
 PRE_GRASP_FORCE = 20.0  # N: the fingers' force while they move to the grasp's opening
 DROP = CartesianTarget(0.42, 0.0, 0.22, 0.0)  # beside the workspace (table frame)
+CARRY_HOLD = 2.0  # s: a carried close's speedL lasts at most this long (then it brakes)
 
 
 class UR5Robot(Robot):
@@ -253,13 +254,18 @@ class UR5Robot(Robot):
             self.gripper.open()
 
     def grasp(
-        self, at: ObjectPose | None = None, z: float = GRASP_Z, opening: float | None = None
+        self,
+        at: ObjectPose | None = None,
+        z: float = GRASP_Z,
+        opening: float | None = None,
+        carry: TcpVelocity | None = None,
     ) -> GraspResult:
         """Descend to TCP height ``z`` (at ``at``), close, lift; success = grip detected.
 
         ``opening``: the fingers are first driven to this width (None: they stay as they
-        are, fully open after the last grasp). A gripper fault ends the grasp as failed
-        (the arm has lifted, or never descended); the fault itself is logged.
+        are, fully open after the last grasp). ``carry``: streamed down already, the
+        fingers close while a ``speedL`` carries the TCP along. A gripper fault ends the
+        grasp as failed (the arm has lifted, or never descended); the fault is logged.
         """
         low = grasp_descent(self.current_target(), at, self.limits, z)
         if opening is not None:
@@ -271,7 +277,10 @@ class UR5Robot(Robot):
                 except GripperError as e:
                     log.error("grasp not started: %s", e)
                     return GraspResult(False, 0.0, 0.0, None, False)
-        self.move_to(low, speed=self.grasp_speed)
+        if carry is None:
+            self.move_to(low, speed=self.grasp_speed)
+        else:  # speedL runs on while the Compute Box closes the fingers
+            self.stream(carry, hold=CARRY_HOLD)
         self.planned_motions.append("gripper grip")
         gripped, width, fully_closed = False, 0.0, False
         if self.execute:
@@ -280,6 +289,8 @@ class UR5Robot(Robot):
                 width = self.gripper.status().width
             except GripperError as e:
                 log.error("grasp failed: %s", e)
+        if carry is not None:
+            low = self._here()  # carried along: lift from where the close left it
         self.move_to(CartesianTarget(low.x, low.y, LIFT_Z, low.yaw), speed=self.grasp_speed)
         if self.execute and gripped:
             try:
