@@ -196,9 +196,9 @@ def main() -> None:
                 f"(p90 {np.percentile(angle_gap, 90):.2f}, unambiguous instances).",
                 "",
                 f"Control rate: **{1000 / statistics.median(stages['loop']):.1f} Hz** with a "
-                "Mask R-CNN pass in every step, **"
-                f"{1000 / statistics.median(camera_rate):.0f} Hz** with the camera-rate loop "
-                "(the camera's own rate, 30 fps on a D435, and the render are not counted).",
+                "Mask R-CNN pass in every step; the camera-rate loop's own compute would allow "
+                f"{1000 / statistics.median(camera_rate):.0f} Hz, so the camera sets its rate "
+                "(30 fps on a D435; here, the render).",
             ]
         ),
     )

@@ -2,13 +2,13 @@
 
 Dev-split moving scenes (the toy mouse on a straight, bouncing path): the loop's
 detect-then-track pipeline (:func:`decograsp.loop.passes.follow`) runs on every camera
-frame, Mask R-CNN passes at their own rate beside it, while the arm streams after the
-estimate at hover height, as the loop's tracking does, so that it hides the target as it
-would. The world runs on by each frame's measured compute. In every frame the estimate
-at the frame's time is compared with the mouse's true position then; each pass's
-detection of it too (the noise the filter is set with). The mouse's true centre is its
-body's origin; the oracle detector's (true mask, the same PCA) is reported as well, so that
-the offset of a mask's centre from it is known.
+frame, Mask R-CNN passes at their own rate beside it, while the arm, started at home at the
+hover height as in the loop, streams after the estimate, so that it hides the target as it
+would. The world runs on by each frame's measured compute. In every frame the estimate at
+the frame's time is compared with the mouse's true position then; each pass's detection
+of it too (the noise the filter is set with). The mouse's true centre is its body's
+origin; the oracle detector's (true mask, the same PCA) is reported as well, so that the
+offset of a mask's centre from it is known.
 
 Run alone on the machine: the compute time sets how far the world moves between frames.
 """
@@ -30,7 +30,7 @@ import torch
 
 import decograsp  # noqa: F401  (sets the GL backend before mujoco loads)
 from decograsp.cameras.sim import SimCamera
-from decograsp.loop.aiming import STREAM_HORIZON
+from decograsp.loop.aiming import STREAM_HORIZON, go_to_hover
 from decograsp.loop.passes import SimulatedPasses, follow
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.choose import largest_mask_ratio
@@ -87,8 +87,8 @@ def run_trial(
     first = largest_mask_ratio(witness.detect(frame))
     if first is None:
         return [], witness.errors_mm, True
-    robot.move_to_hover(first.pose)
     target = FollowedTarget(first, frame.rgb, frame.timestamp, camera.model)
+    go_to_hover(robot)  # as the loop does: down to the hover height, at home
     passes = SimulatedPasses(witness)
     errors: list[float] = []
     t_end = world.time + seconds

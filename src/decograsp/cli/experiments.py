@@ -98,8 +98,9 @@ def experiment(
         TrackerKind,
         typer.Option(
             help="detections (a Mask R-CNN pass on every frame, the paper's loop) or template "
-            "(in development, not yet measured: passes at their own rate, and between them "
-            "a template tracker in every frame, fused by a motion filter)."
+            "(in development, measured on dev only: passes at their own rate, a template "
+            "and a motion filter in every frame between them, each step's motion streamed "
+            "and the grasp's descent following the target; docs/experiments.md)."
         ),
     ] = TrackerKind.detections,
     latency_ms: Annotated[
