@@ -39,6 +39,7 @@ from decograsp.perception.following import FollowedTarget
 from decograsp.robots.safety import TcpVelocity
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
+from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.world import SimWorld
 from decograsp.splits import Split, job_seed
 from decograsp.types import Detection, Frame
@@ -66,7 +67,13 @@ class Witness:
 
 
 def run_trial(
-    world: SimWorld, camera: SimCamera, detector: Detector, seed: int, speed: float, seconds: float
+    world: SimWorld,
+    camera: SimCamera,
+    detector: Detector,
+    seed: int,
+    speed: float,
+    seconds: float,
+    silhouette: ArmSilhouette | None,
 ) -> tuple[list[float], list[float], bool]:
     """One scene: estimate errors (mm), detection errors (mm), and whether it was lost."""
     robot = SimUR5(world)
@@ -95,7 +102,8 @@ def run_trial(
     while world.time < t_end:
         t0 = time.perf_counter()
         frame = read()
-        pose, offloaded = follow(target, passes, frame, frame.arm.tcp if frame.arm else None)
+        gripper = frame.arm.tcp if frame.arm else None
+        pose, offloaded = follow(target, passes, frame, gripper, silhouette)
         if pose is None:
             return errors, witness.errors_mm, True
         x, y = truth[frame.timestamp]
@@ -134,25 +142,30 @@ def main() -> None:
         ),
         "oracle masks": OracleDetector(world.class_of, camera.model),
     }
+    silhouette = ArmSilhouette(camera.model)
+    matching = {"beside the arm": silhouette, "whole patch": None}
     rows = []
     with camera:
         for speed in args.speeds:
             for label, detector in sources.items():
-                est: list[float] = []
-                det: list[float] = []
-                frames = lost = 0
-                for i in range(args.trials):
-                    seed = job_seed(Split.dev, 0, i)
-                    e, d, was_lost = run_trial(world, camera, detector, seed, speed, args.seconds)
-                    est += e
-                    det += d
-                    frames += len(e)
-                    lost += was_lost
-                rows.append(
-                    f"| {100 * speed:.0f} cm/s | {label} | {cells(est)} | {cells(det)} "
-                    f"| {frames} | {lost}/{args.trials} |"
-                )
-                print(rows[-1], flush=True)
+                for how, arm in matching.items():  # side by side, on the same scenes
+                    est: list[float] = []
+                    det: list[float] = []
+                    frames = lost = 0
+                    for i in range(args.trials):
+                        seed = job_seed(Split.dev, 0, i)
+                        e, d, was_lost = run_trial(
+                            world, camera, detector, seed, speed, args.seconds, arm
+                        )
+                        est += e
+                        det += d
+                        frames += len(e)
+                        lost += was_lost
+                    rows.append(
+                        f"| {100 * speed:.0f} cm/s | {label} | {how} | {cells(est)} "
+                        f"| {cells(det)} | {frames} | {lost}/{args.trials} |"
+                    )
+                    print(rows[-1], flush=True)
     write_section(
         "tracker_error",
         "\n".join(
@@ -164,12 +177,14 @@ def main() -> None:
                 "the estimate at hover height. Every camera frame: the followed estimate "
                 "(template + motion filter, detection passes beside the loop) against the "
                 "true position at the frame's time; every pass: its detection of the target. "
+                "The template is matched on the pixels the arm's silhouette leaves seen, or on "
+                "the whole patch, side by side on the same scenes. "
                 f"Torch with {args.threads} threads; the world runs on by each frame's "
                 "measured compute.",
                 "",
-                "| speed | detections | estimate error median mm | p90 mm | detection error "
-                "median mm | p90 mm | frames | lost |",
-                "|---|---|---|---|---|---|---|---|",
+                "| speed | detections | template matched | estimate error median mm | p90 mm "
+                "| detection error median mm | p90 mm | frames | lost |",
+                "|---|---|---|---|---|---|---|---|---|",
                 *rows,
             ]
         ),

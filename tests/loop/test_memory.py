@@ -13,6 +13,7 @@ from decograsp.perception.choose import largest_mask_ratio, preferring
 from decograsp.perception.detect import OracleDetector
 from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.base import GRASP_Z
+from decograsp.robots.safety import TcpVelocity
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim.world import Placement
 from decograsp.types import Detection, GraspResult, ObjectPose
@@ -69,14 +70,18 @@ class GripsNothingAt(SimUR5):
         self.grasps: list[tuple[float, float, float, float]] = []
 
     def grasp(
-        self, at: ObjectPose | None = None, z: float = GRASP_Z, opening: float | None = None
+        self,
+        at: ObjectPose | None = None,
+        z: float = GRASP_Z,
+        opening: float | None = None,
+        carry: TcpVelocity | None = None,
     ) -> GraspResult:
-        assert at is not None
+        assert at is not None and carry is None
         self.grasps.append((at.x, at.y, at.theta, z))
         if math.hypot(at.x - self.where[0], at.y - self.where[1]) < 0.05:
             self.move_by(0.0, 0.0, 0.0, -0.05)  # down and back up, holding nothing
             return GraspResult(False, 0.0, 0.0, None, True)
-        return super().grasp(at, z, opening)
+        return super().grasp(at, z, opening, carry)
 
 
 def test_a_failed_grasp_is_not_repeated_unchanged_and_the_other_object_goes_first(

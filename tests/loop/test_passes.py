@@ -14,6 +14,7 @@ from decograsp.perception.following import FollowedTarget
 from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
+from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.types import Frame
 
 PASS_S = 0.15  # a Mask R-CNN pass on 2 cores
@@ -22,26 +23,44 @@ PASS_S = 0.15  # a Mask R-CNN pass on 2 cores
 class SlowDetector(OracleDetector):
     """Ground-truth masks that take a Mask R-CNN's time."""
 
+    seconds = PASS_S
+
     def detect(self, frame: Frame):
-        time.sleep(PASS_S)
+        time.sleep(self.seconds)
         return super().detect(frame)
 
 
-def test_between_passes_the_loop_follows_its_target_and_grasps_it(clean_world) -> None:
-    layout = layouts.moving(clean_world, np.random.default_rng(1), speed=0.0)
-    layouts.apply(clean_world, layout)
-    camera = SimCamera(clean_world)
-    detector = SlowDetector(clean_world.class_of, camera.model)
-    passes = SimulatedPasses(detector)
+class SlowerDetector(SlowDetector):
+    """A pass well over any streamed step's time (a frame's render and the follow)."""
+
+    seconds = 0.4
+
+
+def streamed(
+    world, speed: float, controller=None, detector=SlowDetector, beside_arm=False, **settings
+):
+    """A mouse at ``speed`` and the streamed loop with passes, on a simulated clock."""
+    layout = layouts.moving(world, np.random.default_rng(1), speed=speed)
+    layouts.apply(world, layout)
+    camera = SimCamera(world)
+    detect = detector(world.class_of, camera.model)
+    passes = SimulatedPasses(detect)
     system = GraspingSystem(
         camera,
-        detector,
-        ScriptedController(),
-        SimUR5(clean_world),
-        clock=SimulatedClock(clean_world.settle),  # the world moves on by measured compute
-        settings=LoopSettings(stream=True),  # steps as short as the loop's compute
+        detect,
+        controller or ScriptedController(),
+        SimUR5(world),
+        # 80 ms of compute a step, whatever this machine's speed: outcomes do not vary
+        clock=SimulatedClock(world.settle, latency=0.08),
+        settings=LoopSettings(stream=True, **settings),  # steps as short as the compute
         passes=passes,
+        silhouette=ArmSilhouette(camera.model) if beside_arm else None,
     )
+    return layout, camera, system, passes
+
+
+def test_between_passes_the_loop_follows_its_target_and_grasps_it(clean_world) -> None:
+    layout, camera, system, passes = streamed(clean_world, 0.0, detector=SlowerDetector)
     with camera:
         attempt = system.grasp()
     assert attempt.success and attempt.held == layout.moving[0]
@@ -98,21 +117,9 @@ def test_the_followed_target_type_is_the_loops_with_passes(clean_world) -> None:
 
 
 def test_streamed_steps_run_at_camera_rate_and_catch_a_moving_target(clean_world) -> None:
-    layout = layouts.moving(clean_world, np.random.default_rng(1), speed=0.05)
-    layouts.apply(clean_world, layout)
-    camera = SimCamera(clean_world)
-    detector = SlowDetector(clean_world.class_of, camera.model)
+    layout, camera, system, _ = streamed(clean_world, 0.05, beside_arm=True)
     step_times: list[float] = []
-    system = GraspingSystem(
-        camera,
-        detector,
-        ScriptedController(),
-        SimUR5(clean_world),
-        clock=SimulatedClock(clean_world.settle),
-        settings=LoopSettings(stream=True),
-        on_step=lambda: step_times.append(clean_world.time),
-        passes=SimulatedPasses(detector),
-    )
+    system.on_step = lambda: step_times.append(clean_world.time)
     with camera:
         attempt = system.grasp()
     assert attempt.success and attempt.held == layout.moving[0]
@@ -133,21 +140,11 @@ class Circling:
 
 
 def test_a_streamed_attempt_gives_up_after_its_seconds_of_frames(clean_world) -> None:
-    layout = layouts.moving(clean_world, np.random.default_rng(1), speed=0.0)
-    layouts.apply(clean_world, layout)
-    camera = SimCamera(clean_world)
-    detector = OracleDetector(clean_world.class_of, camera.model)
-    frames: list[float] = []
-    system = GraspingSystem(
-        camera,
-        detector,
-        Circling(),
-        SimUR5(clean_world),
-        clock=SimulatedClock(clean_world.settle),
-        settings=LoopSettings(stream=True, max_track_s=1.5, max_steps=3),
-        on_step=lambda: frames.append(clean_world.time),
-        passes=SimulatedPasses(detector),
+    _, camera, system, _ = streamed(
+        clean_world, 0.0, Circling(), OracleDetector, max_track_s=1.5, max_steps=3
     )
+    frames: list[float] = []
+    system.on_step = lambda: frames.append(clean_world.time)
     with camera:
         attempt = system.grasp()
     assert attempt.outcome == "step limit"

@@ -9,7 +9,7 @@ import pytest
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import PerceptionError
 from decograsp.perception.detect import OracleDetector
-from decograsp.perception.template_tracker import MaskTemplate
+from decograsp.perception.template_tracker import MaskTemplate, masked_ccoeff
 from decograsp.sim import layouts
 from decograsp.sim.world import SimWorld
 
@@ -54,3 +54,36 @@ def test_a_hidden_object_is_no_match_and_a_maskless_detection_no_template(
     assert template.locate(covered, detection.pose, 0.03) is None
     with pytest.raises(PerceptionError, match="mask"):
         MaskTemplate(frame.rgb, replace(detection, mask=None), camera.model)
+
+
+def test_with_nothing_hidden_the_masked_correlation_is_opencvs() -> None:
+    cv2 = pytest.importorskip("cv2")
+    rng = np.random.default_rng(0)
+    window = rng.uniform(0, 255, (40, 50)).astype(np.float32)
+    patch = window[10:25, 12:30].copy()
+    seen = np.ones(window.shape, dtype=bool)
+    ours = masked_ccoeff(window, seen, patch)
+    np.testing.assert_allclose(
+        ours, cv2.matchTemplate(window, patch, cv2.TM_CCOEFF_NORMED), atol=2e-4
+    )
+
+
+def test_beside_the_arm_the_seen_part_of_the_object_is_still_found(world: SimWorld) -> None:
+    layout = layouts.moving(world, np.random.default_rng(5), speed=0.0, path="straight")
+    layouts.apply(world, layout)
+    camera = SimCamera(world)
+    frame = camera.read()
+    (detection,) = OracleDetector(world.class_of, camera.model).detect(frame)
+    template = MaskTemplate(frame.rgb, detection, camera.model)
+    ((_, v),) = camera.model.project([[detection.pose.x, detection.pose.y, template.z]])
+    hidden = np.zeros(frame.rgb.shape[:2], dtype=bool)
+    hidden[: int(v) + 3, :] = True  # a dark arm over the top half of the object and more
+    covered = frame.rgb.copy()
+    covered[hidden] = (40, 40, 45)
+    assert template.locate(covered, detection.pose, 0.03) is None  # seen whole: no match
+    match = template.locate(covered, detection.pose, 0.03, hidden)
+    assert match is not None
+    p = detection.pose
+    assert math.hypot(match.pose.x - p.x, match.pose.y - p.y) < 0.0015
+    everything = np.ones_like(hidden)
+    assert template.locate(covered, detection.pose, 0.03, everything) is None  # none seen

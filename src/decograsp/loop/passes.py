@@ -20,6 +20,9 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Protocol
 
+import numpy as np
+
+from decograsp.perception.arm_filter import Silhouette
 from decograsp.perception.detect import Detector
 from decograsp.perception.following import FollowedTarget
 from decograsp.types import Detection, Frame, ObjectPose
@@ -134,18 +137,27 @@ class ThreadedPasses:
 
 
 def follow(
-    target: FollowedTarget, passes: DetectionPasses, frame: Frame, gripper: ObjectPose | None
+    target: FollowedTarget,
+    passes: DetectionPasses,
+    frame: Frame,
+    gripper: ObjectPose | None,
+    silhouette: Silhouette | None = None,
 ) -> tuple[ObjectPose | None, float]:
     """One frame of the detect-then-track loop.
 
-    The template is found in ``frame``; a pass that has ended meanwhile is fused for its
-    own frame; a new pass starts on ``frame`` if none runs.
+    The template is found in ``frame`` (with ``silhouette``, on the pixels the arm, at the
+    frame's joints, leaves seen); a pass that has ended meanwhile is fused for its own
+    frame; a new pass starts on ``frame`` if none runs.
 
     Returns:
         The target's pose at the frame's time (None once it is lost), and the seconds the
         caller spent on a pass (a simulated detector's, not the loop's own compute).
     """
-    target.track(frame.rgb, frame.timestamp, gripper)
+    arm = frame.arm
+    hidden = None
+    if silhouette is not None and arm is not None:
+        hidden = silhouette.mask(np.asarray(arm.joints), arm.gripper_width)
+    target.track(frame.rgb, frame.timestamp, gripper, hidden)
     done = passes.finished(frame.timestamp)
     if done is not None:
         seen, arm = done.frame, done.frame.arm

@@ -55,6 +55,7 @@ from decograsp.loop.clock import Clock, WallClock
 from decograsp.loop.landing import LandingPlanner
 from decograsp.loop.memory import FailureMemory
 from decograsp.loop.passes import DetectionPasses, follow
+from decograsp.perception.arm_filter import Silhouette
 from decograsp.perception.choose import Chooser, confirmed, largest_mask_ratio, preferring
 from decograsp.perception.detect import Detector
 from decograsp.perception.following import FollowedTarget
@@ -100,6 +101,7 @@ class GraspingSystem:
             None on a real cell.
         passes: Detection passes at their own rate, the target followed in every frame
             between them (:mod:`decograsp.loop.passes`); None: a pass on every frame.
+        silhouette: The arm as the camera sees it; the template is matched beside it.
     """
 
     def __init__(
@@ -113,13 +115,14 @@ class GraspingSystem:
         on_step: Callable[[], None] | None = None,
         identify: Callable[[Detection, Frame], str | None] | None = None,
         passes: DetectionPasses | None = None,
+        silhouette: Silhouette | None = None,
     ) -> None:
         self.camera, self.detector, self.policy, self.robot = camera, detector, policy, robot
         self.clock = clock or WallClock()
         self.settings = settings or LoopSettings()
         self.on_step = on_step
         self.identify = identify
-        self.passes = passes
+        self.passes, self.silhouette = passes, silhouette
         self.times = StepTimes()
         self.compute_s = 0.0  # every look and policy call, measured (seconds)
         self._look: Look = (0.0, 0.0)  # the last look of _look_once
@@ -226,7 +229,7 @@ class GraspingSystem:
         t1 = time.perf_counter()
         tracker, offloaded = target.tracker, 0.0
         if isinstance(tracker, FollowedTarget) and self.passes is not None:
-            pose, offloaded = follow(tracker, self.passes, frame, arm.tcp)
+            pose, offloaded = follow(tracker, self.passes, frame, arm.tcp, self.silhouette)
         else:  # the arm has not moved since the frame
             pose = tracker.update(self.detector.detect(frame), frame.timestamp, arm.tcp)
         look = (t1 - t0, time.perf_counter() - t1 - offloaded)

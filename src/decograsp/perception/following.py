@@ -151,13 +151,23 @@ class FollowedTarget(ViewCount):
         return min(v.max_radius, self.filter.gate_radius(timestamp, sigma) + v.max_speed * since)
 
     # ------------------------------------------------------------------------ updates
-    def track(self, rgb: NDArray[np.uint8], timestamp: float, gripper: ObjectPose | None) -> bool:
-        """Find the template in the frame at ``timestamp``; whether it was found and fused."""
+    def track(
+        self,
+        rgb: NDArray[np.uint8],
+        timestamp: float,
+        gripper: ObjectPose | None,
+        hidden: NDArray[np.bool_] | None = None,
+    ) -> bool:
+        """Find the template in the frame at ``timestamp``; whether it was found and fused.
+
+        ``hidden``: where the arm covers the frame (its silhouette), left out of the match.
+        """
         if self.template is None:
             return False
         sigma = self.settings.template_sigma
         expected = self.predict(timestamp)
-        match = self.template.locate(rgb, expected, self.search_radius(timestamp, sigma))
+        radius = self.search_radius(timestamp, sigma)
+        match = self.template.locate(rgb, expected, radius, hidden)
         found = match is not None and self.filter.update(
             Measurement(timestamp, match.pose.x, match.pose.y, sigma)
         )

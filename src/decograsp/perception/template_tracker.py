@@ -10,6 +10,10 @@ mid-height as the detection's pose was, moves the detection's position; the angl
 (the template does not rotate, and a sliding object keeps its heading).
 
 A match under ``min_score`` is no view of the object: the arm over it, or the object gone.
+Where the arm is known to hide part of the window (``hidden``: its silhouette, from its
+joints), the correlation is taken over the pixels still seen only (a masked normalised
+cross-correlation, from six plain correlations), so that the part of the object beside
+the gripper is still found; with less than ``MIN_SEEN`` of the patch seen, no match.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from decograsp.types import Detection, ObjectPose
 MARGIN_PX = 6  # of the surroundings kept around the mask's box: its edges are the contrast
 MIN_SCORE = 0.7  # correlation below which a match is no view of the object
 MIN_SIDE_PX = 8  # a template smaller than this (a sliver of a mask) is not kept
+MIN_SEEN = 0.4  # share of the patch that must be seen for a match beside the arm
 
 
 @dataclass(frozen=True)
@@ -56,6 +61,31 @@ def _peak_offset(left: float, centre: float, right: float) -> float:
     if curvature >= 0:
         return 0.0
     return float(np.clip(0.5 * (left - right) / curvature, -0.5, 0.5))
+
+
+def masked_ccoeff(
+    window: NDArray[np.float32], seen: NDArray[np.bool_], patch: NDArray[np.float32]
+) -> NDArray[np.float32]:
+    """``TM_CCOEFF_NORMED`` over the window's seen pixels only, at every shift.
+
+    Shifts with less than ``MIN_SEEN`` of the patch seen score -1.
+    """
+    cv2 = import_cv2()
+
+    def corr(a: NDArray[np.float32], b: NDArray[np.float32]) -> NDArray[np.float32]:
+        return cv2.matchTemplate(a, b, cv2.TM_CCORR)
+
+    m = seen.astype(np.float32)
+    img, tpl = window / 255.0 * m, patch / 255.0  # in [0, 1]: float32 sums stay exact enough
+    ones = np.ones_like(tpl)
+    n = corr(m, ones)
+    si, sii, sit = corr(img, ones), corr(img * img, ones), corr(img, tpl)
+    st, stt = corr(m, tpl), corr(m, tpl * tpl)
+    k = np.maximum(n, 1.0)
+    cov = sit - si * st / k
+    var = (sii - si * si / k) * (stt - st * st / k)
+    scores = np.where(var > 1e-9, cov / np.sqrt(np.maximum(var, 1e-12)), -1.0)
+    return np.where(n >= MIN_SEEN * tpl.size, scores, -1.0).astype(np.float32)
 
 
 class MaskTemplate:
@@ -97,12 +127,17 @@ class MaskTemplate:
         ((self._u0, self._v0),) = camera.project([[detection.pose.x, detection.pose.y, self.z]])
 
     def locate(
-        self, rgb: NDArray[np.uint8], expected: ObjectPose, radius: float
+        self,
+        rgb: NDArray[np.uint8],
+        expected: ObjectPose,
+        radius: float,
+        hidden: NDArray[np.bool_] | None = None,
     ) -> TemplateMatch | None:
         """The object in ``rgb``, searched within ``radius`` metres of ``expected``.
 
-        Returns None when the window leaves the image or the best match is under
-        ``min_score``.
+        ``hidden``: (H, W) True where the arm covers the scene (its silhouette); those
+        pixels are left out of the correlation. Returns None when the window leaves the
+        image or the best match is under ``min_score``.
         """
         cv2 = import_cv2()
         ((u, v),) = self.camera.project([[expected.x, expected.y, self.z]])
@@ -116,7 +151,11 @@ class MaskTemplate:
         if right - left < pw + 2 or bottom - top < ph + 2:
             return None
         window = _gray(rgb[top:bottom, left:right])
-        scores = cv2.matchTemplate(window, self.patch, cv2.TM_CCOEFF_NORMED)
+        covered = None if hidden is None else hidden[top:bottom, left:right]
+        if covered is not None and covered.any():
+            scores = masked_ccoeff(window, ~covered, self.patch)
+        else:
+            scores = cv2.matchTemplate(window, self.patch, cv2.TM_CCOEFF_NORMED)
         row, col = np.unravel_index(int(np.argmax(scores)), scores.shape)
         score = float(scores[row, col])
         if not np.isfinite(score) or score < self.min_score:
