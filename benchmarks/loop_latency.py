@@ -22,8 +22,7 @@ grasp's plan, on by default (:mod:`decograsp.loop.landing`). The camera-rate loo
 ``--tracker template`` is timed on the same frames too: its per-frame stage is following
 the target (the template matched around the prediction, fused by the motion filter:
 :class:`~decograsp.perception.following.FollowedTarget`), Mask R-CNN running beside it;
-its control rate is one over that stage plus the policy. Following includes rendering the
-arm's silhouette, beside which the template is matched.
+its control rate is one over that stage plus the policy.
 """
 
 from __future__ import annotations
@@ -133,9 +132,7 @@ def main() -> None:
         if target is not None:  # the camera-rate loop's stage, on the next frame's time
             followed = FollowedTarget(target, frame.rgb, 0.0, camera.model)
             t11 = time.perf_counter()
-            arm = robot.state()  # the template is matched beside the arm's silhouette
-            hidden = arm_filter.silhouette.mask(np.asarray(arm.joints), arm.gripper_width)
-            followed.track(frame.rgb, 0.033, arm.tcp, hidden)
+            followed.track(frame.rgb, 0.033, robot.state().tcp)
             followed.predict(0.033)
             if i > 0:
                 follow_ms.append(1000 * (time.perf_counter() - t11))
@@ -172,8 +169,7 @@ def main() -> None:
     )
     rows.append(f"| landing choice + grasp plan (once per attempt) | {cells(plan_ms)} | - | - |")
     rows.append(
-        f"| follow: silhouette + template + filter (`--tracker template`) | {cells(follow_ms)} "
-        "| - | - |"
+        f"| follow: template + filter (`--tracker template`) | {cells(follow_ms)} | - | - |"
     )
     rows.append(f"| camera-rate loop: follow + policy | {cells(camera_rate)} | - | - |")
     ratio = statistics.median(full_route["loop"]) / statistics.median(stages["loop"])

@@ -178,7 +178,7 @@ def main() -> None:
                 "(template + motion filter, detection passes beside the loop) against the "
                 "true position at the frame's time; every pass: its detection of the target. "
                 "The template is matched on the pixels the arm's silhouette leaves seen, or on "
-                "the whole patch, side by side on the same scenes. "
+                "the whole patch, one after the other on the same scenes. "
                 f"Torch with {args.threads} threads; the world runs on by each frame's "
                 "measured compute.",
                 "",

@@ -42,7 +42,6 @@ from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.world import HOME_Q, SimWorld
 from decograsp.splits import job_seed
 from decograsp.storage import atomic_write_gif
@@ -110,7 +109,6 @@ class SimCell:
         self.controller = load_controller(settings.controller, settings.policy_model)
         self.segmenter = load_perception(settings.perception, settings.perception_model)
         self._worlds: dict[str, SimWorld] = {}
-        self._silhouette: ArmSilhouette | None = None  # the camera-rate loop's, made once
 
     def start(self, trial: int, background: str, speed: float | None) -> TrialStart:
         """Draw the trial's scene from the seed plan and set it."""
@@ -176,13 +174,7 @@ class SimCell:
             on_step=on_step,
             identify=ground_truth_identity(self.camera),
             passes=simulated_passes(s.tracker, detector),
-            silhouette=self._arm_silhouette() if stream else None,
         )
-
-    def _arm_silhouette(self) -> ArmSilhouette:
-        if self._silhouette is None:
-            self._silhouette = ArmSilhouette(self.camera.model)
-        return self._silhouette
 
     def present(self) -> list[str]:
         """The classes on the table (ground truth)."""

@@ -320,7 +320,8 @@ class SimUR5(Robot):
         """The paper's 3-DOF grasp: descend to height ``z`` (at ``at``), close, lift.
 
         The fingers move to ``opening`` (None: fully open) at the RG2's speed before the
-        descent.
+        descent. With ``carry`` there is no descent: the loop has streamed the jaws down,
+        and they close while the TCP moves on at that velocity (a moving target's).
 
         Success: some object rose by at least ``LIFT_CLEAR`` while touching the gripper,
         and the opening stayed above ``CLOSED_WIDTH`` (the fingers did not close fully).
