@@ -39,15 +39,19 @@ def test_it_follows_a_sliding_mouse_within_a_few_millimetres(world: SimWorld) ->
     assert match.pose.theta == detection.pose.theta
 
 
-def test_a_hidden_object_is_no_match_and_a_maskless_detection_no_template(
-    world: SimWorld,
-) -> None:
-    layout = layouts.moving(world, np.random.default_rng(5), speed=0.0, path="straight")
-    layouts.apply(world, layout)
+def still_mouse(world: SimWorld):
+    """A still mouse: the camera, its frame, the true detection and its template."""
+    layouts.apply(world, layouts.moving(world, np.random.default_rng(5), speed=0.0))
     camera = SimCamera(world)
     frame = camera.read()
     (detection,) = OracleDetector(world.class_of, camera.model).detect(frame)
-    template = MaskTemplate(frame.rgb, detection, camera.model)
+    return camera, frame, detection, MaskTemplate(frame.rgb, detection, camera.model)
+
+
+def test_a_hidden_object_is_no_match_and_a_maskless_detection_no_template(
+    world: SimWorld,
+) -> None:
+    camera, frame, detection, template = still_mouse(world)
     assert template.locate(frame.rgb, detection.pose, 0.03) is not None
     covered = frame.rgb.copy()
     covered[:] = frame.rgb[0, 0]  # the table's colour everywhere: as if the arm hid it
@@ -69,12 +73,7 @@ def test_with_nothing_hidden_the_masked_correlation_is_opencvs() -> None:
 
 
 def test_beside_the_arm_the_seen_part_of_the_object_is_still_found(world: SimWorld) -> None:
-    layout = layouts.moving(world, np.random.default_rng(5), speed=0.0, path="straight")
-    layouts.apply(world, layout)
-    camera = SimCamera(world)
-    frame = camera.read()
-    (detection,) = OracleDetector(world.class_of, camera.model).detect(frame)
-    template = MaskTemplate(frame.rgb, detection, camera.model)
+    camera, frame, detection, template = still_mouse(world)
     ((_, v),) = camera.model.project([[detection.pose.x, detection.pose.y, template.z]])
     hidden = np.zeros(frame.rgb.shape[:2], dtype=bool)
     hidden[: int(v) + 3, :] = True  # a dark arm over the top half of the object and more
