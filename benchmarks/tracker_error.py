@@ -6,9 +6,11 @@ frame, Mask R-CNN passes at their own rate beside it, while the arm, started at 
 hover height as in the loop, streams after the estimate, so that it hides the target as it
 would. The world runs on by each frame's measured compute. In every frame the estimate at
 the frame's time is compared with the mouse's true position then; each pass's detection
-of it too (the noise the filter is set with). The mouse's true centre is its body's
-origin; the oracle detector's (true mask, the same PCA) is reported as well, so that the
-offset of a mask's centre from it is known.
+of it too, and every measurement the motion filter is given (a detection seen, a template
+match), by source: the per-axis spread of those is the noise the filter is set with
+(:class:`~decograsp.perception.following.FollowSettings`). The mouse's true centre is its
+body's origin; the oracle detector's (true mask, the same PCA) is reported as well, so that
+the offset of a mask's centre from it is known.
 
 Run alone on the machine: the compute time sets how far the world moves between frames.
 """
@@ -22,8 +24,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import argparse
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import torch
@@ -35,7 +39,8 @@ from decograsp.loop.passes import SimulatedPasses, follow
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.choose import largest_mask_ratio
 from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
-from decograsp.perception.following import FollowedTarget
+from decograsp.perception.following import FollowedTarget, FollowSettings
+from decograsp.perception.motion_filter import Measurement
 from decograsp.robots.safety import TcpVelocity
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
@@ -46,6 +51,42 @@ from decograsp.types import Detection, Frame
 from report import write_section
 
 ROOT = Path(__file__).resolve().parents[1]
+T = TypeVar("T")
+
+
+class FusedWitness:
+    """Records each measurement a target's filter is given, as its error per axis, by source.
+
+    The source is the call that gives it: :meth:`FollowedTarget.track` a template match,
+    :meth:`FollowedTarget.update` a detection.
+    """
+
+    def __init__(self, target: FollowedTarget, truth: dict[float, tuple[float, float]]) -> None:
+        self.errors: dict[str, list[tuple[float, float]]] = {"detection": [], "template": []}
+        self._source = ""
+        fuse = target.filter.update
+
+        def witnessed(m: Measurement) -> bool:
+            x, y = truth[m.time]
+            self.errors[self._source].append((m.x - x, m.y - y))
+            return fuse(m)
+
+        def as_source(source: str, call: Callable[..., T]) -> Callable[..., T]:
+            def wrapped(*args: object, **kwargs: object) -> T:
+                self._source = source
+                return call(*args, **kwargs)
+
+            return wrapped
+
+        target.filter.update = witnessed  # type: ignore[method-assign]
+        target.track = as_source("template", target.track)  # type: ignore[method-assign]
+        target.update = as_source("detection", target.update)  # type: ignore[method-assign]
+
+
+def axis_sigma_mm(errors: list[tuple[float, float]]) -> float:
+    """A robust per-axis standard deviation of ``(dx, dy)`` errors (MAD / 0.6745), mm."""
+    a = np.abs(np.asarray(errors, dtype=float).ravel())
+    return 1000 * float(np.median(a)) / 0.6745 if a.size else float("nan")
 
 
 class Witness:
@@ -74,8 +115,13 @@ def run_trial(
     speed: float,
     seconds: float,
     silhouette: ArmSilhouette | None,
+    settings: FollowSettings,
+    fused: dict[str, list[tuple[float, float]]],
 ) -> tuple[list[float], list[float], bool]:
-    """One scene: estimate errors (mm), detection errors (mm), and whether it was lost."""
+    """One scene: estimate errors (mm), detection errors (mm), and whether it was lost.
+
+    ``fused`` gathers the filter's measurement errors, by source ("detection", "template").
+    """
     robot = SimUR5(world)
     world.reset()
     layout = layouts.moving(world, np.random.default_rng(seed), speed=speed)
@@ -94,18 +140,21 @@ def run_trial(
     first = largest_mask_ratio(witness.detect(frame))
     if first is None:
         return [], witness.errors_mm, True
-    target = FollowedTarget(first, frame.rgb, frame.timestamp, camera.model)
+    target = FollowedTarget(first, frame.rgb, frame.timestamp, camera.model, settings=settings)
+    fused_here = FusedWitness(target, truth)
     go_to_hover(robot)  # as the loop does: down to the hover height, at home
     passes = SimulatedPasses(witness)
     errors: list[float] = []
+    lost = False
     t_end = world.time + seconds
-    while world.time < t_end:
+    while world.time < t_end and not lost:
         t0 = time.perf_counter()
         frame = read()
         gripper = frame.arm.tcp if frame.arm else None
         pose, offloaded = follow(target, passes, frame, gripper, silhouette)
+        lost = pose is None
         if pose is None:
-            return errors, witness.errors_mm, True
+            break
         x, y = truth[frame.timestamp]
         errors.append(1000 * float(np.hypot(pose.x - x, pose.y - y)))
         tcp = robot.state().tcp
@@ -116,7 +165,9 @@ def run_trial(
             )
         )
         world.settle(max(time.perf_counter() - t0 - offloaded, world.model.opt.timestep))
-    return errors, witness.errors_mm, False
+    for source, errs in fused_here.errors.items():
+        fused.setdefault(source, []).extend(errs)
+    return errors, witness.errors_mm, lost
 
 
 def cells(v: list[float]) -> str:
@@ -132,7 +183,22 @@ def main() -> None:
     parser.add_argument("--speeds", type=float, nargs="+", default=[0.05, 0.08])
     parser.add_argument("--seconds", type=float, default=4.0, help="simulated s per scene")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument(
+        "--beside-arm",
+        action="store_true",
+        help="also match the template on the pixels the arm's silhouette leaves seen",
+    )
+    defaults = FollowSettings()
+    parser.add_argument(
+        "--detection-sigma", type=float, default=defaults.detection_sigma, help="m, per axis"
+    )
+    parser.add_argument(
+        "--template-sigma", type=float, default=defaults.template_sigma, help="m, per axis"
+    )
     args = parser.parse_args()
+    settings = replace(
+        defaults, detection_sigma=args.detection_sigma, template_sigma=args.template_sigma
+    )
     torch.set_num_threads(args.threads)
     world = SimWorld()
     camera = SimCamera(world)
@@ -143,7 +209,9 @@ def main() -> None:
         "oracle masks": OracleDetector(world.class_of, camera.model),
     }
     silhouette = ArmSilhouette(camera.model)
-    matching = {"beside the arm": silhouette, "whole patch": None}
+    matching: dict[str, ArmSilhouette | None] = {"whole patch": None}
+    if args.beside_arm:
+        matching["beside the arm"] = silhouette
     rows = []
     with camera:
         for speed in args.speeds:
@@ -152,10 +220,11 @@ def main() -> None:
                     est: list[float] = []
                     det: list[float] = []
                     frames = lost = 0
+                    fused: dict[str, list[tuple[float, float]]] = {}
                     for i in range(args.trials):
                         seed = job_seed(Split.dev, 0, i)
                         e, d, was_lost = run_trial(
-                            world, camera, detector, seed, speed, args.seconds, arm
+                            world, camera, detector, seed, speed, args.seconds, arm, settings, fused
                         )
                         est += e
                         det += d
@@ -163,7 +232,10 @@ def main() -> None:
                         lost += was_lost
                     rows.append(
                         f"| {100 * speed:.0f} cm/s | {label} | {how} | {cells(est)} "
-                        f"| {cells(det)} | {frames} | {lost}/{args.trials} |"
+                        f"| {cells(det)} | {axis_sigma_mm(fused.get('detection', [])):.1f} "
+                        f"({len(fused.get('detection', []))}) "
+                        f"| {axis_sigma_mm(fused.get('template', [])):.1f} "
+                        f"({len(fused.get('template', []))}) | {frames} | {lost}/{args.trials} |"
                     )
                     print(rows[-1], flush=True)
     write_section(
@@ -176,15 +248,25 @@ def main() -> None:
                 f"bouncing path), {args.seconds:.0f} simulated s each; the arm streams after "
                 "the estimate at hover height. Every camera frame: the followed estimate "
                 "(template + motion filter, detection passes beside the loop) against the "
-                "true position at the frame's time; every pass: its detection of the target. "
-                "The template is matched on the pixels the arm's silhouette leaves seen, or on "
-                "the whole patch, one after the other on the same scenes. "
-                f"Torch with {args.threads} threads; the world runs on by each frame's "
+                "true position at the frame's time; every pass: its detection of the target; "
+                "every measurement given to the filter: its error per axis, as a robust "
+                "standard deviation (median |error| / 0.6745; in brackets, how many), by "
+                "source. The filter was set with "
+                f"{1000 * settings.detection_sigma:.1f} mm a detection and "
+                f"{1000 * settings.template_sigma:.1f} mm a template match. "
+                + (
+                    "The template is matched on the pixels the arm's silhouette leaves seen, "
+                    "or on the whole patch, one after the other on the same scenes. "
+                    if args.beside_arm
+                    else ""
+                )
+                + f"Torch with {args.threads} threads; the world runs on by each frame's "
                 "measured compute.",
                 "",
                 "| speed | detections | template matched | estimate error median mm | p90 mm "
-                "| detection error median mm | p90 mm | frames | lost |",
-                "|---|---|---|---|---|---|---|---|---|",
+                "| detection error median mm | p90 mm | detections to the filter σ mm | "
+                "template matches to the filter σ mm | frames | lost |",
+                "|---|---|---|---|---|---|---|---|---|---|---|",
                 *rows,
             ]
         ),

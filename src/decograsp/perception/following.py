@@ -1,8 +1,8 @@
 """Following the chosen target in every frame: detections and a template, fused in time.
 
-The detect-then-track tracker (issue 23; the loop still uses
-:class:`~decograsp.perception.tracking.TargetTracker` until this one is measured). It has
-the same interface, plus :meth:`FollowedTarget.track`, and three sources of truth:
+The detect-then-track tracker of the camera-rate loop (``--tracker template``; the paper's
+loop uses :class:`~decograsp.perception.tracking.TargetTracker`). It has the same
+interface, plus :meth:`FollowedTarget.track`, and three sources of truth:
 
 - **detections**, whenever a Mask R-CNN pass ends (:meth:`FollowedTarget.update`), for the
   frame it was run on, which may be older than the frames tracked since: the gate and the
@@ -61,8 +61,11 @@ class FollowSettings:
         views: The gate's and view classes' constants.
     """
 
-    detection_sigma: float = 0.003
-    template_sigma: float = 0.002
+    # Measured: the per-axis spread (median |error| / 0.6745) of the shipped Mask R-CNN's
+    # detections and of the template's matches given to the filter, on moving dev scenes
+    # (benchmarks/tracker_error.py, BENCHMARKS.md). True masks give about 1 mm.
+    detection_sigma: float = 0.005
+    template_sigma: float = 0.006
     template: bool = True
     significance: float = 3.0
     noise: FilterNoise = field(default_factory=FilterNoise)
