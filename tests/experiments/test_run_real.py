@@ -20,6 +20,7 @@ from decograsp.experiments import specs
 from decograsp.experiments.real import CellConfig, Drivers, run_real
 from decograsp.experiments.settings import RealRunSettings
 from decograsp.geometry import wrap_half_turn
+from decograsp.loop.build import TrackerKind
 from decograsp.objects.board import MarkerBoard
 from decograsp.perception.calibration import calibrate_image, save_calibration
 from decograsp.robots.base import GRASP_Z, HOVER_Z
@@ -159,6 +160,32 @@ def test_with_the_grasp_planner_the_real_cell_streams_depth_and_grips_at_mid_hei
     z = BaseFromTable.planar(*TABLE_IN_BASE).table_pose(descent)[2]
     top = get_class("corn").bounds()[2]  # measured through the fake SDK's 1 mm counts
     assert z == pytest.approx(max(GRASP_Z, top / 2), abs=0.003)
+
+
+def test_with_the_template_tracker_the_real_cell_streams_its_steps_and_grips_on_the_object(
+    cell: dict,
+) -> None:
+    fakes, fake_ur, _ = drivers(cell)
+    paper = {"grasp_height": False, "landing": False, "memory": False}
+    out = cell["folder"] / "transfer_template.json"
+    report = run_real(
+        specs.get("transfer"),
+        settings(cell, tracker=TrackerKind.template, **paper),
+        CellConfig.load(cell["cell"]),
+        out,
+        lambda _: None,
+        fakes,
+    )
+    motions = list(report.trials[0].planned_motions or ())
+    grip = motions.index("gripper grip")
+    assert any(m.startswith("speedL") for m in motions[:grip])  # the steps were streamed
+    # carried down and closed: the lift starts where the close left the TCP, on the corn
+    lift = json.loads(motions[grip + 1].split(" v=")[0].removeprefix("moveL "))
+    x, y, _, _ = BaseFromTable.planar(*TABLE_IN_BASE).table_pose(lift)
+    corn = cell["corn"]
+    assert math.hypot(x - corn.x, y - corn.y) < 0.025
+    assert not {"moveL", "speedL", "RTDEControlInterface"} & set(fake_ur.calls)  # dry run
+    assert json.loads(out.read_text())["settings"]["tracker"] == "template"
 
 
 def test_the_cell_file_places_the_arm_twin_where_the_base_is() -> None:

@@ -28,6 +28,7 @@ from decograsp.cli.options import (
     SplitOption,
     SplitSeed,
     Threads,
+    TrackerOption,
     TrainingSeed,
     TrayOption,
     Workers,
@@ -94,15 +95,7 @@ def experiment(
     ordering: Annotated[
         Ordering, typer.Option(help="Clearing order: mask_ratio (paper) or none (random).")
     ] = Ordering.mask_ratio,
-    tracker: Annotated[
-        TrackerKind,
-        typer.Option(
-            help="detections (a Mask R-CNN pass on every frame, the paper's loop) or template "
-            "(in development, measured on dev only: passes at their own rate, a template "
-            "and a motion filter in every frame between them, each step's motion streamed "
-            "and the grasp's descent following the target; docs/experiments.md)."
-        ),
-    ] = TrackerKind.detections,
+    tracker: TrackerOption = TrackerKind.detections,
     latency_ms: Annotated[
         float | None,
         finite(0.0, MAX_LATENCY_MS, "Moving: fixed loop latency, ms; default the measured one."),

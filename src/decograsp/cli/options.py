@@ -23,6 +23,7 @@ import typer
 
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.jobs.executor import MAX_TIMEOUT_S, Backend, BackendKind
+from decograsp.loop.build import TrackerKind
 from decograsp.sim.layouts import LayoutKind
 from decograsp.sim.scene import parse_colour
 from decograsp.splits import JOBS_PER_SEED, SEEDS_PER_SPLIT, TRAINING_SEEDS, Split
@@ -242,6 +243,15 @@ ArmFilterOption = Annotated[
         "--arm-filter",
         help="A detection lying on the robot's own silhouette (the arm posed at its joint "
         "angles, seen from the calibrated camera) is dropped (docs/perception.md, the arm).",
+    ),
+]
+TrackerOption = Annotated[
+    TrackerKind,
+    typer.Option(
+        help="detections (a Mask R-CNN pass on every frame, the paper's loop) or template "
+        "(passes at their own rate, a template and a motion filter in every frame between "
+        "them, each step's motion streamed and the grasp's descent following the target; "
+        "docs/experiments.md, moving targets)."
     ),
 ]
 ShipTo = Annotated[Path, typer.Option("--out", help="Model folder to write.")]

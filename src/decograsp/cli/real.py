@@ -19,12 +19,13 @@ from decograsp.cli.options import (
     PolicyFolder,
     SegmenterFolder,
     Threads,
+    TrackerOption,
     clearing,
     job_count,
 )
 from decograsp.experiments.records import headline
 from decograsp.inputs import check_writable
-from decograsp.loop.build import CLEARING
+from decograsp.loop.build import CLEARING, TrackerKind
 from decograsp.splits import SEEDS_PER_SPLIT
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
@@ -69,6 +70,7 @@ def run_real(
     grasp_height: GraspHeightOption = CLEARING.grasp_height,
     landing: LandingOption = CLEARING.landing,
     memory: MemoryOption = CLEARING.memory,
+    tracker: TrackerOption = TrackerKind.detections,
     threads: Threads = THREADS,
 ) -> None:
     """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
@@ -96,6 +98,7 @@ def run_real(
         policy_model=str(policy_model),
         depth_filter=depth_filter,
         arm_filter=arm_filter,
+        tracker=tracker,
         **clearing(grasp_height, landing, memory),
     )
     cell_config = CellConfig.load(cell)

@@ -36,11 +36,13 @@ from decograsp.experiments.specs import ExperimentSpec
 from decograsp.loop.build import (
     ControllerKind,
     PerceptionKind,
+    TrackerKind,
     load_controller,
     load_perception,
     loop_settings,
     needs_depth,
 )
+from decograsp.loop.passes import ThreadedPasses
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.calibration import load_calibration
@@ -217,6 +219,7 @@ class RealCell:
         self.n_trials = settings.trials * max(1, len(spec.speeds))
         self.segmenter = load_perception(PerceptionKind.maskrcnn, settings.perception_model)
         self.controller = load_controller(ControllerKind.policy, settings.policy_model)
+        self.passes: ThreadedPasses | None = None
 
     def __enter__(self) -> RealCell:
         depth = needs_depth(self.segmenter, self.settings)
@@ -247,14 +250,21 @@ class RealCell:
         return TrialStart(rng, len(self._seen()))
 
     def system(self, on_step: Callable[[], None]) -> GraspingSystem:
-        """The loop on the live camera and the arm (real time)."""
+        """The loop on the live camera and the arm (real time).
+
+        With the template tracker, Mask R-CNN runs on a worker thread beside the loop and
+        each step's motion is streamed (``speedL``).
+        """
+        stream = self.settings.tracker == TrackerKind.template
+        self.passes = ThreadedPasses(self.detector) if stream else None
         return GraspingSystem(
             self.camera,
             self.detector,
             self.controller,
             self.robot,
-            settings=loop_settings(self.settings),
+            settings=loop_settings(self.settings, stream=stream),
             on_step=on_step,
+            passes=self.passes,
         )
 
     def present(self) -> list[str]:
@@ -267,7 +277,10 @@ class RealCell:
         self.robot.set_joints(np.array(q))
 
     def stop(self) -> None:
-        """Nothing to release per trial; after a fault the arm must not be moved."""
+        """Wait for a detection pass still running; after a fault the arm is not moved."""
+        if self.passes is not None:
+            self.passes.close()
+            self.passes = None
 
     def tally(self, attempts: Sequence[Attempt], system: GraspingSystem) -> TrialEnd:
         """What the hardware knows: perception's count from home, the planned motions.

@@ -105,6 +105,9 @@ class RealRunSettings:
         grasp_height: The grasp height from depth (:mod:`decograsp.loop.landing`).
         landing: The fingers' free landing checked in depth, targets with one first.
         memory: Failed grasps remembered by object (:mod:`decograsp.loop.memory`).
+        tracker: A detection pass on every frame, or passes on a worker thread with the
+            target followed in every frame between them and each step streamed
+            (``speedL``).
     """
 
     trials: int
@@ -120,6 +123,7 @@ class RealRunSettings:
     grasp_height: bool = CLEARING.grasp_height
     landing: bool = CLEARING.landing
     memory: bool = CLEARING.memory
+    tracker: TrackerKind = TrackerKind.detections
 
     # What a real run always uses, named as a simulated run's settings name it.
     perception = PerceptionKind.maskrcnn
@@ -127,7 +131,6 @@ class RealRunSettings:
     ordering = Ordering.mask_ratio
     aim = True
     descend = False
-    tracker = TrackerKind.detections
 
     def __post_init__(self) -> None:
         """Raises ConfigError on trials or a seed no run can use."""
@@ -159,6 +162,7 @@ def settings_from_json(d: Mapping[str, object]) -> RunSettings | RealRunSettings
     kwargs = {k: v for k, v in kwargs.items() if k in known}
     try:
         if "robot_ip" in d:
+            kwargs["tracker"] = TrackerKind(kwargs["tracker"])
             return RealRunSettings(**kwargs)
         for name, kind in (
             ("split", Split),

@@ -141,11 +141,11 @@ SPECS: dict[str, ExperimentSpec] = {
             "A toy mouse sliding in a straight line at 0-10 cm/s",
             Task.moving,
             LayoutKind.moving,
-            trials=10,
+            trials=20,  # per speed: at 10, a rate moved by 20 points from one run to the next
             class_name="toy_mouse",
             speeds=(0.0, 0.02, 0.04, 0.05, 0.06, 0.08, 0.10),
             paper={"note": "grasps the moving mouse; per-speed rates not tabulated"},
-            targets={"per_speed": {"0.05": {"success_rate": 0.9}}},
+            targets={"per_speed": {"0.05": {"success_rate": 0.9}, "0.08": {"success_rate": 0.8}}},
         ),
     )
 }

@@ -4,8 +4,9 @@
 shipped models, and multi-object and clutter with oracle masks too (perception errors
 apart from control errors): the runs the targets are set on. Then the paper's grasp rule
 (no aim) beside the aimed grasp, and the variants that measure what a choice buys: moving
-with the z descent, clutter without the mask-ratio ordering and the scripted controller in
-the vision loop; then the end-to-end baseline and the report.
+with the z descent and at camera rate (the template tracker), clutter without the
+mask-ratio ordering and the scripted controller in the vision loop; then the end-to-end
+baseline and the report.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.sim_cell import run_sim
 from decograsp.experiments.specs import ExperimentSpec, Ordering, Task
 from decograsp.jobs.executor import Backend
-from decograsp.loop.build import ControllerKind, PerceptionKind
+from decograsp.loop.build import ControllerKind, PerceptionKind, TrackerKind
 from decograsp.sim.layouts import MAX_SLIDE_SPEED
 from decograsp.sim.scene import parse_colour
 from decograsp.splits import JOBS_PER_SEED, Split, job_seed
@@ -43,6 +44,8 @@ ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("clutter_no_aim", "clutter", {"aim": False}),
     ("moving", "moving", {}),
     ("moving_descend", "moving", {"descend": True}),
+    ("moving_no_aim", "moving", {"aim": False}),
+    ("moving_template", "moving", {"tracker": TrackerKind.template}),
     ("clutter_no_order", "clutter", {"ordering": Ordering.none}),
     ("transfer_scripted", "transfer", {"controller": ControllerKind.scripted}),
 )
