@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from decograsp.errors import SafetyViolation
@@ -9,10 +10,12 @@ from decograsp.robots.base import HOVER_Z
 from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.robots.streaming import VelocityRamp
+from decograsp.sim import layouts
 from decograsp.types import ObjectPose
 
 LIMITS = SafetyLimits()
 MIDDLE = CartesianTarget(0.0, 0.0, 0.18, 0.0)
+BOX = ObjectPose(0.0, -0.2, 0.0)
 
 
 def bound(v: TcpVelocity, at: CartesianTarget = MIDDLE, hold: float = 0.3):
@@ -97,3 +100,25 @@ def test_a_blocking_move_brakes_the_stream_first(robot: SimUR5) -> None:
     robot.world.settle(0.5)  # nothing streams any more
     assert robot.state().tcp.y == pytest.approx(0.05, abs=0.002)
     assert robot.world.controller is None
+
+
+def test_a_stream_pressing_on_an_object_keeps_its_setpoint_inside_the_bounds(
+    robot: SimUR5,
+) -> None:
+    # The fingers land on the box and stop; the controller's setpoint must not sink on
+    # through it (the loop's descent kept commanding down) and drag the arm after it.
+    world = robot.world
+    layouts.apply(
+        world,
+        layouts.single(world, np.random.default_rng(0), class_name="pudding_box", pose=BOX),
+    )
+    robot.move_to_hover(BOX)
+    for _ in range(40):  # 4 s at 10 Hz, down and sideways at 5 cm/s
+        robot.stream(TcpVelocity(0.0, -0.05, -0.1))
+        world.settle(0.1)
+        ramp = robot._ramp
+        assert ramp is not None
+        setpoint, tcp = ramp.setpoint, robot.current_target()
+        assert setpoint.z >= LIMITS.min_z - 1e-9
+        assert setpoint.y >= LIMITS.workspace_y[0] - 1e-9
+        assert tcp.y >= LIMITS.workspace_y[0] - 0.01

@@ -158,10 +158,14 @@ class SimUR5(Robot):
         comes. A waypoint out of reach stops the stream where it is. Returns the command
         as the safety layer bounded it.
         """
-        here = self.current_target()
+        streaming = self._ramp is not None and self.world.controller == self._tick
+        # Bounded from the controller's setpoint, not the measured TCP: when the arm lags
+        # (the fingers pressing on the table or an object) the setpoint runs ahead, and a
+        # bound from the TCP would let it leave the workspace, dragging the arm after it.
+        here = self._ramp.setpoint if streaming and self._ramp else self.current_target()
         acceleration = self.acceleration or TCP_ACCELERATION
         velocity, _ = self.limits.clamp_velocity(here, velocity, hold, self.speed, acceleration)
-        if self._ramp is None or self.world.controller != self._tick:
+        if not streaming:
             self._ramp = VelocityRamp(here, acceleration)
             self._q_stream = self.world.arm_joints()
             self._last_tick = self.world.time
