@@ -128,6 +128,8 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     verdict = "met" if shipped["success_rate"] == 1.0 else "**missed**"
     target = next(line for line in text.splitlines() if line.startswith("| `transfer_shipped`"))
     assert "| success_rate >= 100.0 % |" in target and target.endswith(f"| {verdict} |")
+    n, k = shipped["n_trials"], round(shipped["success_rate"] * shipped["n_trials"])
+    assert f"% ({k}/{n}) |" in target  # every rate with its denominator
     median = shipped["loop_ms"]["p50"]
     assert f"| `transfer_shipped` | loop latency p50 <= 150 ms | {median} ms | " in text
     assert "| run | loop | perception | policy | frame |" in text
