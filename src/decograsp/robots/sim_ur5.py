@@ -158,19 +158,19 @@ class SimUR5(Robot):
         comes. A waypoint out of reach stops the stream where it is. Returns the command
         as the safety layer bounded it.
         """
-        streaming = self._ramp is not None and self.world.controller == self._tick
+        live = self._ramp if self.world.controller == self._tick else None
         # Bounded from the controller's setpoint, not the measured TCP: when the arm lags
         # (the fingers pressing on the table or an object) the setpoint runs ahead, and a
         # bound from the TCP would let it leave the workspace, dragging the arm after it.
-        here = self._ramp.setpoint if streaming and self._ramp else self.current_target()
+        here = live.setpoint if live is not None else self.current_target()
         acceleration = self.acceleration or TCP_ACCELERATION
         velocity, _ = self.limits.clamp_velocity(here, velocity, hold, self.speed, acceleration)
-        if not streaming:
-            self._ramp = VelocityRamp(here, acceleration)
+        if live is None:
+            live = self._ramp = VelocityRamp(here, acceleration)
             self._q_stream = self.world.arm_joints()
             self._last_tick = self.world.time
             self.world.control(self._tick)
-        self._ramp.send(velocity, self.world.time + hold)
+        live.send(velocity, self.world.time + hold)
         return velocity
 
     def _tick(self) -> None:
