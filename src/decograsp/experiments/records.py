@@ -92,6 +92,23 @@ class Rates:
     picks_per_hour: float | None = None
     fates: dict[str, int] | None = None
 
+    def counts(self, rate: str) -> tuple[int, int] | None:
+        """``(k, n)`` behind ``rate``: its own counts, or the trials a success rate is of."""
+        if getattr(self, rate, None) is None:
+            return None
+        if rate == "success_rate":
+            return round(self.success_rate * self.n_trials), self.n_trials
+        count = getattr(self, _COUNTS.get(rate, ""), None)
+        return None if count is None else (count[0], count[1])
+
+
+_COUNTS = {  # a rate -> the field holding its counts
+    "grasp_success": "grasps",
+    "no_grasp_rate": "no_grasps",
+    "remove_completion": "cleared",
+    "named_success": "named_targets",
+}
+
 
 @dataclass(frozen=True)
 class Summary(Rates):

@@ -233,27 +233,6 @@ def _table_i(runs: dict[str, RunReport]) -> list[str]:
     return lines
 
 
-# A rate's counts: its own where it has them, else the trials it is a share of.
-_COUNTS = {
-    "grasp_success": "grasps",
-    "no_grasp_rate": "no_grasps",
-    "remove_completion": "cleared",
-    "named_success": "named_targets",
-}
-
-
-def _counted(rates: Rates | None, key: str) -> tuple[int, int] | None:
-    """``(k, n)`` behind the rate ``key`` of ``rates`` (None: no counts known)."""
-    if rates is None or getattr(rates, key, None) is None:
-        return None
-    if key in _COUNTS:
-        count = getattr(rates, _COUNTS[key])
-        return None if count is None else (count[0], count[1])
-    if key == "success_rate":
-        return round(rates.success_rate * rates.n_trials), rates.n_trials
-    return None
-
-
 def _target_rows(stem: str, r: RunReport) -> list[str]:
     rows = []
 
@@ -262,7 +241,7 @@ def _target_rows(stem: str, r: RunReport) -> list[str]:
             value = getattr(rates, key, None)
             met = value is not None and value >= minimum - 1e-9
             measured = pct(value)
-            count = _counted(rates, key)
+            count = None if rates is None else rates.counts(key)
             if count is not None:
                 measured += " ({}/{})".format(*count)
             rows.append(
