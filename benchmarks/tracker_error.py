@@ -147,13 +147,13 @@ def run_trial(
     errors: list[float] = []
     lost = False
     t_end = world.time + seconds
-    while world.time < t_end and not lost:
+    while world.time < t_end:
         t0 = time.perf_counter()
         frame = read()
         gripper = frame.arm.tcp if frame.arm else None
         pose, offloaded = follow(target, passes, frame, gripper, silhouette)
-        lost = pose is None
         if pose is None:
+            lost = True
             break
         x, y = truth[frame.timestamp]
         errors.append(1000 * float(np.hypot(pose.x - x, pose.y - y)))
