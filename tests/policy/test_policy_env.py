@@ -158,3 +158,44 @@ def test_observation_builder_normalises_and_rejects_nan() -> None:
     assert obs.dtype == np.float32
     with pytest.raises(ValueError, match="non-finite"):
         build_observation(ObjectPose(math.nan, 0, 0), ObjectPose(0, 0, 0))
+
+
+def test_a_moving_episode_slides_the_object_and_carries_each_step_along() -> None:
+    """Turning the jaws to and fro (no planar action, no trigger), the TCP keeps pace."""
+    env = GraspEnv(moving=0.1)
+    env.reset(seed=7)
+    assert math.hypot(*env.world.driven_velocity()) > 0.05  # this seed draws a fast one
+    tracks = []
+    for k in range(5):
+        _, _, terminated, _, _ = env.step(np.array([0.0, 0.0, 0.3 * (-1) ** k], np.float32))
+        assert not terminated
+        obj, tcp = env._object_pose(), env.robot.state().tcp
+        tracks.append((obj.x, obj.y, tcp.x, tcp.y))
+    (ox0, oy0, tx0, ty0), (ox1, oy1, tx1, ty1) = tracks[1], tracks[-1]
+    slid = math.hypot(ox1 - ox0, oy1 - oy0)
+    assert slid > 0.01
+    # Carried by the last step's duration, the TCP moved as the object did.
+    lag = math.hypot((tx1 - tx0) - (ox1 - ox0), (ty1 - ty0) - (oy1 - oy0))
+    assert lag < 0.25 * slid
+    env.close()
+
+
+def test_the_scripted_controller_grasps_moving_objects_with_the_tracked_descent() -> None:
+    env = GraspEnv(moving=0.1)
+    controller = ScriptedController()
+    successes = []
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            obs, _, term, trunc, info = env.step(controller.predict(obs)[0])
+            done = term or trunc
+        successes.append(info["success"])
+    assert all(successes)
+    env.close()
+
+
+def test_moving_speeds_outside_the_drive_s_range_are_refused() -> None:
+    for bad in (-0.01, math.nan, 10.0):
+        with pytest.raises(ValueError, match="moving must be a speed"):
+            GraspEnv(moving=bad)

@@ -42,6 +42,17 @@ from decograsp.storage import SHIPPED_POLICY
 
 app = typer.Typer(help="The PPO policy: train, evaluate, ship.", no_args_is_help=True)
 
+# Not decograsp.sim.layouts.MAX_SLIDE_SPEED: --help must not import the simulator.
+Moving = Annotated[
+    float,
+    finite(
+        0.0,
+        0.5,
+        "Slide each episode's object on a bouncing path at a speed drawn up to this, m/s, "
+        "with the camera-rate loop's tracked descent (beyond the paper; 0: still objects).",
+    ),
+]
+
 
 @app.command("train")
 def policy_train(
@@ -60,6 +71,7 @@ def policy_train(
             min=1, max=64, help="Environments (>1: worker processes; 1 is fastest on 2 cores)."
         ),
     ] = 1,
+    moving: Moving = 0.0,
     resume: Resume = False,
     threads: Threads = POLICY_THREADS,
 ) -> None:
@@ -79,6 +91,7 @@ def policy_train(
         eval_episodes=eval_episodes,
         stop_at=stop_at,
         n_envs=envs,
+        moving=moving,
     )
     check_writable_folder(out)
     result = train_policy(cfg, out, resume=resume)
@@ -107,6 +120,7 @@ def policy_eval(
     objects: Annotated[
         ObjectSet, typer.Option(help="train (7 YCB) or world (21 unseen).")
     ] = ObjectSet.train,
+    moving: Moving = 0.0,
     json_out: JsonOut = None,
     threads: Threads = POLICY_THREADS,
     workers: Workers = 1,
@@ -130,10 +144,11 @@ def policy_eval(
     kind = ControllerKind.scripted if model == ControllerKind.scripted else ControllerKind.policy
     scale = backend_of(ctx, workers, backend, address, job_timeout)
     if scale.serial:
-        report = evaluate(load_controller(kind, model), episodes, seed, objects, split=split)
+        controller = load_controller(kind, model)
+        report = evaluate(controller, episodes, seed, objects, split=split, moving=moving)
     else:
         load_controller(kind, model)  # a bad model folder: one line here, not per worker
-        report = evaluate_on(scale, kind, model, episodes, seed, objects, split)
+        report = evaluate_on(scale, kind, model, episodes, seed, objects, split, moving=moving)
     report["model"] = model
     if json_out is not None:
         atomic_write_json(json_out, report)

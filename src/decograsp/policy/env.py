@@ -39,6 +39,14 @@ without one (truncated), or if the physics diverges (terminated,
 or the 21 world classes), a random pose in the workspace, and a random initial arm
 configuration (TCP anywhere over the workspace at the hover height, any jaw yaw).
 
+**Moving targets** (``moving`` > 0, beyond the paper): the object slides on a straight
+path that bounces off the region's edges, at a speed drawn in [0, ``moving``] m/s, until
+the gripper touches it. Each step is carried along with its privileged velocity over the
+last step's duration, and the grasp is the camera-rate loop's
+(:func:`~decograsp.loop.aiming.track_down`: the jaws stream down following the object,
+a command every ``FRAME_PERIOD``, and close carried along at its velocity). The state is
+the same six numbers: the policy learns when to fire on a target moving in its frame.
+
 ``info``: ``success`` (bool; evaluation reads this, ``is_success`` mirrors it for SB3),
 ``distance`` (d_t), ``position_error`` (m), ``yaw_error`` (rad), ``reward_terms``,
 ``grasp_triggered``, ``clamped`` (safety-layer clamps), ``action_clipped``,
@@ -60,13 +68,15 @@ from numpy.typing import NDArray
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import SimulationError, UnreachableError
 from decograsp.geometry import wrap_half_turn
+from decograsp.loop.aiming import step_motion, track_down
 from decograsp.objects.catalog import ObjectSet, classes_in
-from decograsp.policy.action import GraspTrigger, scale_action
+from decograsp.policy.action import GraspTrigger
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW, build_observation
 from decograsp.robots.safety import CartesianTarget
-from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
+from decograsp.robots.sim_ur5 import GRASP_Z, HOVER_Z, SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.gripper import STROKE
+from decograsp.sim.paths import StraightPath
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, SimWorld
 from decograsp.types import GraspResult, ObjectPose
@@ -76,6 +86,7 @@ PROGRESS_DEADBAND = 0.001  # m
 JAW_LEVER = STROKE / 2  # m per rad of yaw error in d_t (see the module docstring)
 MAX_STEPS = 40
 START_REGION = 0.25  # initial TCP x, y drawn in [-START_REGION, START_REGION] m
+FRAME_PERIOD = 1 / 30  # s between the tracked descent's commands (a 30 fps camera)
 
 
 class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -85,6 +96,7 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         objects: ``"train"`` (the paper's 7 YCB classes) or ``"world"`` (the 21 others).
         render_mode: ``None`` or ``"rgb_array"`` (overhead camera, 240x240).
         jaw_lever: Metres of d_t per radian of jaw yaw error (0: position only).
+        moving: The fastest an episode's object slides, m/s (0: still objects, the paper's).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -94,11 +106,17 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         objects: ObjectSet = ObjectSet.train,
         render_mode: str | None = None,
         jaw_lever: float = JAW_LEVER,
+        moving: float = 0.0,
     ) -> None:
         super().__init__()
         if not (math.isfinite(jaw_lever) and jaw_lever >= 0):
             raise ValueError(f"jaw_lever must be a finite length >= 0, got {jaw_lever!r}")
+        if not (math.isfinite(moving) and 0.0 <= moving <= layouts.MAX_SLIDE_SPEED):
+            raise ValueError(
+                f"moving must be a speed in [0, {layouts.MAX_SLIDE_SPEED}] m/s, got {moving!r}"
+            )
         self.jaw_lever = jaw_lever
+        self.moving = moving
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"unsupported render_mode {render_mode!r}")
         self.objects = objects
@@ -117,6 +135,7 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._distance = 0.0
         self._trigger = GraspTrigger()
         self._steps = 0
+        self._carry = 0.0  # s: how long the last step's motion took
 
     # ------------------------------------------------------------------------ helpers
     def _object_pose(self) -> ObjectPose:
@@ -161,6 +180,11 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         layout = layouts.single(self.world, self.np_random, object_set=self.objects)
         layouts.apply(self.world, layout, arm_q=arm_q)
         self._target = layout.placements[0].name
+        if self.moving > 0:
+            speed = float(self.np_random.uniform(0.0, self.moving))
+            heading = float(self.np_random.uniform(-math.pi, math.pi))
+            self.world.drive(self._target, StraightPath(speed, heading))
+        self._carry = 0.0
         errors = self._errors()
         self._distance = errors["distance"]
         self._trigger.reset()
@@ -191,8 +215,11 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         trigger = self._trigger.update(a)
         try:
             try:
-                report = self.robot.move_by(*scale_action(a))
+                velocity = self.world.driven_velocity()
+                dx, dy, dyaw, _ = step_motion(a, velocity, self._carry, HOVER_Z, descend=False)
+                report = self.robot.move_by(dx, dy, dyaw)
                 info["clamped"] = report.clamped
+                self._carry = report.duration
             except UnreachableError:
                 info["unreachable"] = True  # refused before moving: the arm stays put
             if trigger:
@@ -225,7 +252,12 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         obs = self._obs()  # the state in which the policy decided to grasp
         info.update(self._errors())
-        result: GraspResult = self.robot.grasp()
+        result: GraspResult
+        if self.moving > 0:
+            carry = track_down(self.robot, self._frame, GRASP_Z)
+            result = self.robot.grasp(self.robot.state().tcp, GRASP_Z, None, carry)
+        else:
+            result = self.robot.grasp()
         success = result.success and result.object_name == self._target
         reward = 1.0 if success else -1.0
         info.update(
@@ -237,6 +269,11 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             reward_terms={"distance": 0.0, "progress": 0.0, "grasp": reward},
         )
         return obs, reward, True, False, info
+
+    def _frame(self) -> tuple[ObjectPose, tuple[float, float]]:
+        """One camera frame on: the object's pose and velocity (privileged, like the state)."""
+        self.world.settle(FRAME_PERIOD)
+        return self._object_pose(), self.world.driven_velocity()
 
     def render(self) -> NDArray[np.uint8] | None:
         """The overhead camera's view (``rgb_array`` mode)."""

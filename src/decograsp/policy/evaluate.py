@@ -55,22 +55,25 @@ def evaluate(
     env: GraspEnv | gym.Env[Any, Any] | None = None,
     progress: bool = True,
     split: Split = "dev",
+    moving: float = 0.0,
 ) -> dict[str, Any]:
     """Run ``episodes`` seeded episodes of ``split``: success, steps and path efficiency.
 
     Dev episodes are for choosing (a checkpoint, a preset); test ones for a model card.
+    ``moving``: the environment's object speeds (:class:`GraspEnv`), where ``env`` is None.
 
     Raises:
         ConfigError: see :func:`check_episodes`.
     """
     check_episodes(episodes, seed, split)
-    env = env or GraspEnv(objects=objects)
+    env = env or GraspEnv(objects=objects, moving=moving)
     t0 = time.perf_counter()
     records = [
         run_episode(controller, env, split, seed, i)
         for i in tqdm(range(episodes), desc=f"eval {objects}", disable=not progress)
     ]
-    return _report(records, objects, split, seed, time.perf_counter() - t0)
+    moving = getattr(env.unwrapped, "moving", moving)
+    return _report(records, objects, split, seed, time.perf_counter() - t0, moving)
 
 
 def evaluate_on(
@@ -82,6 +85,7 @@ def evaluate_on(
     objects: ObjectSet = ObjectSet.train,
     split: Split = "dev",
     progress: bool = True,
+    moving: float = 0.0,
 ) -> dict[str, Any]:
     """:func:`evaluate` with the episodes as jobs on ``backend`` (the same records).
 
@@ -92,10 +96,10 @@ def evaluate_on(
         JobsFailed: episodes failed on their workers.
     """
     check_episodes(episodes, seed, split)
-    jobs = [EpisodeJob(controller, model, objects, split, seed, i) for i in range(episodes)]
+    jobs = [EpisodeJob(controller, model, objects, split, seed, i, moving) for i in range(episodes)]
     t0 = time.perf_counter()
     records = gather(run_episode_job, jobs, backend, "episodes", progress)
-    return _report(records, objects, split, seed, time.perf_counter() - t0)
+    return _report(records, objects, split, seed, time.perf_counter() - t0, moving)
 
 
 @dataclass(frozen=True)
@@ -108,6 +112,7 @@ class EpisodeJob:
     split: Split
     seed: int
     episode: int
+    moving: float = 0.0
 
 
 def run_episode_job(job: EpisodeJob) -> dict[str, Any]:
@@ -116,8 +121,11 @@ def run_episode_job(job: EpisodeJob) -> dict[str, Any]:
 
     controller, env = worker_cache(
         "policy-eval",
-        repr((job.controller, job.model, job.objects)),
-        lambda: (load_controller(job.controller, job.model), GraspEnv(objects=job.objects)),
+        repr((job.controller, job.model, job.objects, job.moving)),
+        lambda: (
+            load_controller(job.controller, job.model),
+            GraspEnv(objects=job.objects, moving=job.moving),
+        ),
     )
     return run_episode(controller, env, job.split, job.seed, job.episode)
 
@@ -149,7 +157,12 @@ def run_episode(
 
 
 def _report(
-    records: list[dict[str, Any]], objects: ObjectSet, split: Split, seed: int, wall: float
+    records: list[dict[str, Any]],
+    objects: ObjectSet,
+    split: Split,
+    seed: int,
+    wall: float,
+    moving: float = 0.0,
 ) -> dict[str, Any]:
     """The evaluation's rates over its episode records (JSON-ready)."""
     episodes = len(records)
@@ -167,6 +180,7 @@ def _report(
         "per_class_success": {k: round(sum(v) / len(v), 3) for k, v in sorted(per_class.items())},
         "n_episodes": episodes,
         "objects": objects,
+        "moving": moving,
         "split": split,
         "seed": seed,
         "episode_seeds": [job_seed(split, seed, 0), job_seed(split, seed, episodes - 1)],

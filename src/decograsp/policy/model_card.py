@@ -29,20 +29,34 @@ def _reached(evals: list[dict[str, Any]], level: float) -> str:
     return f"{episodes} episodes, {steps} steps, {wall:.0f} s"
 
 
+def _key(report: dict[str, Any]) -> tuple[Any, ...]:
+    """The episodes an evaluation ran: a policy's and the scripted one's pair on it."""
+    return report["objects"], report["seed"], report.get("split"), report.get("moving", 0.0)
+
+
+def _objects(report: dict[str, Any]) -> str:
+    """The episodes' objects, and how fast they slid where they did."""
+    moving = report.get("moving")
+    return report["objects"] + (f", sliding up to {moving} m/s" if moving else "")
+
+
 def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
     """The card's Markdown, from a shipped manifest (run, training curve) and its reports."""
     t = manifest["training"]
     curve = manifest.get("training_curve", [])
     run = Path(manifest.get("run", "RUN"))
     policies = [r for r in reports if r["model"] != "scripted"]
-    scripted = {
-        (r["objects"], r["seed"], r.get("split")): r for r in reports if r["model"] == "scripted"
-    }
+    scripted = {_key(r): r for r in reports if r["model"] == "scripted"}
     lines = [
         f"# PPO grasping policy (`{t['preset']}` preset, the paper's 6-512-512 network)",
         "",
         "Trained in simulation on privileged object poses (decograsp/Grasp-v0, the 7 YCB-like "
-        "training classes); it never saw the 21 world classes.",
+        "training classes); it never saw the 21 world classes."
+        + (
+            f" Its objects slid at up to {t['moving']} m/s (`--moving`, beyond the paper)."
+            if t.get("moving")
+            else ""
+        ),
         "",
         "## Training",
         "",
@@ -50,6 +64,7 @@ def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
         f"--seed {t['seed']} --eval-every {t['eval_every']} --eval-episodes "
         f"{t['eval_episodes']}"
         + (f" --stop-at {t['stop_at']}" if t.get("stop_at") else "")
+        + (f" --moving {t['moving']}" if t.get("moving") else "")
         + f" --out {run}`",
         f"- done: {t['timesteps_done']} environment steps, {t['episodes']} training episodes, "
         f"{t['wall_seconds']:.0f} s wall on {manifest.get('machine', '?')} "
@@ -85,14 +100,14 @@ def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in policies:
-        ref = scripted.get((r["objects"], r["seed"], r.get("split")))
+        ref = scripted.get(_key(r))
         ratio = (
             f"{r['path_efficiency'] / ref['path_efficiency']:.3f}"
             if ref and ref["path_efficiency"]
             else "-"
         )
         lines.append(
-            f"| {r['objects']} | {r['split']} | {r['n_episodes']} | {r['seed']} | "
+            f"| {_objects(r)} | {r['split']} | {r['n_episodes']} | {r['seed']} | "
             f"{r['success_rate']:.3f} | "
             f"{r['mean_steps']} | {r['path_efficiency']:.3f} | {ratio} | "
             f"{ref['success_rate'] if ref else '-'} |"
@@ -100,7 +115,7 @@ def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
     lines += ["", "Per-class success:", ""]
     for r in policies:
         per = ", ".join(f"{k} {v:.2f}" for k, v in r["per_class_success"].items())
-        lines.append(f"- {r['objects']}: {per}")
+        lines.append(f"- {_objects(r)}: {per}")
     lines += ["", f"![training curve]({CURVE})", ""]
     return "\n".join(lines)
 
@@ -150,7 +165,8 @@ def ship(
 def _metrics(reports: list[dict[str, Any]]) -> dict[str, Any]:
     """The manifest's ``metrics``: each report but its episodes, under model and objects."""
     return {
-        f"{r['model'] if r['model'] == 'scripted' else 'policy'}_{r['objects']}": {
+        f"{r['model'] if r['model'] == 'scripted' else 'policy'}_{r['objects']}"
+        + (f"_moving_{r['moving']}" if r.get("moving") else ""): {
             k: v for k, v in r.items() if k != "episodes"
         }
         for r in reports

@@ -52,6 +52,7 @@ from decograsp.policy.env import GraspEnv
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
 from decograsp.runs import load_torch, open_run, save_torch
+from decograsp.sim.layouts import MAX_SLIDE_SPEED
 from decograsp.storage import atomic_write_bytes, atomic_write_json
 
 PRESETS: dict[str, dict[str, Any]] = {
@@ -100,6 +101,7 @@ class PolicyTrainConfig:
     eval_split: Literal["dev"] = "dev"  # the periodic evaluation chooses the checkpoint
     stop_at: float | None = None  # stop once an evaluation reaches this success rate
     n_envs: int = 1  # environments (worker processes when > 1)
+    moving: float = 0.0  # the fastest episode object's slide, m/s (GraspEnv; 0: still)
 
 
 def _check_config(cfg: PolicyTrainConfig) -> None:
@@ -110,6 +112,8 @@ def _check_config(cfg: PolicyTrainConfig) -> None:
         bad.append(f"seed={cfg.seed}, eval_seed={cfg.eval_seed} (seeds are >= 0)")
     if cfg.stop_at is not None and not (0.0 <= cfg.stop_at <= 1.0):  # False for NaN too
         bad.append(f"stop_at={cfg.stop_at} (a success rate in [0, 1])")
+    if not (0.0 <= cfg.moving <= MAX_SLIDE_SPEED):
+        bad.append(f"moving={cfg.moving} (a speed in [0, {MAX_SLIDE_SPEED}] m/s)")
     if bad:
         raise ConfigError(f"policy training settings: {'; '.join(bad)} (counts are >= 1)")
 
@@ -122,7 +126,7 @@ def learning_rate(preset: dict[str, Any]) -> Any:
     return base
 
 
-def _make_env(run: Path, objects: str, seed: int, n_envs: int) -> VecCheckNan:
+def _make_env(run: Path, objects: str, seed: int, n_envs: int, moving: float) -> VecCheckNan:
     """``n_envs`` seeded environments; in worker processes when there is more than one.
 
     The simulation dominates the step time, so on 2 cores two workers roughly double the
@@ -131,7 +135,7 @@ def _make_env(run: Path, objects: str, seed: int, n_envs: int) -> VecCheckNan:
 
     def factory(rank: int) -> Callable[[], Monitor]:
         def make() -> Monitor:
-            env = GraspEnv(objects=ObjectSet(objects))
+            env = GraspEnv(objects=ObjectSet(objects), moving=moving)
             env.reset(seed=seed + rank)
             return Monitor(
                 env, str(run / f"env{rank}"), override_existing=False, info_keywords=("success",)
@@ -166,7 +170,7 @@ class _Progress(BaseCallback):
         self.evals = evals
         self.episodes = episodes_before
         self.t0 = time.perf_counter()
-        self.eval_env = GraspEnv(objects=ObjectSet(cfg.objects))
+        self.eval_env = GraspEnv(objects=ObjectSet(cfg.objects), moving=cfg.moving)
         self.next_eval = (len(evals) + 1) * cfg.eval_every
 
     def wall(self) -> float:
@@ -248,7 +252,7 @@ def train_policy(
     resuming = open_run(run, TRAIN_CONFIG, asdict(cfg), resume, may_change=("timesteps", "stop_at"))
     state = load_torch(run / "checkpoint" / TRAINER_STATE) if resuming else None
     preset = PRESETS[cfg.preset]
-    env = _make_env(run, cfg.objects, cfg.seed, cfg.n_envs)
+    env = _make_env(run, cfg.objects, cfg.seed, cfg.n_envs, cfg.moving)
     model = PPO(
         PaperPolicy,
         env,

@@ -234,6 +234,14 @@ class SimWorld:
         """Name of the object currently slid by a motion path, if any."""
         return None if self._drive is None else self._drive.name
 
+    def driven_velocity(self) -> tuple[float, float]:
+        """The planar velocity the drive gives its object now, m/s ((0, 0): none driven)."""
+        drive = self._drive
+        if drive is None:
+            return 0.0, 0.0
+        p = self.object_state(drive.name).pose
+        return drive.path.velocity(self.time - drive.t0, np.array([p.x, p.y]))
+
     def drive(self, name: str, path: MotionPath | None) -> None:
         """Make ``name`` slide along ``path`` until the gripper touches it (None: stop)."""
         if path is not None and name not in self.object_qpos:
