@@ -43,6 +43,21 @@ def smoke_run(tmp_path_factory):
 
 
 @pytest.mark.slow
+def test_the_same_command_trains_the_same_bytes(tmp_path) -> None:
+    """Two runs of one command: byte-identical final and best weights (what a card needs)."""
+    runs = [tmp_path / "a", tmp_path / "b"]
+    for run in runs:
+        result = runner.invoke(app, train_args(run, 512))
+        assert result.exit_code == 0, result.output
+    for folder in ("model", "best"):
+        a, b = ((run / folder / WEIGHTS).read_bytes() for run in runs)
+        assert a == b, folder
+    evals = [json.loads((run / "evals.json").read_text()) for run in runs]
+    assert len(evals[0]) == 2  # the best weights were chosen between two evaluations
+    assert [e["success_rate"] for e in evals[0]] == [e["success_rate"] for e in evals[1]]
+
+
+@pytest.mark.slow
 def test_training_smoke_run_changes_the_weights_and_writes_the_curve(smoke_run) -> None:
     from stable_baselines3 import PPO
 
@@ -103,6 +118,32 @@ def test_scripted_controller_is_the_path_efficiency_reference() -> None:
     assert report["path_efficiency"] == pytest.approx(1.0, abs=0.05)
     world = evaluate(ScriptedController(), 4, seed=3, objects="world", progress=False)
     assert world["success_rate"] == 1.0 and world["objects"] == "world"
+
+
+def test_trigger_offsets_are_where_the_jaws_were_when_it_fired() -> None:
+    """A controller that never moves fires at once, as far off as the episode started."""
+    import math
+
+    from decograsp.policy.env import GraspEnv
+    from decograsp.splits import job_seed
+
+    class Still:
+        def predict(self, obs, deterministic=True):  # type: ignore[no-untyped-def]
+            return np.zeros(3, dtype=np.float32), None
+
+    env = GraspEnv()
+    report = evaluate(Still(), 3, seed=5, env=env, progress=False)
+    started = []
+    for i in range(3):
+        _, info = env.reset(seed=job_seed("dev", 5, i))
+        started.append((1000 * info["position_error"], math.degrees(info["yaw_error"])))
+    got = [(r["trigger_offset_mm"], r["trigger_yaw_err_deg"]) for r in report["episodes"]]
+    np.testing.assert_allclose(got, started, atol=1.0)
+    assert report["n_triggered"] == 3
+    assert report["trigger_offset_mm_median"] == pytest.approx(np.median(started, axis=0)[0], abs=1)
+    assert report["trigger_offset_mm_median"] > 20  # the episodes start far off
+    centred = evaluate(ScriptedController(), 3, seed=5, progress=False)
+    assert centred["trigger_offset_mm_p90"] < 3.0  # the scripted controller cancels the error
 
 
 def test_ship_writes_a_loadable_folder_with_metrics_and_card(smoke_run, tmp_path) -> None:

@@ -4,7 +4,7 @@ SB3's ``.zip`` files hold cloudpickled objects, so loading one can run code. A p
 folder instead holds::
 
     policy.safetensors   the policy's state dict (aliased tensors of the shared trunk
-                         stored once)
+                         stored once; the same weights, the same bytes)
     config.json          {"kind": "policy", "env_id", "objects", "preset", "sha256",
                           "observation": ..., "action": ..., "training": ..., "metrics",
                           "manifest_sha256"}
@@ -18,7 +18,6 @@ the weights in the same pickle-free way (:func:`decograsp.runs.save_torch`).
 
 from __future__ import annotations
 
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +26,7 @@ import torch
 from gymnasium import spaces
 from numpy.typing import NDArray
 from safetensors import SafetensorError
-from safetensors.torch import load_model, save_model
+from safetensors.torch import load_model, save
 from stable_baselines3.common.policies import ActorCriticPolicy
 
 from decograsp.errors import CheckpointError
@@ -50,15 +49,21 @@ def _spaces() -> tuple[spaces.Box, spaces.Box]:
 
 
 def _weights_bytes(policy: ActorCriticPolicy) -> bytes:
-    """The policy as safetensors' ``save_model`` writes it (aliases stored once).
+    """The policy's state dict as safetensors bytes, each aliased tensor stored once.
 
-    ``save_model`` only writes to a file name, so it writes to a private temp folder;
-    the bytes then go to the model folder atomically.
+    The same weights give the same bytes (a card's sha256 can be reproduced): the names
+    are taken in sorted order, so an alias of the shared trunk is always dropped for the
+    same name, and no metadata is written (safetensors orders it differently in every
+    process). ``load_model`` restores the aliases from the network itself.
     """
-    with tempfile.TemporaryDirectory(prefix="decograsp-policy-") as tmp:
-        path = Path(tmp) / WEIGHTS
-        save_model(policy, str(path))
-        return path.read_bytes()
+    tensors: dict[str, torch.Tensor] = {}
+    seen: set[tuple[int, tuple[int, ...], torch.dtype]] = set()
+    for name, tensor in sorted(policy.state_dict().items()):
+        key = (tensor.data_ptr(), tuple(tensor.shape), tensor.dtype)
+        if key not in seen:
+            seen.add(key)
+            tensors[name] = tensor.contiguous()
+    return save(tensors)
 
 
 def save_policy(

@@ -9,6 +9,11 @@ the same objects, poses and initial arm configurations. Policies act determinist
 steps_taken``, where ``optimal_steps`` is the straight-line number of control steps at
 full action plus the trigger's steps (what the scripted controller takes).
 
+The trigger's offsets are where the jaws were when it fired, before the grasp's descent,
+over the episodes in which it fired: ``trigger_offset_mm_median`` / ``_p90`` (the planar
+TCP-to-object distance) and ``trigger_yaw_err_deg_median`` (the jaws' yaw error, modulo a
+half turn). With the paper's rule the grasp lands there.
+
 The episode count and seed are checked before the first episode
 (:func:`check_episodes`): no episodes, or more than one seed holds, is a
 :class:`~decograsp.errors.ConfigError`, not a division by zero at the end.
@@ -16,12 +21,14 @@ The episode count and seed are checked before the first episode
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
+import numpy as np
 from tqdm import tqdm
 
 from decograsp.errors import ConfigError
@@ -144,6 +151,7 @@ def run_episode(
         steps += 1
         ret += reward
         done = terminated or truncated
+    fired = bool(info["grasp_triggered"])
     return {
         "episode": i,
         "object_class": info["object_class"],
@@ -151,8 +159,11 @@ def run_episode(
         "steps": steps,
         "optimal_steps": n_opt,
         "return": round(ret, 4),
-        "grasp_triggered": bool(info["grasp_triggered"]),
+        "grasp_triggered": fired,
         "sim_unstable": bool(info["sim_unstable"]),
+        # Where the jaws were when the trigger fired (before the grasp's descent).
+        "trigger_offset_mm": round(1000 * info["position_error"], 2) if fired else None,
+        "trigger_yaw_err_deg": round(math.degrees(info["yaw_error"]), 2) if fired else None,
     }
 
 
@@ -167,6 +178,9 @@ def _report(
     """The evaluation's rates over its episode records (JSON-ready)."""
     episodes = len(records)
     ok = [r for r in records if r["success"]]
+    fired = [r for r in records if r["grasp_triggered"]]
+    offsets = [r["trigger_offset_mm"] for r in fired]
+    yaws = [r["trigger_yaw_err_deg"] for r in fired]
     per_class: dict[str, list[bool]] = {}
     for r in records:
         per_class.setdefault(r["object_class"], []).append(r["success"])
@@ -176,7 +190,11 @@ def _report(
         "path_efficiency": round(statistics.mean(r["optimal_steps"] / r["steps"] for r in ok), 4)
         if ok
         else 0.0,
-        "grasp_attempt_rate": round(sum(r["grasp_triggered"] for r in records) / episodes, 4),
+        "grasp_attempt_rate": round(len(fired) / episodes, 4),
+        "trigger_offset_mm_median": _quantile(offsets, 0.5),
+        "trigger_offset_mm_p90": _quantile(offsets, 0.9),
+        "trigger_yaw_err_deg_median": _quantile(yaws, 0.5),
+        "n_triggered": len(fired),
         "per_class_success": {k: round(sum(v) / len(v), 3) for k, v in sorted(per_class.items())},
         "n_episodes": episodes,
         "objects": objects,
@@ -187,3 +205,8 @@ def _report(
         "wall_seconds": round(wall, 1),
         "episodes": records,
     }
+
+
+def _quantile(values: list[float], q: float) -> float | None:
+    """The ``q`` quantile of ``values`` (linear interpolation), None with none."""
+    return round(float(np.quantile(values, q)), 2) if values else None
