@@ -56,7 +56,7 @@ def trace(cell: SimCell, trial: int, speed: float) -> None:
             "not seen"
             if seen is None
             else (
-                f"est-truth {round(1000 * (seen[0].x - truth.x))},{round(1000 * (seen[0].y - truth.y))}"
+                f"est-truth {1000 * (seen[0].x - truth.x):.0f},{1000 * (seen[0].y - truth.y):.0f}"
                 f" mm v {100 * seen[1][0]:.1f},{100 * seen[1][1]:.1f} cm/s"
             )
         )

@@ -199,3 +199,30 @@ def test_moving_speeds_outside_the_drive_s_range_are_refused() -> None:
     for bad in (-0.01, math.nan, 10.0):
         with pytest.raises(ValueError, match="moving must be a speed"):
             GraspEnv(moving=bad)
+
+
+def test_kinematic_approach_steps_agree_with_physics_on_the_same_episodes() -> None:
+    """The shortcut of training's approach: same steps, outcome and trigger offset."""
+    from decograsp.loop.build import ControllerKind, load_controller
+    from decograsp.policy.evaluate import evaluate
+    from decograsp.storage import SHIPPED_POLICY
+
+    policy = load_controller(ControllerKind.policy, SHIPPED_POLICY)
+    physical, kinematic = (
+        evaluate(policy, 4, 3, env=GraspEnv(kinematic=k), progress=False)["episodes"]
+        for k in (False, True)
+    )
+    for a, b in zip(physical, kinematic, strict=True):
+        assert (a["steps"], a["success"]) == (b["steps"], b["success"])
+        assert b["trigger_offset_mm"] == pytest.approx(a["trigger_offset_mm"], abs=1.0)
+    with pytest.raises(ValueError, match="still objects"):
+        GraspEnv(kinematic=True, moving=0.05)
+
+
+def test_a_kinematic_step_takes_no_simulated_time_but_reports_its_duration() -> None:
+    env = GraspEnv(kinematic=True)
+    env.reset(seed=2)
+    before, tcp = env.world.time, env.robot.state().tcp
+    report = env.robot.move_by(0.02, 0.0, 0.0)
+    assert env.world.time == before and report.duration > 0.03  # 2 cm at 0.5 m/s
+    assert env.robot.state().tcp.x == pytest.approx(tcp.x + 0.02, abs=1e-3)

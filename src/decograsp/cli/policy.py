@@ -72,6 +72,13 @@ def policy_train(
         ),
     ] = 1,
     moving: Moving = 0.0,
+    kinematic_steps: Annotated[
+        bool,
+        typer.Option(
+            help="Step the approach at the hover height through the IK without physics "
+            "(the grasp stays physical; benchmarks/kinematic_steps.py checks they agree)."
+        ),
+    ] = False,
     resume: Resume = False,
     threads: Threads = POLICY_THREADS,
 ) -> None:
@@ -92,6 +99,7 @@ def policy_train(
         stop_at=stop_at,
         n_envs=envs,
         moving=moving,
+        kinematic=kinematic_steps,
     )
     check_writable_folder(out)
     result = train_policy(cfg, out, resume=resume)

@@ -97,6 +97,9 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         render_mode: ``None`` or ``"rgb_array"`` (overhead camera, 240x240).
         jaw_lever: Metres of d_t per radian of jaw yaw error (0: position only).
         moving: The fastest an episode's object slides, m/s (0: still objects, the paper's).
+        kinematic: Steps at the hover height put the arm at the step's end through the IK
+            at once, no physics stepped (``SimUR5(kinematic_steps=True)``); the grasp
+            stays physical. Still objects only: nothing moves while no time passes.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -107,6 +110,7 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         render_mode: str | None = None,
         jaw_lever: float = JAW_LEVER,
         moving: float = 0.0,
+        kinematic: bool = False,
     ) -> None:
         super().__init__()
         if not (math.isfinite(jaw_lever) and jaw_lever >= 0):
@@ -115,8 +119,11 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             raise ValueError(
                 f"moving must be a speed in [0, {layouts.MAX_SLIDE_SPEED}] m/s, got {moving!r}"
             )
+        if kinematic and moving > 0:
+            raise ValueError("kinematic steps need still objects: no time passes in them")
         self.jaw_lever = jaw_lever
         self.moving = moving
+        self.kinematic = kinematic
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"unsupported render_mode {render_mode!r}")
         self.objects = objects
@@ -126,7 +133,12 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         # Training moves at constant speed, faster than the cell's (robots/motion.py): 0.5 m/s
         # is half the UR5's rated TCP speed, well inside the safety caps.
         self.robot = SimUR5(
-            self.world, speed=0.5, acceleration=None, yaw_rate=3.0, grasp_speed=0.15
+            self.world,
+            speed=0.5,
+            acceleration=None,
+            yaw_rate=3.0,
+            grasp_speed=0.15,
+            kinematic_steps=kinematic,
         )
         self.observation_space = spaces.Box(OBS_LOW, OBS_HIGH, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)

@@ -65,6 +65,7 @@ def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
         f"{t['eval_episodes']}"
         + (f" --stop-at {t['stop_at']}" if t.get("stop_at") else "")
         + (f" --moving {t['moving']}" if t.get("moving") else "")
+        + (" --kinematic-steps" if t.get("kinematic") else "")
         + f" --out {run}`",
         f"- done: {t['timesteps_done']} environment steps, {t['episodes']} training episodes, "
         f"{t['wall_seconds']:.0f} s wall on {manifest.get('machine', '?')} "

@@ -102,6 +102,7 @@ class PolicyTrainConfig:
     stop_at: float | None = None  # stop once an evaluation reaches this success rate
     n_envs: int = 1  # environments (worker processes when > 1)
     moving: float = 0.0  # the fastest episode object's slide, m/s (GraspEnv; 0: still)
+    kinematic: bool = False  # approach steps without physics (GraspEnv(kinematic=True))
 
 
 def _check_config(cfg: PolicyTrainConfig) -> None:
@@ -114,6 +115,8 @@ def _check_config(cfg: PolicyTrainConfig) -> None:
         bad.append(f"stop_at={cfg.stop_at} (a success rate in [0, 1])")
     if not (0.0 <= cfg.moving <= MAX_SLIDE_SPEED):
         bad.append(f"moving={cfg.moving} (a speed in [0, {MAX_SLIDE_SPEED}] m/s)")
+    if cfg.kinematic and cfg.moving > 0:
+        bad.append("kinematic with moving (kinematic steps need still objects)")
     if bad:
         raise ConfigError(f"policy training settings: {'; '.join(bad)} (counts are >= 1)")
 
@@ -126,7 +129,7 @@ def learning_rate(preset: dict[str, Any]) -> Any:
     return base
 
 
-def _make_env(run: Path, objects: str, seed: int, n_envs: int, moving: float) -> VecCheckNan:
+def _make_env(run: Path, cfg: PolicyTrainConfig) -> VecCheckNan:
     """``n_envs`` seeded environments; in worker processes when there is more than one.
 
     The simulation dominates the step time, so on 2 cores two workers roughly double the
@@ -135,18 +138,23 @@ def _make_env(run: Path, objects: str, seed: int, n_envs: int, moving: float) ->
 
     def factory(rank: int) -> Callable[[], Monitor]:
         def make() -> Monitor:
-            env = GraspEnv(objects=ObjectSet(objects), moving=moving)
-            env.reset(seed=seed + rank)
+            env = _env(cfg)
+            env.reset(seed=cfg.seed + rank)
             return Monitor(
                 env, str(run / f"env{rank}"), override_existing=False, info_keywords=("success",)
             )
 
         return make
 
-    fns = [factory(k) for k in range(n_envs)]
-    venv = SubprocVecEnv(fns, start_method="spawn") if n_envs > 1 else DummyVecEnv(fns)
-    venv.seed(seed)
+    fns = [factory(k) for k in range(cfg.n_envs)]
+    venv = SubprocVecEnv(fns, start_method="spawn") if cfg.n_envs > 1 else DummyVecEnv(fns)
+    venv.seed(cfg.seed)
     return VecCheckNan(venv, raise_exception=True)
+
+
+def _env(cfg: PolicyTrainConfig) -> GraspEnv:
+    """The environment a run trains and evaluates on."""
+    return GraspEnv(objects=ObjectSet(cfg.objects), moving=cfg.moving, kinematic=cfg.kinematic)
 
 
 class _Diverged(Exception):
@@ -170,7 +178,7 @@ class _Progress(BaseCallback):
         self.evals = evals
         self.episodes = episodes_before
         self.t0 = time.perf_counter()
-        self.eval_env = GraspEnv(objects=ObjectSet(cfg.objects), moving=cfg.moving)
+        self.eval_env = _env(cfg)
         self.next_eval = (len(evals) + 1) * cfg.eval_every
 
     def wall(self) -> float:
@@ -252,7 +260,7 @@ def train_policy(
     resuming = open_run(run, TRAIN_CONFIG, asdict(cfg), resume, may_change=("timesteps", "stop_at"))
     state = load_torch(run / "checkpoint" / TRAINER_STATE) if resuming else None
     preset = PRESETS[cfg.preset]
-    env = _make_env(run, cfg.objects, cfg.seed, cfg.n_envs, cfg.moving)
+    env = _make_env(run, cfg)
     model = PPO(
         PaperPolicy,
         env,

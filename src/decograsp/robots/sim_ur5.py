@@ -27,6 +27,7 @@ from decograsp.robots.motion import (
     linear_move,
 )
 from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity
+from decograsp.robots.sim_servo import follow_path, settle_arm
 from decograsp.robots.streaming import CONTROL_PERIOD, STREAM_HOLD, VelocityRamp
 from decograsp.sim.gripper import STROKE
 from decograsp.sim.ik import DLSSolver, down_quat
@@ -59,6 +60,11 @@ class SimUR5(Robot):
             controller); None: constant-speed moves with ``yaw_rate``.
         yaw_rate: TCP rotation rate of constant-speed moves, rad/s.
         grasp_speed: TCP speed of a grasp's descent and lift, m/s.
+        kinematic_steps: Relative steps (:meth:`move_by`) put the arm at the end of its
+            path at once, through the same IK and the same refusals, with no physics
+            stepped and no simulated time passing (the report keeps the move's duration).
+            For training's approach at the hover height, where nothing is touched; the
+            grasp, streams and joint moves stay physical.
 
     """
 
@@ -70,8 +76,10 @@ class SimUR5(Robot):
         acceleration: float | None = TCP_ACCELERATION,
         yaw_rate: float = 1.5,
         grasp_speed: float = GRASP_SPEED,
+        kinematic_steps: bool = False,
     ) -> None:
         self.world = world
+        self.kinematic_steps = kinematic_steps
         self.limits = limits or SafetyLimits()
         self.limits.check_speed(speed, yaw_rate)
         self.limits.check_speed(grasp_speed)
@@ -148,7 +156,7 @@ class SimUR5(Robot):
         current = self.current_target()
         target, clamped = self.limits.clamp_step(current, dx, dy, dyaw, dz)
         self.limits.check_target(target)
-        return self._move(target, self.speed, clamped)
+        return self._move(target, self.speed, clamped, jump=self.kinematic_steps)
 
     def stream(self, velocity: TcpVelocity, hold: float = STREAM_HOLD) -> TcpVelocity:
         """Stream a TCP velocity (``speedL``): returns at once, the arm goes on meanwhile.
@@ -200,7 +208,9 @@ class SimUR5(Robot):
             self.world.control(None)
         self._ramp = None
 
-    def _move(self, target: CartesianTarget, speed: float, clamped: tuple[str, ...]) -> MoveReport:
+    def _move(
+        self, target: CartesianTarget, speed: float, clamped: tuple[str, ...], jump: bool = False
+    ) -> MoveReport:
         self._end_stream()
         start = self.current_target()
         t0 = self.world.time
@@ -224,49 +234,25 @@ class SimUR5(Robot):
             wp = CartesianTarget(float(p[0]), float(p[1]), float(p[2]), start.yaw + s * dyaw)
             q = self.solve(wp, q)
             waypoints.append(q)
-        self._follow(waypoints, duration, profile)
-        self._settle_arm(waypoints[-1])
+        if jump:  # kinematic: no simulated time passes; the report keeps the move's own
+            self.world.set_arm_joints(waypoints[-1])
+            elapsed = duration
+        else:
+            follow_path(self.world, waypoints, duration, profile)
+            settle_arm(self.world, waypoints[-1])
+            elapsed = self.world.time - t0
         reached = self.current_target()
         pos_err = float(np.linalg.norm(np.array([reached.x, reached.y, reached.z]) - p1))
         yaw_err = abs(wrap_half_turn(reached.yaw - target.yaw))
-        return MoveReport(target, clamped, pos_err, yaw_err, self.world.time - t0)
-
-    def _follow(
-        self, waypoints: list[NDArray[np.float64]], duration: float, profile: Trapezoid | None
-    ) -> None:
-        """Drive the servo targets through equally spaced ``waypoints`` in ``duration`` s.
-
-        The path fraction at each physics step is ``profile``'s (None: constant speed);
-        between waypoints the joint targets are interpolated linearly.
-        """
-        w = self.world
-        path = np.asarray(waypoints)
-        segments = len(path) - 1
-        steps = max(1, round(duration / w.model.opt.timestep))
-        for k in range(1, steps + 1):
-            s = k / steps if profile is None else profile.progress(k / steps)
-            j = min(int(s * segments), segments - 1)
-            f = s * segments - j
-            w.data.ctrl[w.arm_act] = path[j] + (path[j + 1] - path[j]) * f
-            w.step()
-
-    def _settle_arm(
-        self, q_goal: NDArray[np.float64], tol: float = 2e-4, max_time: float = 0.3
-    ) -> None:
-        """Step until the joints are within ``tol`` of ``q_goal`` (at most ``max_time``)."""
-        w = self.world
-        for _ in range(round(max_time / w.model.opt.timestep)):
-            if np.abs(w.arm_joints() - q_goal).max() < tol:
-                break
-            w.step()
+        return MoveReport(target, clamped, pos_err, yaw_err, elapsed)
 
     def _joint_move(self, q_goal: NDArray[np.float64]) -> None:
         """A ``moveJ``: the leading joint follows the UR5's joint-space trapezoid."""
         self._end_stream()
         q_start = self.world.data.ctrl[self.world.arm_act].copy()
         profile = Trapezoid(float(np.abs(q_goal - q_start).max()), JOINT_SPEED, JOINT_ACCELERATION)
-        self._follow([q_start, q_goal], max(profile.duration, 0.05), profile)
-        self._settle_arm(q_goal)
+        follow_path(self.world, [q_start, q_goal], max(profile.duration, 0.05), profile)
+        settle_arm(self.world, q_goal)
 
     def set_joints(self, q: NDArray[np.float64]) -> None:
         """Drive the arm in joint space to ``q``; the TCP must stay inside the motion box."""
