@@ -47,7 +47,7 @@ def test_the_same_command_trains_the_same_bytes(tmp_path) -> None:
     """Two runs of one command: byte-identical final and best weights (what a card needs)."""
     runs = [tmp_path / "a", tmp_path / "b"]
     for run in runs:
-        result = runner.invoke(app, train_args(run, 512))
+        result = runner.invoke(app, train_args(run, 512, "--kinematic-steps"))
         assert result.exit_code == 0, result.output
     for folder in ("model", "best"):
         a, b = ((run / folder / WEIGHTS).read_bytes() for run in runs)
