@@ -39,18 +39,24 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--eval-every", type=int, default=4096)
     parser.add_argument("--eval-episodes", type=int, default=20)
+    parser.add_argument("--presets", default="fast,paper", help="comma-separated")
+    parser.add_argument(
+        "--kinematic-steps", action="store_true", help="the approach without physics"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
-    results: dict[str, list] = {"fast": [], "paper": []}
+    presets = args.presets.split(",")
+    results: dict[str, list] = {p: [] for p in presets}
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(args.seeds):
-            for preset in ("fast", "paper") if seed % 2 == 0 else ("paper", "fast"):
+            for preset in presets if seed % 2 == 0 else presets[::-1]:
                 cfg = PolicyTrainConfig(
                     preset=preset,
                     timesteps=args.timesteps,
                     seed=seed,
                     eval_every=args.eval_every,
                     eval_episodes=args.eval_episodes,
+                    kinematic=args.kinematic_steps,
                 )
                 r = train_policy(cfg, Path(tmp) / f"{preset}_{seed}", progress=False)
                 results[preset].append(r)
@@ -68,11 +74,16 @@ def main() -> None:
     _plot(results)
     body = "\n".join(
         [
-            "## Policy training, `fast` vs `paper` presets (`policy_training`)",
+            f"## Policy training, {' vs '.join(f'`{p}`' for p in presets)} (`policy_training`)",
             "",
             f"{args.seeds} seeds per preset, {args.timesteps} environment steps each, "
             f"evaluation every {args.eval_every} steps on {args.eval_episodes} fixed episodes "
-            "(deterministic actions, training classes). Wall times include the evaluations.",
+            "(deterministic actions, training classes). Wall times include the evaluations. "
+            + (
+                "Approach steps kinematic (`--kinematic-steps`)."
+                if args.kinematic_steps
+                else "Full physics throughout."
+            ),
             "",
             "| preset | episodes to 90% | episodes to 95% | wall time to 95% | final success | "
             "env steps/s (incl. updates) |",
@@ -92,7 +103,7 @@ def _plot(results: dict[str, list]) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for preset, colour in (("fast", "C0"), ("paper", "C3")):
+    for preset, colour in zip(results, ("C0", "C3"), strict=False):
         for k, r in enumerate(results[preset]):
             kw = {"color": colour, "alpha": 0.8, "label": preset if k == 0 else None}
             axes[0].plot(
