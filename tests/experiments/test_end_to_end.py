@@ -40,9 +40,31 @@ def test_pixel_env_shows_the_scene_and_keeps_the_task() -> None:
     env.close()
 
 
+def test_stacked_frames_keep_the_last_images_oldest_first() -> None:
+    env = PixelGraspEnv(GraspEnv(kinematic=True), size=48, frames=3)
+    first, _ = env.reset(seed=3)
+    assert first.shape == (48, 48, 9) and env.observation_space.contains(first)
+    assert np.array_equal(first[..., :3], first[..., 6:])  # a reset repeats its image
+    after, *_ = env.step(np.array([1.0, 0.0, 0.0], np.float32))
+    assert np.array_equal(after[..., :3], first[..., 6:])  # shifted by one image
+    assert np.array_equal(after[..., 3:6], first[..., 6:])
+    assert not np.array_equal(after[..., 6:], first[..., 6:])  # the arm moved in view
+    env.close()
+
+
 @pytest.mark.slow
 def test_pixel_training_records_an_evaluation_curve_and_cleans_up(tmp_path) -> None:
-    cfg = EndToEndConfig(timesteps=512, eval_every=512, eval_episodes=1)
+    # The tuned settings' paths: its own budget, the small CNN, stacked frames, kinematic steps.
+    cfg = EndToEndConfig(
+        timesteps=64,
+        pixel_timesteps=512,
+        eval_every=512,
+        eval_episodes=1,
+        pixel_network="small",
+        frame_stack=2,
+        image_size=48,
+        kinematic=True,
+    )
     curve = train_and_track("pixels", cfg, tmp_path)
     assert len(curve) == 1 and curve[0]["timesteps"] >= 512
     state = json.loads((tmp_path / "end_to_end_pixels.json").read_text())
@@ -115,6 +137,12 @@ def test_a_resumed_trainer_gets_back_weights_adam_state_and_step_count(tmp_path)
         ("pixels", EndToEndConfig(timesteps=0), "timesteps"),
         ("poses", EndToEndConfig(eval_episodes=0), "eval_episodes"),
         ("poses", EndToEndConfig(level=1.5), "level"),
+        ("pixels", EndToEndConfig(pixel_network="resnet"), "pixel_network"),
+        ("pixels", EndToEndConfig(frame_stack=0), "frame_stack"),
+        ("pixels", EndToEndConfig(image_size=32), "image_size"),
+        ("pixels", EndToEndConfig(pixel_lr=float("nan")), "pixel_lr"),
+        ("pixels", EndToEndConfig(pixel_timesteps=0), "pixel_timesteps"),
+        ("poses", EndToEndConfig(eval_split="train"), "eval_split"),  # type: ignore[arg-type]
     ],
 )
 def test_bad_settings_are_refused_before_training(observation, cfg, message, tmp_path) -> None:

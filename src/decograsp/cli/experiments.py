@@ -21,6 +21,7 @@ from decograsp.cli.options import (
     DepthFilterOption,
     GraspHeightOption,
     JobTimeout,
+    KinematicSteps,
     LandingOption,
     MemoryOption,
     PolicyFolder,
@@ -236,21 +237,63 @@ def end_to_end(
     eval_episodes: Annotated[
         int | None, job_count("Fixed episodes per evaluation, the same for both [default: 30].")
     ] = None,
+    split: Annotated[
+        Split,
+        typer.Option(
+            help="The evaluations' episodes: dev to tune the pixel agent, test to report."
+        ),
+    ] = Split.dev,
+    kinematic_steps: KinematicSteps = False,
+    pixel_timesteps: Annotated[
+        int | None, steps("The pixel agent's own budget (default: --timesteps).")
+    ] = None,
+    pixel_lr: Annotated[
+        float | None,
+        typer.Option(
+            min=1e-7, max=1e-2, help="The pixel agent's base learning rate [default: 5e-4]."
+        ),
+    ] = None,
+    pixel_network: Annotated[
+        str | None,
+        typer.Option(help="The pixel agent's CNN: nature (SB3's, default) or small."),
+    ] = None,
+    frame_stack: Annotated[
+        int | None, typer.Option(min=1, max=8, help="Images stacked per observation (default 1).")
+    ] = None,
+    image_size: Annotated[
+        int | None, typer.Option(min=36, max=256, help="Side of the square image (default 64).")
+    ] = None,
     threads: Threads = THREADS,
 ) -> None:
     """PPO from pixels against PPO from poses: the paper's data-efficiency claim.
 
-    Both agents train on the same environment with the same PPO settings and step budget;
-    the result (success against training episodes, and the ratio of episodes each needs
-    to reach 80 %) goes to OUT/end_to_end.json, which `experiments report` shows. About
-    25 min on 2 CPU cores at the defaults; interrupt and rerun to resume.
+    Both agents train on the same environment with the same PPO settings (and, unless the
+    pixel agent's options say otherwise, the same step budget); the result (success
+    against training episodes, and the ratio of episodes each needs to reach 80 %) goes to
+    OUT/end_to_end.json, which `experiments report` shows. About 25 min on 2 CPU cores at
+    the defaults; interrupt and rerun to resume. Tune the pixel agent's options on
+    `--split dev`, then run the chosen ones once on `--split test` (docs/experiments.md).
     """
     from decograsp.experiments.end_to_end import EndToEndConfig, compare
     from decograsp.experiments.report import END_TO_END
     from decograsp.inputs import check_writable_folder
 
-    given = {"timesteps": timesteps, "eval_every": eval_every, "eval_episodes": eval_episodes}
-    cfg = EndToEndConfig(seed=seed, **{k: v for k, v in given.items() if v is not None})
+    given = {
+        "timesteps": timesteps,
+        "eval_every": eval_every,
+        "eval_episodes": eval_episodes,
+        "pixel_timesteps": pixel_timesteps,
+        "pixel_lr": pixel_lr,
+        "pixel_network": pixel_network,
+        "frame_stack": frame_stack,
+        "image_size": image_size,
+    }
+    cfg = EndToEndConfig(
+        seed=seed,
+        eval_split=split.value,
+        kinematic=kinematic_steps,
+        **{k: v for k, v in given.items() if v is not None},
+    )
     cfg.check()
     check_writable_folder(out)
     result = compare(cfg, out, _echo_evaluation)

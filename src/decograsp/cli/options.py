@@ -179,6 +179,15 @@ def job_count(what: str) -> Any:
     return typer.Option(min=1, max=JOBS_PER_SEED, help=what)
 
 
+KinematicSteps = Annotated[
+    bool,
+    typer.Option(
+        help="Step the approach at the hover height through the IK without physics "
+        "(the grasp stays physical; benchmarks/kinematic_steps.py checks they agree)."
+    ),
+]
+
+
 def steps(what: str, least: int = 1) -> Any:
     """A count of training steps (or steps between evaluations)."""
     return typer.Option(min=least, max=MAX_STEPS, help=what)

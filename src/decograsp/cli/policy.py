@@ -18,6 +18,7 @@ from decograsp.cli.options import (
     Evals,
     JobTimeout,
     JsonOut,
+    KinematicSteps,
     Machine,
     PolicyModel,
     Resume,
@@ -72,13 +73,7 @@ def policy_train(
         ),
     ] = 1,
     moving: Moving = 0.0,
-    kinematic_steps: Annotated[
-        bool,
-        typer.Option(
-            help="Step the approach at the hover height through the IK without physics "
-            "(the grasp stays physical; benchmarks/kinematic_steps.py checks they agree)."
-        ),
-    ] = False,
+    kinematic_steps: KinematicSteps = False,
     resume: Resume = False,
     threads: Threads = POLICY_THREADS,
 ) -> None:

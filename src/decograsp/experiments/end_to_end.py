@@ -1,15 +1,18 @@
 """The end-to-end baseline beside our policy: PPO from pixels vs PPO from poses.
 
 Both agents get the same environment (``Grasp-v0``; the pixel one through
-:class:`~decograsp.policy.pixels.PixelGraspEnv`), the same PPO settings and learning-rate
-schedule (the ``fast`` preset the shipped policy was trained with) and the same step
-budget (by default the shipped policy's, 40 000 steps); only the observation and the
-network differ (SB3's NatureCNN ``CnnPolicy`` on a 64 x 64 overhead image vs the paper's
-6-512-512 MLP on the pose state). Both are evaluated every ``eval_every`` steps on the
-same fixed episodes. The result is success against training episodes for each, and the
-ratio of episodes each needed to first reach ``level`` success: the paper's
-data-efficiency claim, measured. Where the pixel agent never gets there, the ratio is
-only bounded below, by the episodes it trained for over the episodes ours needed.
+:class:`~decograsp.policy.pixels.PixelGraspEnv`) and the same PPO settings and
+learning-rate schedule (the ``fast`` preset the shipped policy was trained with). By
+default they also get the same step budget (the shipped policy's, 40 000 steps) and only
+the observation and the network differ (SB3's NatureCNN ``CnnPolicy`` on a 64 x 64
+overhead image vs the paper's 6-512-512 MLP on the pose state); the pixel agent's own
+settings (``pixel_*``, ``frame_stack``, ``image_size``: its budget, base learning rate,
+network and input) are what its tuning on the dev split varies. Both are evaluated every
+``eval_every`` steps on the same fixed episodes of ``eval_split``. The result is success
+against training episodes for each, and the ratio of episodes each needed to first reach
+``level`` success: the paper's data-efficiency claim, measured. Where the pixel agent
+never gets there, the ratio is only bounded below, by the episodes it trained for over
+the episodes ours needed.
 
 A run in a folder is resumable: each agent's curve and a checkpoint of its trainer are
 written atomically at every evaluation, and a run started again with the same settings
@@ -25,9 +28,11 @@ interruption point. The checkpoints are deleted once the agent finishes.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -44,12 +49,14 @@ from decograsp.policy.checkpoint import LoadedPolicy
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
-from decograsp.policy.pixels import PixelGraspEnv
+from decograsp.policy.pixels import PIXELS, PixelGraspEnv, SmallCNN
 from decograsp.policy.train import PRESETS, first_reaching, learning_rate
 from decograsp.runs import fit_state, load_torch, save_torch
+from decograsp.splits import Split
 from decograsp.storage import atomic_write_json
 
 OBSERVATIONS = ("poses", "pixels")
+NETWORKS = ("nature", "small")
 EVAL_SEED = 777  # the evaluation episodes of the shipped policy's training
 
 
@@ -62,14 +69,48 @@ class EndToEndConfig:
     eval_every: int = 4096
     eval_episodes: int = 30
     level: float = 0.8
+    eval_split: Split = "dev"  # dev to tune the pixel agent on, test for the reported run
+    kinematic: bool = False  # both agents on kinematic approach steps (GraspEnv)
+    # The pixel agent's own settings, tuned on dev (docs/experiments.md):
+    pixel_timesteps: int | None = None  # its budget (None: ``timesteps``)
+    pixel_lr: float = PRESETS["fast"]["learning_rate"]  # base of the fast preset's decay
+    pixel_network: str = "nature"  # "nature" (SB3's NatureCNN) or "small" (SmallCNN)
+    frame_stack: int = 1
+    image_size: int = PIXELS
 
     def check(self) -> None:
         """Raises ConfigError on a setting no run can use."""
-        for name in ("timesteps", "eval_every", "eval_episodes"):
+        counts = ("timesteps", "eval_every", "eval_episodes", "frame_stack")
+        for name in counts:
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.pixel_timesteps is not None and self.pixel_timesteps < 1:
+            raise ConfigError(f"pixel_timesteps must be at least 1, got {self.pixel_timesteps}")
         if not 0.0 < self.level <= 1.0:
             raise ConfigError(f"level must be in (0, 1], got {self.level}")
+        if self.eval_split not in ("dev", "test"):
+            raise ConfigError(f"eval_split must be dev or test, got {self.eval_split!r}")
+        if not (math.isfinite(self.pixel_lr) and self.pixel_lr > 0):
+            raise ConfigError(f"pixel_lr must be a positive number, got {self.pixel_lr}")
+        if self.pixel_network not in NETWORKS:
+            raise ConfigError(
+                f"pixel_network must be one of {', '.join(NETWORKS)}, got {self.pixel_network!r}"
+            )
+        if self.image_size < 36:
+            raise ConfigError(f"image_size must be at least 36 pixels, got {self.image_size}")
+
+    def budget(self, observation: str) -> int:
+        """Training steps of the ``observation`` agent."""
+        if observation == "pixels" and self.pixel_timesteps is not None:
+            return self.pixel_timesteps
+        return self.timesteps
+
+    def make_env(self, observation: str) -> GraspEnv | PixelGraspEnv:
+        """A fresh environment of the ``observation`` agent."""
+        env = GraspEnv(kinematic=self.kinematic)
+        if observation == "pixels":
+            return PixelGraspEnv(env, self.image_size, self.frame_stack)
+        return env
 
 
 Reporter = Callable[[str, dict[str, Any]], None]
@@ -107,6 +148,7 @@ class _Evaluations(BaseCallback):
             EVAL_SEED,
             env=self.env,
             progress=False,
+            split=self.cfg.eval_split,
         )
         self.model.policy.train()
         entry = {
@@ -149,7 +191,7 @@ def train_and_track(
     cfg.check()
     if folder is not None:
         refuse_pickles(folder)
-    make_env: Callable[[], Any] = PixelGraspEnv if observation == "pixels" else GraspEnv
+    make_env = partial(cfg.make_env, observation)
     state_path = None if folder is None else folder / f"end_to_end_{observation}.json"
     checkpoint = None if folder is None else checkpoint_path(folder, observation)
     state = _resume(state_path, cfg)
@@ -173,7 +215,7 @@ def train_and_track(
             atomic_write_json(state_path, state)  # after the checkpoint that holds it too
 
     callback = _Evaluations(make_env, cfg, state, save, report, observation)
-    remaining = cfg.timesteps - model.num_timesteps
+    remaining = cfg.budget(observation) - model.num_timesteps
     if remaining > 0:
         model.learn(remaining, callback=callback, reset_num_timesteps=saved is None)
     env.close()
@@ -210,17 +252,20 @@ def refuse_pickles(folder: Path) -> None:
 
 
 def _build(observation: str, cfg: EndToEndConfig, env: DummyVecEnv) -> PPO:
-    """A fresh PPO agent of ``observation`` with the shipped policy's ``fast`` settings."""
-    policy: Any = "CnnPolicy" if observation == "pixels" else PaperPolicy
+    """A fresh PPO agent of ``observation`` with the shipped policy's ``fast`` settings.
+
+    The pixel agent's network and base learning rate are its own (``cfg.pixel_*``).
+    """
     preset = PRESETS["fast"]
-    return PPO(
-        policy,
-        env,
-        seed=cfg.seed,
-        device="cpu",
-        verbose=0,
-        **{**preset, "learning_rate": learning_rate(preset)},
-    )
+    if observation == "poses":
+        policy: Any = PaperPolicy
+        kwargs: dict[str, Any] = {"learning_rate": learning_rate(preset)}
+    else:
+        policy = "CnnPolicy"
+        kwargs = {"learning_rate": learning_rate(preset, cfg.pixel_lr)}
+        if cfg.pixel_network == "small":
+            kwargs["policy_kwargs"] = {"features_extractor_class": SmallCNN}
+    return PPO(policy, env, seed=cfg.seed, device="cpu", verbose=0, **{**preset, **kwargs})
 
 
 def _checkpoint(

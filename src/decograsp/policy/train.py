@@ -121,9 +121,12 @@ def _check_config(cfg: PolicyTrainConfig) -> None:
         raise ConfigError(f"policy training settings: {'; '.join(bad)} (counts are >= 1)")
 
 
-def learning_rate(preset: dict[str, Any]) -> Any:
-    """The learning rate SB3 is given for ``preset``: the fast preset decays linearly."""
-    base = preset["learning_rate"]
+def learning_rate(preset: dict[str, Any], base: float | None = None) -> Any:
+    """The learning rate SB3 is given for ``preset``: the fast preset decays linearly.
+
+    ``base``: the rate the schedule starts from, if not the preset's own.
+    """
+    base = preset["learning_rate"] if base is None else base
     if preset is PRESETS["fast"]:
         return lambda progress: base * max(progress, 0.05)  # linear decay to 5%
     return base
