@@ -10,7 +10,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from decograsp.geometry import wrap_half_turn
 from decograsp.policy import ENV_ID
 from decograsp.policy.action import EPSILON, MAX_STEP_XY, TRIGGER_STEPS
-from decograsp.policy.env import JAW_LEVER, MAX_STEPS, GraspEnv
+from decograsp.policy.env import CENTRING, JAW_LEVER, MAX_STEPS, PROGRESS, GraspEnv
 from decograsp.policy.observation import POSITION_SCALE, build_observation
 from decograsp.policy.scripted import ScriptedController
 from decograsp.types import ObjectPose
@@ -53,7 +53,12 @@ def test_reward_terms_match_the_paper(env: GraspEnv) -> None:
     _, r, _, _, info = env.step(toward)
     d1 = info["distance"]
     assert d1 < d0
-    assert info["reward_terms"] == {"distance": -d1, "progress": 0.1, "grasp": 0.0}
+    assert info["reward_terms"] == {
+        "distance": -d1,
+        "progress": 0.1,
+        "grasp": 0.0,
+        "centring": 0.0,
+    }
     assert r == pytest.approx(-d1 + 0.1)
     _, r, _, _, info = env.step(-toward)
     d2 = info["distance"]
@@ -82,6 +87,30 @@ def test_turning_the_jaws_counts_only_through_the_jaw_term(env: GraspEnv) -> Non
     assert info["reward_terms"]["progress"] == 0.0 and r == pytest.approx(-info["distance"])
     with pytest.raises(ValueError, match="jaw_lever"):
         GraspEnv(jaw_lever=-1.0)
+
+
+def test_the_centred_reward_pays_by_the_metre_and_for_where_the_jaws_close() -> None:
+    env = GraspEnv(reward="centred")
+    obs, info = env.reset(seed=5)
+    d0 = info["distance"]
+    toward = ScriptedController().predict(obs)[0] * 0.5
+    _, r, _, _, info = env.step(toward)
+    d1 = info["distance"]
+    assert info["reward_terms"]["progress"] == pytest.approx(PROGRESS * (d0 - d1))
+    assert r == pytest.approx(-d1 + PROGRESS * (d0 - d1))
+    _, r, _, _, info = env.step(-toward)  # moving away costs what approaching earned
+    assert info["reward_terms"]["progress"] == pytest.approx(-PROGRESS * (info["distance"] - d1))
+    ctrl = ScriptedController()
+    obs, _ = env.reset(seed=8)
+    while True:
+        obs, r, term, trunc, info = env.step(ctrl.predict(obs)[0])
+        if term or trunc:
+            break
+    assert info["success"] and info["reward_terms"]["grasp"] == 1.0
+    assert info["reward_terms"]["centring"] == pytest.approx(-CENTRING * info["distance"])
+    assert r == pytest.approx(1.0 - CENTRING * info["distance"])
+    with pytest.raises(ValueError, match="reward"):
+        GraspEnv(reward="sparse")
 
 
 def test_grasp_trigger_fires_after_k_small_actions(env: GraspEnv) -> None:

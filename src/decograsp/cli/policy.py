@@ -74,6 +74,13 @@ def policy_train(
     ] = 1,
     moving: Moving = 0.0,
     kinematic_steps: KinematicSteps = False,
+    reward: Annotated[
+        str,
+        typer.Option(
+            help="centred (pays by the metre gained and for closing on the centre) or paper "
+            "(the paper's four cases); docs/policy.md."
+        ),
+    ] = "centred",
     resume: Resume = False,
     threads: Threads = POLICY_THREADS,
 ) -> None:
@@ -95,6 +102,7 @@ def policy_train(
         n_envs=envs,
         moving=moving,
         kinematic=kinematic_steps,
+        reward=reward,
     )
     check_writable_folder(out)
     result = train_policy(cfg, out, resume=resume)

@@ -12,9 +12,17 @@ controller (IK + joint servos under physics). Actions outside [-1, 1] are
 clipped (``info["action_clipped"]``); NaN/inf or a wrong shape raise ``ValueError`` before
 anything moves.
 
-**Reward** (the paper's four cases): ``-d_t + 0.1`` when d_t decreased (approaching),
-``-d_t - 0.1`` when it increased (moving away), ``+1`` on grasp success, ``-1`` on grasp
-failure (the grasp step gets only the +-1). The terms are in ``info["reward_terms"]``.
+**Reward** (``reward="paper"``, the paper's four cases): ``-d_t + 0.1`` when d_t
+decreased (approaching), ``-d_t - 0.1`` when it increased (moving away), ``+1`` on grasp
+success, ``-1`` on grasp failure (the grasp step gets only the +-1). The terms are in
+``info["reward_terms"]``. ``reward="centred"`` (:data:`REWARDS`; what ``policy train``
+uses by default) changes two terms, each for a mechanism the paper's leaves open: the
+progress term is ``PROGRESS`` per metre of d_t gained (lost, when negative) instead of
+0.1 per step, so that a slow approach no longer earns more than a fast one (+0.1 a step
+pays for creeping up on the object: the policy learnt to move half the remaining
+distance a step); and ``CENTRING`` per metre of d_t where the trigger fires is taken off
+the grasp's +-1, so that where the jaws close counts, not only whether the lift held (an
+RG2 lifts most objects from 1-2 cm off centre, and then nothing else asks for better).
 
 The paper defines d_t as "the distance between the end effector's current and target
 position" without saying how the jaws' angle counts. Here d_t is the distance of the
@@ -52,12 +60,15 @@ the same six numbers: the policy learns when to fire on a target moving in its f
 ``grasp_triggered``, ``clamped`` (safety-layer clamps), ``action_clipped``,
 ``unreachable``, ``sim_unstable``, ``object_class``, ``steps``.
 
-Version history: v0 - first release (d_t with the jaw term, 20 deg yaw steps).
+Version history: v0 - first release (d_t with the jaw term, 20 deg yaw steps); the
+``reward`` option (``"paper"``, the default, or ``"centred"``) came later and leaves the
+observation, action, dynamics and episodes as they were.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -87,6 +98,35 @@ JAW_LEVER = STROKE / 2  # m per rad of yaw error in d_t (see the module docstrin
 MAX_STEPS = 40
 START_REGION = 0.25  # initial TCP x, y drawn in [-START_REGION, START_REGION] m
 FRAME_PERIOD = 1 / 30  # s between the tracked descent's commands (a 30 fps camera)
+PROGRESS = 3.0  # reward per metre of d_t gained, "centred": 0.09 for a full 3 cm step
+CENTRING = 100.0  # off the grasp's +-1 per metre of d_t at the trigger, "centred": 1 cm, -1
+
+
+@dataclass(frozen=True)
+class Reward:
+    """The terms around the paper's ``-d_t`` (see the module docstring).
+
+    Attributes:
+        progress: 0: the paper's +-0.1 a step approaching / moving away (1 mm dead band);
+            > 0: this much per metre of d_t gained (taken off per metre lost).
+        centring: Taken off the grasp's +-1 per metre of d_t where the trigger fired.
+    """
+
+    progress: float = 0.0
+    centring: float = 0.0
+
+    def step_progress(self, before: float, after: float) -> float:
+        """The progress term of a step that took d_t from ``before`` to ``after``."""
+        if self.progress > 0:
+            return self.progress * (before - after)
+        if after < before - PROGRESS_DEADBAND:
+            return 0.1
+        if after > before + PROGRESS_DEADBAND:
+            return -0.1
+        return 0.0
+
+
+REWARDS = {"paper": Reward(), "centred": Reward(progress=PROGRESS, centring=CENTRING)}
 
 
 class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -100,6 +140,8 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         kinematic: Steps at the hover height put the arm at the step's end through the IK
             at once, no physics stepped (``SimUR5(kinematic_steps=True)``); the grasp
             stays physical. Still objects only: nothing moves while no time passes.
+
+        reward: A key of :data:`REWARDS`: ``"paper"`` or ``"centred"``.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -111,8 +153,12 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         jaw_lever: float = JAW_LEVER,
         moving: float = 0.0,
         kinematic: bool = False,
+        reward: str = "paper",
     ) -> None:
         super().__init__()
+        if reward not in REWARDS:
+            raise ValueError(f"reward must be one of {', '.join(REWARDS)}, got {reward!r}")
+        self.reward = REWARDS[reward]
         if not (math.isfinite(jaw_lever) and jaw_lever >= 0):
             raise ValueError(f"jaw_lever must be a finite length >= 0, got {jaw_lever!r}")
         if not (math.isfinite(moving) and 0.0 <= moving <= layouts.MAX_SLIDE_SPEED):
@@ -243,18 +289,14 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self.world.reset()  # the data were reset by MuJoCo; leave a clean state
             return np.zeros(6, np.float32), 0.0, True, False, info
         d = errors["distance"]
-        progress = 0.0
-        if d < self._distance - PROGRESS_DEADBAND:
-            progress = 0.1
-        elif d > self._distance + PROGRESS_DEADBAND:
-            progress = -0.1
+        progress = self.reward.step_progress(self._distance, d)
         self._distance = d
         reward = -d + progress
         info.update(
             **errors,
             steps=self._steps,
             is_success=False,
-            reward_terms={"distance": -d, "progress": progress, "grasp": 0.0},
+            reward_terms={"distance": -d, "progress": progress, "grasp": 0.0, "centring": 0.0},
         )
         truncated = self._steps >= MAX_STEPS
         return self._obs(), float(reward), False, truncated, info
@@ -271,14 +313,16 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         else:
             result = self.robot.grasp()
         success = result.success and result.object_name == self._target
-        reward = 1.0 if success else -1.0
+        outcome = 1.0 if success else -1.0
+        centring = -self.reward.centring * info["distance"]
+        reward = outcome + centring
         info.update(
             grasp_triggered=True,
             success=success,
             is_success=success,
             steps=self._steps,
             grasp=result,
-            reward_terms={"distance": 0.0, "progress": 0.0, "grasp": reward},
+            reward_terms={"distance": 0.0, "progress": 0.0, "grasp": outcome, "centring": centring},
         )
         return obs, reward, True, False, info
 

@@ -40,6 +40,12 @@ def _objects(report: dict[str, Any]) -> str:
     return report["objects"] + (f", sliding up to {moving} m/s" if moving else "")
 
 
+def _mm(report: dict[str, Any], which: str) -> str:
+    """A trigger offset of a report, in mm ("-" in reports from before they were kept)."""
+    value = report.get(f"trigger_offset_mm_{which}")
+    return "-" if value is None else f"{value} mm"
+
+
 def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
     """The card's Markdown, from a shipped manifest (run, training curve) and its reports."""
     t = manifest["training"]
@@ -66,7 +72,7 @@ def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
         + (f" --stop-at {t['stop_at']}" if t.get("stop_at") else "")
         + (f" --moving {t['moving']}" if t.get("moving") else "")
         + (" --kinematic-steps" if t.get("kinematic") else "")
-        + f" --out {run}`",
+        + f" --reward {t.get('reward', 'paper')} --out {run}`",
         f"- done: {t['timesteps_done']} environment steps, {t['episodes']} training episodes, "
         f"{t['wall_seconds']:.0f} s wall on {manifest.get('machine', '?')} "
         f"({t['n_envs']} environment(s), evaluations included)",
@@ -97,8 +103,8 @@ def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
         "above when its last step needs less than a full action).",
         "",
         "| objects | split | episodes | seed | success | mean steps | path efficiency | "
-        "vs scripted | scripted success |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "vs scripted | scripted success | trigger offset median / p90 | yaw error median |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in policies:
         ref = scripted.get(_key(r))
@@ -111,7 +117,8 @@ def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
             f"| {_objects(r)} | {r['split']} | {r['n_episodes']} | {r['seed']} | "
             f"{r['success_rate']:.3f} | "
             f"{r['mean_steps']} | {r['path_efficiency']:.3f} | {ratio} | "
-            f"{ref['success_rate'] if ref else '-'} |"
+            f"{ref['success_rate'] if ref else '-'} | {_mm(r, 'median')} / {_mm(r, 'p90')} | "
+            + (f"{y} deg |" if (y := r.get("trigger_yaw_err_deg_median")) is not None else "- |")
         )
     lines += ["", "Per-class success:", ""]
     for r in policies:

@@ -18,8 +18,10 @@ Presets (deviations from the paper are deliberate and listed):
 - ``fast`` (default): the same network and loss terms, tuned for wall time on a CPU:
   lr 5e-4 decaying linearly to 5% (1e-5 learns, but far too slowly for minutes of CPU;
   1e-3 made updates overshoot, KL up to 7, and runs collapse), 512-step rollouts in
-  minibatches of 128, gamma 0.95 (episodes last 10-20 steps), GAE lambda 0.95 and value
-  coefficient 0.5. docs/policy.md lists the settings tried and what they did.
+  minibatches of 128, gamma 0.95 (episodes last 10-20 steps), GAE lambda 0.95, value
+  coefficient 0.5 and an entropy bonus of 0.01 (without it some seeds stopped exploring
+  the jaws' turn and stalled at 50-75 %). docs/policy.md lists the settings tried and
+  what they did.
 
 ``n_envs`` environments (default 1) step in this process; with more than one they run
 in spawned worker processes. On 2 cores one in-process environment is the faster choice:
@@ -48,7 +50,7 @@ from decograsp.errors import ConfigError
 from decograsp.inputs import read_json
 from decograsp.objects.catalog import ObjectSet
 from decograsp.policy.checkpoint import LoadedPolicy, load_policy, save_policy
-from decograsp.policy.env import GraspEnv
+from decograsp.policy.env import REWARDS, GraspEnv
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
 from decograsp.runs import load_torch, open_run, save_torch
@@ -76,7 +78,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "gamma": 0.95,
         "gae_lambda": 0.95,
         "clip_range": 0.2,
-        "ent_coef": 0.0,
+        "ent_coef": 0.01,
         "vf_coef": 0.5,
         "max_grad_norm": 0.5,
     },
@@ -103,6 +105,7 @@ class PolicyTrainConfig:
     n_envs: int = 1  # environments (worker processes when > 1)
     moving: float = 0.0  # the fastest episode object's slide, m/s (GraspEnv; 0: still)
     kinematic: bool = False  # approach steps without physics (GraspEnv(kinematic=True))
+    reward: str = "centred"  # a key of decograsp.policy.env.REWARDS ("paper": the paper's)
 
 
 def _check_config(cfg: PolicyTrainConfig) -> None:
@@ -117,6 +120,8 @@ def _check_config(cfg: PolicyTrainConfig) -> None:
         bad.append(f"moving={cfg.moving} (a speed in [0, {MAX_SLIDE_SPEED}] m/s)")
     if cfg.kinematic and cfg.moving > 0:
         bad.append("kinematic with moving (kinematic steps need still objects)")
+    if cfg.reward not in REWARDS:
+        bad.append(f"reward={cfg.reward!r} (one of {', '.join(REWARDS)})")
     if bad:
         raise ConfigError(f"policy training settings: {'; '.join(bad)} (counts are >= 1)")
 
@@ -157,7 +162,12 @@ def _make_env(run: Path, cfg: PolicyTrainConfig) -> VecCheckNan:
 
 def _env(cfg: PolicyTrainConfig) -> GraspEnv:
     """The environment a run trains and evaluates on."""
-    return GraspEnv(objects=ObjectSet(cfg.objects), moving=cfg.moving, kinematic=cfg.kinematic)
+    return GraspEnv(
+        objects=ObjectSet(cfg.objects),
+        moving=cfg.moving,
+        kinematic=cfg.kinematic,
+        reward=cfg.reward,
+    )
 
 
 class _Diverged(Exception):
