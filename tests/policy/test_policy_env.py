@@ -109,6 +109,12 @@ def test_the_centred_reward_pays_by_the_metre_and_for_where_the_jaws_close() -> 
     assert info["success"] and info["reward_terms"]["grasp"] == 1.0
     assert info["reward_terms"]["centring"] == pytest.approx(-CENTRING * info["distance"])
     assert r == pytest.approx(1.0 - CENTRING * info["distance"])
+    # Fired far off: a failed grasp, and the centring term at its bound.
+    env.reset(seed=9)
+    for _ in range(2):
+        _, r, term, _, info = env.step(np.zeros(3, np.float32))
+    assert term and info["distance"] > 1 / CENTRING and not info["success"]
+    assert info["reward_terms"]["centring"] == -1.0 and r == -2.0
     with pytest.raises(ValueError, match="reward"):
         GraspEnv(reward="sparse")
 

@@ -163,6 +163,7 @@ def test_ship_writes_a_loadable_folder_with_metrics_and_card(smoke_run, tmp_path
     assert set(loaded.config["metrics"]) == {"policy_train", "scripted_train"}
     card = (out / "MODEL_CARD.md").read_text()
     assert "decograsp policy train --preset fast" in card and "| train | test | 2 | 0 |" in card
+    assert "--reward centred" in card and "trigger offset median / p90" in card
     report = json.loads(Path(evals[1]).read_text())
     assert report["split"] == "test" and report["episode_seeds"] == [2_000_000, 2_000_001]
     assert (out / "reward_curve.png").is_file()
@@ -184,6 +185,17 @@ def test_ship_writes_a_loadable_folder_with_metrics_and_card(smoke_run, tmp_path
         app, ["policy", "ship", "--run", str(smoke_run), "--out", str(out), *evals[2:]]
     )
     assert only_scripted.exit_code == 2 and "evaluation JSON of the policy" in only_scripted.output
+
+
+@pytest.mark.parametrize(
+    ("extra", "named"),
+    [(["--reward", "sparse"], "reward"), (["--kinematic-steps", "--moving", "0.1"], "kinematic")],
+)
+def test_settings_no_run_can_use_are_refused_before_the_run_folder(extra, named, tmp_path) -> None:
+    run = tmp_path / "run"
+    result = runner.invoke(app, ["policy", "train", "--out", str(run), "--timesteps", "64", *extra])
+    assert result.exit_code == 2 and named in result.output
+    assert not run.exists()
 
 
 def test_diverged_weights_stop_the_run_and_the_last_good_checkpoint_stays(

@@ -20,9 +20,10 @@ uses by default) changes two terms, each for a mechanism the paper's leaves open
 progress term is ``PROGRESS`` per metre of d_t gained (lost, when negative) instead of
 0.1 per step, so that a slow approach no longer earns more than a fast one (+0.1 a step
 pays for creeping up on the object: the policy learnt to move half the remaining
-distance a step); and ``CENTRING`` per metre of d_t where the trigger fires is taken off
-the grasp's +-1, so that where the jaws close counts, not only whether the lift held (an
-RG2 lifts most objects from 1-2 cm off centre, and then nothing else asks for better).
+distance a step); and ``CENTRING`` per metre of d_t where the trigger fires, at most 1,
+is taken off the grasp's +-1, so that where the jaws close counts, not only whether the
+lift held (an RG2 lifts most objects from 1-2 cm off centre, and then nothing else asks
+for better).
 
 The paper defines d_t as "the distance between the end effector's current and target
 position" without saying how the jaws' angle counts. Here d_t is the distance of the
@@ -109,7 +110,9 @@ class Reward:
     Attributes:
         progress: 0: the paper's +-0.1 a step approaching / moving away (1 mm dead band);
             > 0: this much per metre of d_t gained (taken off per metre lost).
-        centring: Taken off the grasp's +-1 per metre of d_t where the trigger fired.
+        centring: Taken off the grasp's +-1 per metre of d_t where the trigger fired, at
+            most 1 (unbounded, a grasp fired far off early in training cost up to -40,
+            and a seed learnt never to fire).
     """
 
     progress: float = 0.0
@@ -314,7 +317,7 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             result = self.robot.grasp()
         success = result.success and result.object_name == self._target
         outcome = 1.0 if success else -1.0
-        centring = -self.reward.centring * info["distance"]
+        centring = -min(self.reward.centring * info["distance"], 1.0)
         reward = outcome + centring
         info.update(
             grasp_triggered=True,
