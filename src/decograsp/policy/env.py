@@ -143,7 +143,6 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         kinematic: Steps at the hover height put the arm at the step's end through the IK
             at once, no physics stepped (``SimUR5(kinematic_steps=True)``); the grasp
             stays physical. Still objects only: nothing moves while no time passes.
-
         reward: A key of :data:`REWARDS`: ``"paper"`` or ``"centred"``.
     """
 
@@ -317,7 +316,9 @@ class GraspEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             result = self.robot.grasp()
         success = result.success and result.object_name == self._target
         outcome = 1.0 if success else -1.0
-        centring = -min(self.reward.centring * info["distance"], 1.0)
+        centring = (
+            -min(self.reward.centring * info["distance"], 1.0) if self.reward.centring else 0.0
+        )
         reward = outcome + centring
         info.update(
             grasp_triggered=True,
