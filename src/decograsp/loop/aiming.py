@@ -1,8 +1,9 @@
 """Where to move and where to grasp, given a tracked target and its motion.
 
-The trigger tolerates ``|a| < EPSILON``, so the shipped policy leaves the TCP a median
-11 mm from the object even with perfect poses, and a moving object slides on during the
-1-2 s of the descent. The aimed grasp (``LoopSettings(aim=True)``) therefore descends, in
+The trigger tolerates ``|a| < EPSILON``, so a policy leaves the TCP off the object's
+centre even with perfect poses (a median 4.5 mm for the shipped one, 11.6 mm for the one
+trained on the paper's reward), and a moving object slides on during the 1-2 s of the
+descent. The aimed grasp (``LoopSettings(aim=True)``) therefore descends, in
 one straight line, to where the target will be when the jaws arrive (:func:`aim_point`);
 while tracking, each step carries the TCP along with the target's motion
 (:func:`step_motion`), so that it keeps up and the trigger, trained on still objects,
