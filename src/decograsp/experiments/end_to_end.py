@@ -2,7 +2,7 @@
 
 Both agents get the same environment (``Grasp-v0``; the pixel one through
 :class:`~decograsp.policy.pixels.PixelGraspEnv`) and the same PPO settings and
-learning-rate schedule (the ``fast`` preset the shipped policy was trained with). By
+learning-rate schedule (the ``fast`` preset), on the paper's reward. By
 default they also get the same step budget (the shipped policy's, 40 000 steps) and only
 the observation and the network differ (SB3's NatureCNN ``CnnPolicy`` on a 64 x 64
 overhead image vs the paper's 6-512-512 MLP on the pose state); the pixel agent's own
