@@ -92,7 +92,7 @@ def policy_train(
     from decograsp.policy.train import PolicyTrainConfig, train_policy
     from decograsp.splits import check_training_seed
 
-    cfg = PolicyTrainConfig(
+    cfg = PolicyTrainConfig(  # refuses settings no run can use, before the run folder is made
         preset=preset,
         timesteps=timesteps,
         seed=check_training_seed(seed),

@@ -91,7 +91,7 @@ BEST = "best"  # the policy at the best periodic evaluation so far
 
 @dataclass(frozen=True)
 class PolicyTrainConfig:
-    """Settings of one policy training run."""
+    """Settings of one policy training run (ConfigError at construction if no run can use them)."""
 
     preset: str = "fast"
     timesteps: int = 30_000
@@ -107,9 +107,18 @@ class PolicyTrainConfig:
     kinematic: bool = False  # approach steps without physics (GraspEnv(kinematic=True))
     reward: str = "centred"  # a key of decograsp.policy.env.REWARDS ("paper": the paper's)
 
+    def __post_init__(self) -> None:
+        check_config(self)
 
-def _check_config(cfg: PolicyTrainConfig) -> None:
-    """Refuse settings that would fail (or mean nothing) only once training has started."""
+
+def check_config(cfg: PolicyTrainConfig) -> None:
+    """Refuse settings that would fail (or mean nothing) only once training has started.
+
+    Raises:
+        ConfigError: naming every bad setting.
+    """
+    if cfg.preset not in PRESETS:
+        raise ConfigError(f"unknown preset {cfg.preset!r}; use one of {', '.join(PRESETS)}")
     counts = {k: getattr(cfg, k) for k in ("timesteps", "eval_every", "eval_episodes", "n_envs")}
     bad = [f"{k}={v}" for k, v in counts.items() if v < 1]
     if cfg.seed < 0 or cfg.eval_seed < 0:
@@ -266,9 +275,6 @@ def train_policy(
     cfg: PolicyTrainConfig, run: str | Path, *, resume: bool = False, progress: bool = True
 ) -> PolicyTrainResult:
     """Train (or continue) a PPO policy in ``run`` and export it to ``run/model``."""
-    if cfg.preset not in PRESETS:
-        raise ConfigError(f"unknown preset {cfg.preset!r}; use one of {', '.join(PRESETS)}")
-    _check_config(cfg)
     run = Path(run)
     resuming = open_run(run, TRAIN_CONFIG, asdict(cfg), resume, may_change=("timesteps", "stop_at"))
     state = load_torch(run / "checkpoint" / TRAINER_STATE) if resuming else None
