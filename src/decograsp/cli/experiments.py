@@ -250,7 +250,7 @@ def end_to_end(
     pixel_lr: Annotated[
         float | None,
         typer.Option(
-            min=1e-7, max=1e-2, help="The pixel agent's base learning rate [default: 5e-4]."
+            min=1e-7, max=1e-2, help="The pixel agent's base learning rate (default 5e-4)."
         ),
     ] = None,
     pixel_network: Annotated[
