@@ -143,6 +143,8 @@ def test_a_resumed_trainer_gets_back_weights_adam_state_and_step_count(tmp_path)
         ("pixels", EndToEndConfig(pixel_lr=float("nan")), "pixel_lr"),
         ("pixels", EndToEndConfig(pixel_timesteps=0), "pixel_timesteps"),
         ("poses", EndToEndConfig(eval_split="train"), "eval_split"),  # type: ignore[arg-type]
+        ("pixels", EndToEndConfig(pixel_episodes_ratio=0.0), "pixel_episodes_ratio"),
+        ("pixels", EndToEndConfig(pixel_timesteps=9, pixel_episodes_ratio=2.0), "not both"),
     ],
 )
 def test_bad_settings_are_refused_before_training(observation, cfg, message, tmp_path) -> None:
@@ -167,6 +169,19 @@ def test_the_ratio_is_a_lower_bound_when_pixels_never_get_there(tmp_path) -> Non
     assert "| pixels | not reached | 10.0 % | 10.0 % | 900 |" in text
     assert "pixels over poses: **> 4.5x (lower bound" in text
     assert (tmp_path / "end_to_end.png").stat().st_size > 1000
+
+
+def test_an_episode_budget_scales_the_pose_agents_and_ends_the_curve_there(tmp_path) -> None:
+    cfg = EndToEndConfig(timesteps=64, eval_every=4096, eval_episodes=1, pixel_episodes_ratio=2.5)
+    assert cfg.pixel_episodes(curve((100, 0.5), (205, 0.9))) == 513  # ceil(2.5 x 205)
+    assert EndToEndConfig().pixel_episodes(curve((205, 0.9))) is None  # a step budget
+    with pytest.raises(ConfigError, match="never reached 80%"):
+        cfg.pixel_episodes(curve((100, 0.5), (200, 0.7)))
+    pixels = train_and_track("pixels", cfg, tmp_path, episodes=3)
+    # Stopped and evaluated at the step the third episode ended, inside the first rollout
+    # and long before eval_every; the step cap is what 3 episodes can take at most.
+    assert len(pixels) == 1 and pixels[0]["episodes"] == 3
+    assert pixels[0]["timesteps"] <= cfg.budget("pixels", 3) == 120
 
 
 def test_the_cli_refuses_bad_settings_with_a_clear_error(tmp_path) -> None:

@@ -247,6 +247,15 @@ def end_to_end(
     pixel_timesteps: Annotated[
         int | None, steps("The pixel agent's own budget (default: --timesteps).")
     ] = None,
+    pixel_episodes_ratio: Annotated[
+        float | None,
+        typer.Option(
+            min=0.1,
+            max=1000.0,
+            help="The pixel agent's budget in episodes instead: this many times the pose "
+            "agent's episodes to 80 % (e.g. 20).",
+        ),
+    ] = None,
     pixel_lr: Annotated[
         float | None,
         typer.Option(
@@ -283,6 +292,7 @@ def end_to_end(
         "eval_every": eval_every,
         "eval_episodes": eval_episodes,
         "pixel_timesteps": pixel_timesteps,
+        "pixel_episodes_ratio": pixel_episodes_ratio,
         "pixel_lr": pixel_lr,
         "pixel_network": pixel_network,
         "frame_stack": frame_stack,

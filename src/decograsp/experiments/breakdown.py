@@ -87,12 +87,12 @@ def end_to_end_lines(result: dict[str, Any], figure: str | None) -> list[str]:
         "",
         "## End-to-end baseline: PPO from pixels vs from poses",
         "",
-        f"The paper's data-efficiency claim, measured: the same env (`Grasp-v0`), PPO settings "
-        f"(the `fast` preset) and budget ({cfg['timesteps']} steps each, seed {cfg['seed']}); "
-        "pixels: SB3's NatureCNN on the 64 x 64 overhead image; poses: the paper's MLP. "
-        f"Evaluation every {cfg['eval_every']} steps on the same {cfg['eval_episodes']} "
-        "fixed episodes: the policy trainer's own evaluation episodes, which chose the shipped "
-        "checkpoint, so these are learning curves, not test-split figures.",
+        "The paper's data-efficiency claim, measured: the same env (`Grasp-v0`"
+        f"{', kinematic approach steps' if cfg.get('kinematic') else ''}) and PPO settings "
+        f"(the `fast` preset), seed {cfg['seed']}; poses: the paper's MLP, "
+        f"{cfg['timesteps']} steps; pixels: {_pixel_agent(result)}. Evaluation every "
+        f"{cfg['eval_every']} steps on the same {cfg['eval_episodes']} fixed episodes of the "
+        f"{cfg.get('eval_split', 'dev')} split.",
         "",
         f"| observation | episodes to {100 * level:.0f} % | best success | final success "
         "| training episodes | wall s |",
@@ -114,6 +114,23 @@ def end_to_end_lines(result: dict[str, Any], figure: str | None) -> list[str]:
     if figure:
         lines += ["", f"![success against training episodes]({figure})"]
     return lines
+
+
+def _pixel_agent(result: dict[str, Any]) -> str:
+    """The pixel agent's settings and budget, in words."""
+    cfg = result["config"]
+    network = "a small CNN" if cfg.get("pixel_network") == "small" else "SB3's NatureCNN"
+    size, stack = cfg.get("image_size", 64), cfg.get("frame_stack", 1)
+    frames = f", {stack} frames stacked" if stack > 1 else ""
+    if cfg.get("pixel_episodes_ratio") is not None:
+        budget = (
+            f"{result.get('pixel_episode_budget')} episodes "
+            f"({cfg['pixel_episodes_ratio']:g}x the pose agent's to {100 * cfg['level']:.0f} %)"
+        )
+    else:
+        budget = f"{cfg.get('pixel_timesteps') or cfg['timesteps']} steps"
+    lr = f", base learning rate {cfg['pixel_lr']:g}" if "pixel_lr" in cfg else ""
+    return f"{network} on the {size} x {size} overhead image{frames}{lr}, {budget}"
 
 
 def end_to_end_plot(result: dict[str, Any], path: Path) -> str:

@@ -46,7 +46,7 @@ from decograsp.errors import CheckpointError, ConfigError
 from decograsp.experiments.report import END_TO_END
 from decograsp.inputs import read_json
 from decograsp.policy.checkpoint import LoadedPolicy
-from decograsp.policy.env import GraspEnv
+from decograsp.policy.env import MAX_STEPS, GraspEnv
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.pixels import PIXELS, PixelGraspEnv, SmallCNN
@@ -73,6 +73,8 @@ class EndToEndConfig:
     kinematic: bool = False  # both agents on kinematic approach steps (GraspEnv)
     # The pixel agent's own settings, tuned on dev (docs/experiments.md):
     pixel_timesteps: int | None = None  # its budget (None: ``timesteps``)
+    # or its budget in episodes, this many times the pose agent's episodes to ``level``:
+    pixel_episodes_ratio: float | None = None
     pixel_lr: float = PRESETS["fast"]["learning_rate"]  # base of the fast preset's decay
     pixel_network: str = "nature"  # "nature" (SB3's NatureCNN) or "small" (SmallCNN)
     frame_stack: int = 1
@@ -86,6 +88,12 @@ class EndToEndConfig:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.pixel_timesteps is not None and self.pixel_timesteps < 1:
             raise ConfigError(f"pixel_timesteps must be at least 1, got {self.pixel_timesteps}")
+        ratio = self.pixel_episodes_ratio
+        if ratio is not None:
+            if not (math.isfinite(ratio) and ratio > 0):
+                raise ConfigError(f"pixel_episodes_ratio must be positive, got {ratio}")
+            if self.pixel_timesteps is not None:
+                raise ConfigError("give pixel_timesteps or pixel_episodes_ratio, not both")
         if not 0.0 < self.level <= 1.0:
             raise ConfigError(f"level must be in (0, 1], got {self.level}")
         if self.eval_split not in ("dev", "test"):
@@ -99,11 +107,30 @@ class EndToEndConfig:
         if self.image_size < 36:
             raise ConfigError(f"image_size must be at least 36 pixels, got {self.image_size}")
 
-    def budget(self, observation: str) -> int:
-        """Training steps of the ``observation`` agent."""
+    def budget(self, observation: str, episodes: int | None = None) -> int:
+        """Training steps of the ``observation`` agent (at most, with an episode budget)."""
+        if episodes is not None:
+            return episodes * MAX_STEPS  # no episode is longer
         if observation == "pixels" and self.pixel_timesteps is not None:
             return self.pixel_timesteps
         return self.timesteps
+
+    def pixel_episodes(self, poses: list[dict[str, Any]]) -> int | None:
+        """The pixel agent's episode budget given the pose agent's curve (None: in steps).
+
+        Raises:
+            ConfigError: the budget is a ratio and the pose agent never reached ``level``.
+        """
+        if self.pixel_episodes_ratio is None:
+            return None
+        reached = first_reaching(poses, self.level, "episodes")
+        if reached is None:
+            raise ConfigError(
+                f"the pose agent never reached {self.level:.0%} in {self.timesteps} steps, so "
+                "there is no episode count to scale; give it more --timesteps, or the pixel "
+                "agent --pixel-timesteps"
+            )
+        return math.ceil(self.pixel_episodes_ratio * reached)
 
     def make_env(self, observation: str) -> GraspEnv | PixelGraspEnv:
         """A fresh environment of the ``observation`` agent."""
@@ -127,10 +154,11 @@ class _Evaluations(BaseCallback):
         save: Callable[[PPO, dict[str, Any]], None],
         report: Reporter | None,
         observation: str,
+        episodes: int | None,
     ) -> None:
         super().__init__()
         self.make_env, self.cfg, self.state, self.save = make_env, cfg, state, save
-        self.report, self.observation = report, observation
+        self.report, self.observation, self.episodes = report, observation, episodes
         self.env: Any = None
         self.next = (state["timesteps"] // cfg.eval_every + 1) * cfg.eval_every
         self.t0 = time.perf_counter()
@@ -138,7 +166,8 @@ class _Evaluations(BaseCallback):
 
     def _on_step(self) -> bool:
         self.state["episodes"] += int(np.sum(self.locals.get("dones", [])))
-        if self.num_timesteps < self.next:
+        spent = self.episodes is not None and self.state["episodes"] >= self.episodes
+        if self.num_timesteps < self.next and not spent:
             return True
         self.next += self.cfg.eval_every
         self.env = self.env or self.make_env()
@@ -162,7 +191,7 @@ class _Evaluations(BaseCallback):
         self.save(self.model, self.state)
         if self.report is not None:
             self.report(self.observation, entry)
-        return True
+        return not spent
 
 
 def train_and_track(
@@ -170,8 +199,12 @@ def train_and_track(
     cfg: EndToEndConfig,
     folder: Path | None = None,
     report: Reporter | None = None,
+    episodes: int | None = None,
 ) -> list[dict[str, Any]]:
     """Train one agent (``"pixels"`` or ``"poses"``) and return its evaluation curve.
+
+    With ``episodes``, the agent trains until it has finished that many episodes (and is
+    evaluated then, so that its curve ends at its budget) instead of for a step budget.
 
     With ``folder``, the agent's state is kept in ``folder/end_to_end_<observation>.json``
     (and a checkpoint beside it, :func:`checkpoint_path`) and an interrupted agent resumes
@@ -214,9 +247,9 @@ def train_and_track(
             save_torch(checkpoint, _checkpoint(model, observation, cfg, state))
             atomic_write_json(state_path, state)  # after the checkpoint that holds it too
 
-    callback = _Evaluations(make_env, cfg, state, save, report, observation)
-    remaining = cfg.budget(observation) - model.num_timesteps
-    if remaining > 0:
+    callback = _Evaluations(make_env, cfg, state, save, report, observation, episodes)
+    remaining = cfg.budget(observation, episodes) - model.num_timesteps
+    if remaining > 0 and (episodes is None or state["episodes"] < episodes):
         model.learn(remaining, callback=callback, reset_num_timesteps=saved is None)
     env.close()
     if callback.env is not None:
@@ -340,7 +373,9 @@ def _resume(path: Path | None, cfg: EndToEndConfig) -> dict[str, Any]:
 def compare(
     cfg: EndToEndConfig, folder: Path | None = None, report: Reporter | None = None
 ) -> dict[str, Any]:
-    """Both agents on the same budget, then :func:`outcome` of their curves.
+    """Both agents, the pose one first, then :func:`outcome` of their curves.
+
+    The pose agent's curve sets the pixel agent's budget where it is an episode ratio.
 
     With ``folder``, the agents resume there and the result is also written to
     ``folder/end_to_end.json``, where the experiment report finds it; a result already
@@ -353,7 +388,9 @@ def compare(
             return old
     if folder is not None:
         refuse_pickles(folder)  # before either agent trains
-    result = outcome({obs: train_and_track(obs, cfg, folder, report) for obs in OBSERVATIONS}, cfg)
+    poses = train_and_track("poses", cfg, folder, report)
+    pixels = train_and_track("pixels", cfg, folder, report, cfg.pixel_episodes(poses))
+    result = outcome({"poses": poses, "pixels": pixels}, cfg)
     if folder is not None:
         atomic_write_json(folder / END_TO_END, result)
     return result
@@ -376,6 +413,7 @@ def outcome(curves: dict[str, list[dict[str, Any]]], cfg: EndToEndConfig) -> dic
         "experiment": "end-to-end",
         "config": asdict(cfg),
         "curves": curves,
+        "pixel_episode_budget": cfg.pixel_episodes(curves["poses"]) if reached["poses"] else None,
         "episodes_to_level": reached,
         "ratio": ratio,
         "ratio_lower_bound": bound,
