@@ -67,6 +67,8 @@ def test_pixel_training_records_an_evaluation_curve_and_cleans_up(tmp_path) -> N
     )
     curve = train_and_track("pixels", cfg, tmp_path)
     assert len(curve) == 1 and curve[0]["timesteps"] >= 512
+    # An untrained agent, 40 steps of -d_t (d_t < 0.9 m) and no grasp, or one grasp's -1.
+    assert -40 < curve[0]["mean_return"] < 2 and 0 <= curve[0]["grasp_attempt_rate"] <= 1
     state = json.loads((tmp_path / "end_to_end_pixels.json").read_text())
     assert state["done"] and state["curve"] == curve
     assert not checkpoint_path(tmp_path, "pixels").exists()  # the checkpoint is gone

@@ -185,6 +185,9 @@ class _Evaluations(BaseCallback):
             "episodes": self.state["episodes"],
             "wall_seconds": round(self.wall_before + time.perf_counter() - self.t0, 1),
             "success_rate": result["success_rate"],
+            # What tells agents apart before either succeeds (the pixel agent's tuning):
+            "mean_return": round(float(np.mean([e["return"] for e in result["episodes"]])), 3),
+            "grasp_attempt_rate": result["grasp_attempt_rate"],
         }
         self.state["curve"].append(entry)
         self.state.update(timesteps=self.num_timesteps, wall_seconds=entry["wall_seconds"])
