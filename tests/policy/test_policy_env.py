@@ -195,6 +195,24 @@ def test_observation_builder_normalises_and_rejects_nan() -> None:
         build_observation(ObjectPose(math.nan, 0, 0), ObjectPose(0, 0, 0))
 
 
+def test_the_jaws_angle_is_the_representative_nearest_the_objects() -> None:
+    """theta - theta_r is the jaws' yaw error the short way round, and it turns smoothly."""
+    target = ObjectPose(0.0, 0.0, math.radians(80))
+    errors = []
+    for jaws in range(-100, 101, 5):  # the jaws turning through -90 deg (= +90 deg)
+        obs = build_observation(target, ObjectPose(0.0, 0.0, math.radians(jaws)))
+        errors.append(math.degrees((obs[2] - obs[5]) * math.pi / 2))
+        assert errors[-1] == pytest.approx(math.degrees(wrap_half_turn(math.radians(80 - jaws))))
+    # -100 deg is 80 deg the jaws' way round: aligned. The error then changes by the 5 deg
+    # of each step, passing through the jaws' own wrap at -90 deg; it jumps only once,
+    # where it is 90 deg and either way round is as short.
+    assert errors[0] == pytest.approx(0.0, abs=1e-4)
+    steps = np.diff(errors)
+    jumps = np.flatnonzero(np.abs(steps + 5) > 1e-3)
+    assert len(jumps) == 1 and abs(steps[jumps[0]]) == pytest.approx(175, abs=1e-3)
+    assert abs(errors[jumps[0]]) == pytest.approx(90, abs=1e-3)
+
+
 def test_a_moving_episode_slides_the_object_and_carries_each_step_along() -> None:
     """Turning the jaws to and fro (no planar action, no trigger), the TCP keeps pace."""
     env = GraspEnv(moving=0.1)

@@ -84,7 +84,7 @@ def policy_train(
     resume: Resume = False,
     threads: Threads = POLICY_THREADS,
 ) -> None:
-    """Train the paper's PPO policy on decograsp/Grasp-v0 with privileged poses.
+    """Train the paper's PPO policy on decograsp/Grasp-v1 with privileged poses.
 
     Evaluates every --eval-every steps on fixed episodes, keeps the best weights in
     OUT/best (what `policy ship` takes), and draws OUT/reward_curve.png.

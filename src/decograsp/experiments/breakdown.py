@@ -87,7 +87,7 @@ def end_to_end_lines(result: dict[str, Any], figure: str | None) -> list[str]:
         "",
         "## End-to-end baseline: PPO from pixels vs from poses",
         "",
-        "The paper's data-efficiency claim, measured: the same env (`Grasp-v0`"
+        "The paper's data-efficiency claim, measured: the same env (`Grasp-v1`"
         f"{', kinematic approach steps' if cfg.get('kinematic') else ''}) and PPO settings "
         f"(the `fast` preset), seed {cfg['seed']}; poses: the paper's MLP, "
         f"{cfg['timesteps']} steps; pixels: {_pixel_agent(result)}. Evaluation every "

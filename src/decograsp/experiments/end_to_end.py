@@ -1,6 +1,6 @@
 """The end-to-end baseline beside our policy: PPO from pixels vs PPO from poses.
 
-Both agents get the same environment (``Grasp-v0``; the pixel one through
+Both agents get the same environment (``Grasp-v1``; the pixel one through
 :class:`~decograsp.policy.pixels.PixelGraspEnv`) and the same PPO settings and
 learning-rate schedule (the ``fast`` preset), on the paper's reward. By
 default they also get the same step budget (the shipped policy's, 40 000 steps) and only

@@ -1,4 +1,4 @@
-"""``decograsp/Grasp-v0``: the paper's grasping MDP on the simulated UR5 + RG2 cell.
+"""``decograsp/Grasp-v1``: the paper's grasping MDP on the simulated UR5 + RG2 cell.
 
 **Observation** (``Box(6,)``, float32): ``s = (x, y, theta, x_r, y_r, theta_r)`` from
 :func:`~decograsp.policy.observation.build_observation`: the target object's planar pose
@@ -63,7 +63,10 @@ the same six numbers: the policy learns when to fire on a target moving in its f
 
 Version history: v0 - first release (d_t with the jaw term, 20 deg yaw steps); the
 ``reward`` option (``"paper"``, the default, or ``"centred"``) came later and leaves the
-observation, action, dynamics and episodes as they were.
+observation, action, dynamics and episodes as they were. v1 - the jaws' angle in the
+observation is the representative nearest the object's
+(:mod:`~decograsp.policy.observation`), so that the state's angle difference is the yaw
+error the short way round; a v0 policy is refused when loaded.
 """
 
 from __future__ import annotations

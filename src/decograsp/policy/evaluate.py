@@ -1,4 +1,4 @@
-"""Evaluation of a controller (PPO policy or scripted) on seeded episodes of Grasp-v0.
+"""Evaluation of a controller (PPO policy or scripted) on seeded episodes of Grasp-v1.
 
 Episode ``i`` of an evaluation with seed ``s`` on a split is reset with its job seed
 (:mod:`decograsp.splits`), so two controllers evaluated with the same seed face exactly

@@ -56,7 +56,7 @@ def _card(manifest: dict[str, Any], reports: list[dict[str, Any]]) -> str:
     lines = [
         f"# PPO grasping policy (`{t['preset']}` preset, the paper's 6-512-512 network)",
         "",
-        "Trained in simulation on privileged object poses (decograsp/Grasp-v0, the 7 YCB-like "
+        "Trained in simulation on privileged object poses (decograsp/Grasp-v1, the 7 YCB-like "
         "training classes); it never saw the 21 world classes."
         + (
             f" Its objects slid at up to {t['moving']} m/s (`--moving`, beyond the paper)."

@@ -1,7 +1,7 @@
 """The end-to-end baseline: the same grasping task, but the policy sees pixels.
 
 The paper's central claim is that learning control on poses is far more data-efficient
-than learning from images end to end. :class:`PixelGraspEnv` wraps ``Grasp-v0`` so that
+than learning from images end to end. :class:`PixelGraspEnv` wraps ``Grasp-v1`` so that
 the observation is the overhead camera's view (downsampled, RGB, the arm visible) instead
 of the 6-d pose state; reward, trigger, termination and episodes are unchanged. The
 privileged state is still in ``info["state"]`` so that evaluation can compute the
@@ -35,7 +35,7 @@ PIXELS = 64  # side of the square observation image
 class PixelGraspEnv(
     gym.Wrapper[NDArray[np.uint8], NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]
 ):
-    """``Grasp-v0`` observed through the overhead camera (``size`` x ``size`` RGB).
+    """``Grasp-v1`` observed through the overhead camera (``size`` x ``size`` RGB).
 
     Args:
         env: The task (a fresh ``GraspEnv()`` by default).

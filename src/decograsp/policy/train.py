@@ -1,4 +1,4 @@
-"""PPO training of the paper's policy on Grasp-v0: presets, evaluation, checkpoints, curves.
+"""PPO training of the paper's policy on Grasp-v1: presets, evaluation, checkpoints, curves.
 
 A run folder keeps together::
 
@@ -379,7 +379,7 @@ def plot_reward_curve(run: Path) -> Path | None:
             ax2.set_ylabel("evaluation success rate")
             ax2.legend(loc="lower right")
     ax.legend(loc="upper left")
-    ax.set_title("PPO on decograsp/Grasp-v0")
+    ax.set_title("PPO on decograsp/Grasp-v1")
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
