@@ -20,6 +20,7 @@ from decograsp.splits import job_seed
 from decograsp.types import Attempt
 
 runner = CliRunner()
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def run(name: str, out, *extra: str):
@@ -84,6 +85,27 @@ def test_a_run_file_from_before_a_setting_existed_resumes_as_what_it_ran(tmp_pat
     args = ["--trials", "1", "--seed", "3", "--perception", "oracle", "--controller", "scripted"]
     clash = runner.invoke(app, ["experiment", "transfer", *args, "--json", str(out)])
     assert clash.exit_code == 2 and "different run" in clash.output
+
+
+def test_a_run_refuses_to_resume_with_other_model_weights(tmp_path) -> None:
+    out = tmp_path / "t.json"
+    args = ["experiment", "transfer", "--trials", "1", "--seed", "3", "--json", str(out)]
+    policy = [*args, "--perception", "oracle"]  # the shipped policy, no segmenter
+    assert runner.invoke(app, policy).exit_code == 0
+    record = json.loads(out.read_text())
+    shipped = json.loads((ROOT / "models/policy/config.json").read_text())["sha256"]
+    assert record["models"] == {"policy": shipped}
+    for models in ({"policy": "0" * 64}, None):  # other weights; a file from before the record
+        out.write_text(json.dumps({**record, "models": models}))
+        clash = runner.invoke(app, policy)
+        assert clash.exit_code == 2 and "other model weights" in clash.output
+        assert json.loads(out.read_text())["models"] == models  # the file is left as it was
+    # Nothing to mix without models: an old oracle + scripted file resumes.
+    scripted = tmp_path / "s.json"
+    first = run("transfer", scripted)
+    assert first["models"] == {}
+    scripted.write_text(json.dumps({**first, "models": None}))
+    assert run("transfer", scripted)["trials"] == first["trials"]
 
 
 def test_unknown_experiment_is_a_clear_error() -> None:

@@ -87,7 +87,9 @@ def end_to_end_lines(result: dict[str, Any], figure: str | None) -> list[str]:
         "",
         "## End-to-end baseline: PPO from pixels vs from poses",
         "",
-        "The paper's data-efficiency claim, measured: the same env (`Grasp-v1`"
+        # A result without its env's id was run before v1 (the jaws' angle representative).
+        f"The paper's data-efficiency claim, measured: the same env "
+        f"(`{result.get('env_id', 'decograsp/Grasp-v0')}`"
         f"{', kinematic approach steps' if cfg.get('kinematic') else ''}) and PPO settings "
         f"(the `fast` preset), seed {cfg['seed']}; poses: the paper's MLP, "
         f"{cfg['timesteps']} steps; pixels: {_pixel_agent(result)}. Evaluation every "

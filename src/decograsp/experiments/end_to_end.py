@@ -45,6 +45,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.experiments.report import END_TO_END
 from decograsp.inputs import read_json
+from decograsp.policy import ENV_ID
 from decograsp.policy.checkpoint import LoadedPolicy
 from decograsp.policy.env import MAX_STEPS, GraspEnv
 from decograsp.policy.evaluate import evaluate
@@ -414,6 +415,7 @@ def outcome(curves: dict[str, list[dict[str, Any]]], cfg: EndToEndConfig) -> dic
             bound = curves["pixels"][-1]["episodes"] / reached["poses"]
     return {
         "experiment": "end-to-end",
+        "env_id": ENV_ID,
         "config": asdict(cfg),
         "curves": curves,
         "pixel_episode_budget": cfg.pixel_episodes(curves["poses"]) if reached["poses"] else None,

@@ -179,6 +179,9 @@ class RunReport:
         latency: Compute-time percentiles over every control step.
         failures: Trials whose worker failed, not yet retried (not in ``trials``).
         executions: Backend, workers and threads of each invocation that ran trials.
+        models: The sha256 of the weights each trial ran with, by model folder kind
+            (``policy``, ``segmenter``; none for the scripted controller or the true
+            masks); None in files written before it was recorded.
     """
 
     experiment: str
@@ -194,6 +197,7 @@ class RunReport:
     latency: Latency = field(default_factory=Latency)
     failures: list[TrialFailure] = field(default_factory=list)
     executions: list[Execution] = field(default_factory=list)
+    models: dict[str, str] | None = None
 
 
 def _plain(value: Any) -> JSON:

@@ -98,6 +98,8 @@ def _variant(r: RunReport) -> str:
     )
     if any(on for _, on in added):
         variant += ", " + " + ".join(name for name, on in added if on)
+    if r.models is not None:  # which weights, so that runs of two models are told apart
+        variant += "".join(f"; {kind} {sha[:7]}" for kind, sha in sorted(r.models.items()))
     return variant
 
 

@@ -36,9 +36,11 @@ from decograsp.experiments.scoring import grasps, summarise, target_lifted, tria
 from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
 from decograsp.experiments.specs import MAX_FAILURES, ExperimentSpec, Ordering, Task
 from decograsp.inputs import check_writable
+from decograsp.loop.build import ControllerKind, PerceptionKind
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.choose import largest_mask_ratio, named
 from decograsp.splits import job_seed
+from decograsp.storage import model_folder
 from decograsp.types import Attempt, StepTimes
 
 
@@ -262,6 +264,7 @@ def resume_report(
         paper=json.loads(json.dumps(spec.paper)),
         backgrounds=backgrounds,
         speeds=spec.speeds or None,
+        models=run_models(settings),
     )
     if isinstance(settings, RunSettings):
         n = settings.trials * max(1, len(spec.speeds))
@@ -286,8 +289,35 @@ def resume_report(
             f"{out} holds a different run ({old.experiment}, {old.settings}, "
             f"backgrounds {list(old.backgrounds)}); choose another --json path"
         )
+    # A file from before the record: only a run without models is known to match.
+    recorded = {} if old.models is None and not fresh.models else old.models
+    if old.trials and recorded != fresh.models:
+        raise ConfigError(
+            f"{out} holds trials run with other model weights ({old.models or 'not recorded'}, "
+            f"now {fresh.models}): their results would mix two models; choose another --json "
+            "path, or move the file away to start over"
+        )
     old.settings = fresh.settings
+    old.models = fresh.models
     return old
+
+
+def run_models(settings: RunSettings | RealRunSettings) -> dict[str, str]:
+    """The sha256 of the weights a run's trials use, from each model folder's manifest.
+
+    Raises:
+        CheckpointError: a model folder with no valid manifest.
+    """
+    from decograsp.perception.checkpoint import SEGMENTER  # torchvision: only when run
+    from decograsp.policy.checkpoint import POLICY
+
+    models = {}
+    if settings.controller == ControllerKind.policy:
+        models["policy"] = POLICY.read_manifest(model_folder(settings.policy_model))["sha256"]
+    if settings.perception == PerceptionKind.maskrcnn:
+        folder = model_folder(settings.perception_model)
+        models["segmenter"] = SEGMENTER.read_manifest(folder)["sha256"]
+    return models
 
 
 def percentiles(seconds: list[float]) -> Percentiles:
