@@ -13,13 +13,15 @@ from decograsp.errors import CheckpointError, ConfigError
 from decograsp.experiments.end_to_end import (
     EndToEndConfig,
     _build,
-    _checkpoint,
-    _read_checkpoint,
-    _restore,
-    checkpoint_path,
     compare,
     outcome,
     train_and_track,
+)
+from decograsp.experiments.end_to_end_state import (
+    checkpoint_path,
+    read_checkpoint,
+    restore,
+    trainer_checkpoint,
 )
 from decograsp.experiments.report import END_TO_END, build_report
 from decograsp.policy.env import GraspEnv
@@ -109,10 +111,10 @@ def test_a_resumed_trainer_gets_back_weights_adam_state_and_step_count(tmp_path)
     model.num_timesteps = 32
     state = {"config": asdict(cfg), "timesteps": 32, "episodes": 2, "wall_seconds": 1.0}
     path = checkpoint_path(tmp_path, "poses")
-    save_torch(path, _checkpoint(model, "poses", cfg, {**state, "curve": [], "done": False}))
-    saved = _read_checkpoint(path, "poses", cfg)
+    save_torch(path, trainer_checkpoint(model, "poses", cfg, {**state, "curve": [], "done": False}))
+    saved = read_checkpoint(path, "poses", cfg)
     fresh = _build("poses", EndToEndConfig(seed=5), env)
-    _restore(fresh, saved, path)
+    restore(fresh, saved, path)
     assert fresh.num_timesteps == 32
     theirs = fresh.policy.state_dict()
     for name, ours in model.policy.state_dict().items():
@@ -123,12 +125,12 @@ def test_a_resumed_trainer_gets_back_weights_adam_state_and_step_count(tmp_path)
         for key, value in moments.items():
             assert torch.equal(got["state"][i][key], value), (i, key)
     with pytest.raises(CheckpointError, match="another agent or other settings"):
-        _read_checkpoint(path, "pixels", cfg)
+        read_checkpoint(path, "pixels", cfg)
     with pytest.raises(CheckpointError, match="another agent or other settings"):
-        _read_checkpoint(path, "poses", EndToEndConfig(seed=1))
+        read_checkpoint(path, "poses", EndToEndConfig(seed=1))
     pixels = _build("pixels", cfg, DummyVecEnv([PixelGraspEnv]))
     with pytest.raises(CheckpointError, match="does not fit"):
-        _restore(pixels, saved, path)  # the pose agent's weights in the pixel network
+        restore(pixels, saved, path)  # the pose agent's weights in the pixel network
     env.close()
 
 

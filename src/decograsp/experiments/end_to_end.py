@@ -16,12 +16,9 @@ the episodes ours needed.
 
 A run in a folder is resumable: each agent's curve and a checkpoint of its trainer are
 written atomically at every evaluation, and a run started again with the same settings
-continues from there. The checkpoint is one safetensors file (policy and Adam state, with
-the counters and curve as JSON in its metadata: :func:`decograsp.runs.save_torch`); a
-resume rebuilds PPO from the settings and loads the state into it, optimizer included.
-Never SB3's own zip: it holds pickled objects, so loading one can run code, and a zip
-found where a checkpoint goes (``end_to_end_<observation>.zip``, an older run's or a
-planted one) is refused, never opened. A resumed agent's curve is not bit-identical to an
+continues from there (:mod:`~decograsp.experiments.end_to_end_state`: a safetensors
+checkpoint, never SB3's pickled zip); a resume rebuilds PPO from the settings and loads
+the state into it, optimizer included. A resumed agent's curve is not bit-identical to an
 uninterrupted one (the rollout restarts), but it is reproducible from the same
 interruption point. The checkpoints are deleted once the agent finishes.
 """
@@ -42,7 +39,16 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from decograsp.errors import CheckpointError, ConfigError
+from decograsp.errors import ConfigError
+from decograsp.experiments.end_to_end_state import (
+    OBSERVATIONS,
+    checkpoint_path,
+    read_checkpoint,
+    refuse_pickles,
+    restore,
+    resume_state,
+    trainer_checkpoint,
+)
 from decograsp.experiments.report import END_TO_END
 from decograsp.inputs import read_json
 from decograsp.policy import ENV_ID
@@ -52,11 +58,10 @@ from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.pixels import PIXELS, PixelGraspEnv, SmallCNN
 from decograsp.policy.train import PRESETS, first_reaching, learning_rate
-from decograsp.runs import fit_state, load_torch, save_torch
+from decograsp.runs import save_torch
 from decograsp.splits import Split
 from decograsp.storage import atomic_write_json
 
-OBSERVATIONS = ("poses", "pixels")
 NETWORKS = ("nature", "small")
 EVAL_SEED = 777  # the evaluation episodes of the shipped policy's training
 
@@ -231,10 +236,10 @@ def train_and_track(
     make_env = partial(cfg.make_env, observation)
     state_path = None if folder is None else folder / f"end_to_end_{observation}.json"
     checkpoint = None if folder is None else checkpoint_path(folder, observation)
-    state = _resume(state_path, cfg)
+    state = resume_state(state_path, cfg)
     if state["done"]:
         return state["curve"]
-    saved = None if checkpoint is None else _read_checkpoint(checkpoint, observation, cfg)
+    saved = None if checkpoint is None else read_checkpoint(checkpoint, observation, cfg)
     if saved is None:
         state.update(timesteps=0, episodes=0, wall_seconds=0.0, curve=[])
     else:
@@ -243,12 +248,12 @@ def train_and_track(
     env.seed(cfg.seed)
     model = _build(observation, cfg, env)
     if saved is not None and checkpoint is not None:
-        _restore(model, saved, checkpoint)
+        restore(model, saved, checkpoint)
         model.set_random_seed(cfg.seed + state["timesteps"])  # reproducible from here
 
     def save(model: PPO, state: dict[str, Any]) -> None:
         if state_path is not None and checkpoint is not None:
-            save_torch(checkpoint, _checkpoint(model, observation, cfg, state))
+            save_torch(checkpoint, trainer_checkpoint(model, observation, cfg, state))
             atomic_write_json(state_path, state)  # after the checkpoint that holds it too
 
     callback = _Evaluations(make_env, cfg, state, save, report, observation, episodes)
@@ -263,29 +268,6 @@ def train_and_track(
         atomic_write_json(state_path, state)
         checkpoint.unlink(missing_ok=True)
     return state["curve"]
-
-
-def checkpoint_path(folder: Path, observation: str) -> Path:
-    """Where the trainer checkpoint of the ``observation`` agent goes in ``folder``."""
-    return folder / f"end_to_end_{observation}.safetensors"
-
-
-def refuse_pickles(folder: Path) -> None:
-    """Refuse a folder holding an SB3 zip where an agent's checkpoint goes; open nothing.
-
-    Older versions checkpointed with SB3's ``save`` (a zip of cloudpickled objects), and a
-    zip planted there would run its code if loaded; neither is ever opened.
-
-    Raises:
-        CheckpointError: ``end_to_end_<observation>.zip`` exists for either agent.
-    """
-    for observation in OBSERVATIONS:
-        zipped = folder / f"end_to_end_{observation}.zip"
-        if zipped.exists():
-            raise CheckpointError(
-                f"{zipped} is an SB3 zip (pickled objects: loading it could run code), "
-                "which decograsp never loads; delete it to train that agent afresh"
-            )
 
 
 def _build(observation: str, cfg: EndToEndConfig, env: DummyVecEnv) -> PPO:
@@ -303,75 +285,6 @@ def _build(observation: str, cfg: EndToEndConfig, env: DummyVecEnv) -> PPO:
         if cfg.pixel_network == "small":
             kwargs["policy_kwargs"] = {"features_extractor_class": SmallCNN}
     return PPO(policy, env, seed=cfg.seed, device="cpu", verbose=0, **{**preset, **kwargs})
-
-
-def _checkpoint(
-    model: PPO, observation: str, cfg: EndToEndConfig, state: dict[str, Any]
-) -> dict[str, Any]:
-    """What a resume needs: the agent's weights, its Adam state, counters and curve."""
-    return {
-        "observation": observation,
-        "config": asdict(cfg),
-        "state": state,
-        "num_timesteps": model.num_timesteps,
-        "policy": model.policy.state_dict(),
-        "optimizer": model.policy.optimizer.state_dict(),
-    }
-
-
-def _read_checkpoint(path: Path, observation: str, cfg: EndToEndConfig) -> dict[str, Any] | None:
-    """The checkpoint at ``path`` (None if there is none), checked to be this agent's.
-
-    Raises:
-        CheckpointError: damaged, not a checkpoint of this agent, or of other settings.
-    """
-    saved = load_torch(path)
-    if saved is None:
-        return None
-    fix = "delete it to train that agent afresh"
-    keys = ("observation", "config", "state", "num_timesteps", "policy", "optimizer")
-    fields = ("timesteps", "episodes", "wall_seconds", "curve")
-    if any(k not in saved for k in keys) or not (
-        isinstance(saved["state"], dict) and all(k in saved["state"] for k in fields)
-    ):
-        raise CheckpointError(f"{path} is not an end-to-end trainer checkpoint; {fix}")
-    if saved["observation"] != observation or saved["config"] != asdict(cfg):
-        raise CheckpointError(f"{path} belongs to another agent or other settings; {fix}")
-    return saved
-
-
-def _restore(model: PPO, saved: dict[str, Any], path: Path) -> None:
-    """Load a checkpoint's weights, optimizer state and step count into a fresh ``model``.
-
-    Raises:
-        CheckpointError: the weights or the optimizer state do not fit the agent.
-    """
-    fit_state(model.policy, saved["policy"], f"{path} (the agent's policy)")
-    try:
-        model.policy.optimizer.load_state_dict(saved["optimizer"])
-    except (ValueError, KeyError, TypeError, RuntimeError) as e:
-        raise CheckpointError(f"{path}: the optimizer state does not fit the agent: {e}") from None
-    model.num_timesteps = int(saved["num_timesteps"])
-
-
-def _resume(path: Path | None, cfg: EndToEndConfig) -> dict[str, Any]:
-    fresh = {
-        "config": asdict(cfg),
-        "timesteps": 0,
-        "episodes": 0,
-        "wall_seconds": 0.0,
-        "curve": [],
-        "done": False,
-    }
-    if path is None or not path.is_file():
-        return fresh
-    old = read_json(path, "end-to-end agent state", "delete it to train that agent again")
-    if old.get("config") != fresh["config"]:
-        raise ConfigError(
-            f"{path} holds a run with other settings ({old.get('config')}); "
-            "choose another folder or the same settings"
-        )
-    return old
 
 
 def compare(
