@@ -1,7 +1,7 @@
 """Where to move and where to grasp, given a tracked target and its motion.
 
 The trigger tolerates ``|a| < EPSILON``, so a policy leaves the TCP off the object's
-centre even with perfect poses (a median 4.5 mm for the shipped one, 11.6 mm for the one
+centre even with perfect poses (a median 5.4 mm for the shipped one, 11.6 mm for the one
 trained on the paper's reward), and a moving object slides on during the 1-2 s of the
 descent. The aimed grasp (``LoopSettings(aim=True)``) therefore descends, in
 one straight line, to where the target will be when the jaws arrive (:func:`aim_point`);

@@ -49,6 +49,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecChec
 from decograsp.errors import ConfigError
 from decograsp.inputs import read_json
 from decograsp.objects.catalog import ObjectSet
+from decograsp.policy import ENV_ID
 from decograsp.policy.checkpoint import LoadedPolicy, load_policy, save_policy
 from decograsp.policy.env import REWARDS, GraspEnv
 from decograsp.policy.evaluate import evaluate
@@ -379,7 +380,7 @@ def plot_reward_curve(run: Path) -> Path | None:
             ax2.set_ylabel("evaluation success rate")
             ax2.legend(loc="lower right")
     ax.legend(loc="upper left")
-    ax.set_title("PPO on decograsp/Grasp-v1")
+    ax.set_title(f"PPO on {ENV_ID}")
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
