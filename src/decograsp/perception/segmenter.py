@@ -4,7 +4,7 @@
   GroupNorm (trainable from scratch with small batches), a 128-channel FPN over strides
   4/8/16 plus a pooled stride-32 level, anchors for tabletop objects of 15-150 px
   including elongated ones, slim box and mask heads, RPN/ROI sampling sized for up to
-  ~15 objects, working resolution 320x320.
+  ~15 objects, working resolution 320x320 (frames of any aspect letterboxed into it).
 - ``paper``: torchvision's standard ResNet-50-FPN Mask R-CNN at 600x600, as in the paper
   (BatchNorm, all layers trainable).
 
@@ -34,6 +34,7 @@ from torchvision.ops import MultiScaleRoIAlign
 from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
 
 from decograsp.errors import CheckpointError, ConfigError
+from decograsp.perception.letterbox import CHANNEL_MEAN, CHANNEL_STD, fitted_shape, letterbox
 from decograsp.perception.segmenter_config import SegmenterConfig
 from decograsp.types import Instance
 
@@ -44,9 +45,6 @@ def _group_norm(channels: int) -> nn.GroupNorm:
 
 DEPTH_SCALE = 0.05  # m of height per unit of the depth channel: objects stand 0.5-4 units
 DEPTH_RANGE = (-1.0, 6.0)  # the channel is clipped to this (flying pixels, the arm)
-# Normalisation per input channel: torchvision's ImageNet RGB figures, then depth's own
-# (already scaled, so mean 0 and std 1).
-_MEAN, _STD = [0.485, 0.456, 0.406, 0.0], [0.229, 0.224, 0.225, 1.0]
 
 
 def depth_channel(depth: NDArray[np.floating]) -> NDArray[np.float32]:
@@ -83,7 +81,7 @@ def build_model(config: SegmenterConfig) -> MaskRCNN:
     num_classes = len(config.classes) + 1
     size = config.image_size
     n = config.in_channels
-    norm = {"image_mean": _MEAN[:n], "image_std": _STD[:n]}
+    norm = {"image_mean": list(CHANNEL_MEAN[:n]), "image_std": list(CHANNEL_STD[:n])}
     if config.backbone == "resnet50_fpn":
         model = maskrcnn_resnet50_fpn(
             weights=None,
@@ -214,12 +212,16 @@ class Segmenter:
         full_masks: bool = True,
         depth: NDArray[np.floating] | None = None,
     ) -> list[Instance]:
-        """Instances in an RGB image (H, W, 3) uint8.
+        """Instances in an RGB image (H, W, 3) uint8 of any size and aspect.
+
+        The image is letterboxed into the network's square input
+        (:mod:`~decograsp.perception.letterbox`), never squashed.
 
         Args:
             rgb: The image.
             full_masks: Resize the masks to the input resolution (for metrics and
-                figures). ``False`` keeps them at the working resolution with their
+                figures). ``False`` keeps them at the working resolution (the frame's part
+                of the letterbox) with their
                 :attr:`~decograsp.types.Instance.scale`: the control loop's poses need no
                 more, and the resize plus PCA on full-size masks make a control step
                 about 1.2x slower (``benchmarks/loop_latency.py``).
@@ -244,16 +246,14 @@ class Segmenter:
                 )
             x = torch.cat([x, torch.from_numpy(depth_channel(depth))[None]])
         size = self.config.image_size
-        small = nn.functional.interpolate(
-            x[None], size=(size, size), mode="bilinear", antialias=True, align_corners=False
-        )[0]
         # Boxes under the threshold would be discarded anyway: dropping them inside the
         # network spares the mask head (the dominant cost on a CPU) from computing them.
         self.model.roi_heads.score_thresh = self.score_threshold
-        out = self.model([small])[0]
+        out = self.model([letterbox(x, size)])[0]
         keep = out["scores"] >= self.score_threshold
-        masks = out["masks"][keep]
-        sx, sy = w / size, h / size
+        fh, fw = fitted_shape(h, w, size)
+        masks = out["masks"][keep][:, :, :fh, :fw]  # the letterbox's padding holds no object
+        sx, sy = w / fw, h / fh
         scale = (1.0, 1.0) if full_masks else (sx, sy)
         if len(masks) and full_masks:
             masks = nn.functional.interpolate(

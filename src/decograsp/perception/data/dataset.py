@@ -1,9 +1,10 @@
 """Torch view of a dataset folder for Mask R-CNN training, with ``transforms.v2``.
 
 Targets follow torchvision's Mask R-CNN contract: ``boxes`` float XYXY pixels, ``labels``
-int64 (1..K), ``masks`` uint8 (N, H, W). Images are resized once to the working
-resolution here (so the network's own transform has nothing left to do), then augmented:
-flips (a tabletop seen from above has no preferred handedness) and colour jitter.
+int64 (1..K), ``masks`` uint8 (N, H, W). Images are letterboxed once into the square
+working resolution here (:mod:`~decograsp.perception.letterbox`: aspect kept, padded as at
+inference, so the network's own transform has nothing left to do), then augmented: flips
+(a tabletop seen from above has no preferred handedness) and colour jitter.
 ``SanitizeBoundingBoxes`` drops instances that augmentation left without area.
 
 For an RGB-D segmenter (``depth``) each image's depth file is read, degraded as a RealSense
@@ -28,6 +29,7 @@ from decograsp.cameras.depth_noise import D435, StereoDepthNoise
 from decograsp.errors import ConfigError
 from decograsp.inputs import open_image, read_rgb
 from decograsp.perception.data.coco import CocoDataset, decode_depth, decode_mask
+from decograsp.perception.letterbox import CHANNEL_MEAN, PAD_RGB_UINT8, fitted_shape
 from decograsp.perception.segmenter import depth_channel
 
 
@@ -70,13 +72,26 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
             raise ConfigError(f"dataset classes not in the model: {', '.join(sorted(missing))}")
         self.label_map = {k + 1: classes.index(c) + 1 for k, c in enumerate(coco.classes)}
         flips: list[Any] = [v2.RandomHorizontalFlip(), v2.RandomVerticalFlip()] if augment else []
-        jitter = v2.ColorJitter(brightness=0.25, contrast=0.25, saturation=0.25, hue=0.03)
-        resize = v2.Resize((size, size), antialias=True)
-        steps: list[Any] = [resize, *flips, *([jitter] if augment else [])]
-        steps += [v2.ToDtype(torch.float32, scale=True), v2.SanitizeBoundingBoxes()]
-        self.transform = v2.Compose(steps)
-        self.geometry = v2.Compose([resize, *flips, v2.SanitizeBoundingBoxes()])
-        self.jitter = jitter if augment else None
+        self.jitter = (
+            v2.ColorJitter(brightness=0.25, contrast=0.25, saturation=0.25, hue=0.03)
+            if augment
+            else None
+        )
+        # After the letterbox: RGB images are flipped and jittered as uint8, RGB-D ones
+        # flipped here and jittered on their colour channels (:meth:`_rgbd`).
+        jitter = [self.jitter] if self.jitter else []
+        to_float = v2.ToDtype(torch.float32, scale=True)
+        self.augment_rgb = v2.Compose([*flips, *jitter, to_float, v2.SanitizeBoundingBoxes()])
+        self.augment_rgbd = v2.Compose([*flips, v2.SanitizeBoundingBoxes()])
+
+    def _letterbox(self, h: int, w: int, fill: tuple[float, ...]) -> v2.Transform:
+        """An ``h`` x ``w`` image into the square input: aspect kept, padded with ``fill``."""
+        fh, fw = fitted_shape(h, w, self.size)
+        steps: list[Any] = [v2.Resize((fh, fw), antialias=True)]
+        if (fh, fw) != (self.size, self.size):
+            pad = [0, 0, self.size - fw, self.size - fh]  # left, top, right, bottom
+            steps.append(v2.Pad(pad, fill={tv_tensors.Image: fill, "others": 0}))
+        return v2.Compose(steps)
 
     def __len__(self) -> int:
         return len(self.coco.images)
@@ -114,7 +129,8 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
         if self.depth:
             image, target = self._rgbd(image, record, target)
         else:
-            image, target = self.transform(image, target)
+            image, target = self._letterbox(h, w, PAD_RGB_UINT8)(image, target)
+            image, target = self.augment_rgb(image, target)
         return image.as_subclass(torch.Tensor), {
             "boxes": target["boxes"].as_subclass(torch.Tensor),
             "labels": target["labels"],
@@ -133,7 +149,9 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
             seed = int(torch.randint(0, 2**31 - 1, ()).item())
             depth = self.depth_noise.apply(depth, np.random.default_rng(seed))
         x = torch.cat([image.float().div_(255.0), torch.from_numpy(depth_channel(depth))[None]])
-        out, target = self.geometry(tv_tensors.Image(x), target)
+        h, w = depth.shape
+        out, target = self._letterbox(h, w, CHANNEL_MEAN)(tv_tensors.Image(x), target)
+        out, target = self.augment_rgbd(out, target)
         if self.jitter is not None:
             out[:3] = self.jitter(out[:3].as_subclass(torch.Tensor))
         return out, target
