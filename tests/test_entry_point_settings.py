@@ -57,4 +57,4 @@ def test_job_timeouts_must_be_positive_and_at_most_a_week(timeout: float) -> Non
 def test_a_perception_report_over_no_scenes_is_refused() -> None:
     # merge_scores is where evaluate and evaluate_on meet: an AP over nothing is not 0.
     with pytest.raises(ConfigError, match="at least 1 scene"):
-        merge_scores([], None, "white", "scattered", "dev", 0)  # type: ignore[arg-type]
+        merge_scores([], None, {})  # type: ignore[arg-type]

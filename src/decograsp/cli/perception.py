@@ -38,6 +38,7 @@ from decograsp.cli.options import (
     ship_path,
     steps,
 )
+from decograsp.errors import ConfigError
 from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.jobs.executor import BackendKind
 from decograsp.splits import Split
@@ -127,6 +128,20 @@ def perception_eval(
             help="Drop detections on the robot's own silhouette, as the loop's arm filter does.",
         ),
     ] = False,
+    data: Annotated[
+        Path | None,
+        typer.Option(
+            help="Score on this dataset folder instead (COCO, as `data generate` and `data "
+            "import-labelme` write it), e.g. your own labelled images.",
+        ),
+    ] = None,
+    calibration: Annotated[
+        Path | None,
+        typer.Option(
+            help="With --data: the images' camera calibration (`decograsp calibrate`), for "
+            "pose errors where the annotations carry poses.",
+        ),
+    ] = None,
     json_out: JsonOut = None,
     threads: Threads = THREADS,
     score: Score = 0.5,
@@ -135,9 +150,11 @@ def perception_eval(
     address: Address = None,
     job_timeout: JobTimeout = None,
 ) -> None:
-    """Score a segmenter on fresh simulated scenes: COCO mask AP, class accuracy, pose error.
+    """Score a segmenter: COCO mask AP, AP50 per class, class accuracy, pose error, time.
 
-    --workers N scores N scenes at once (each worker loads the model once).
+    On fresh simulated scenes by default (--split, --seed, --scenes, --background,
+    --layout; --workers N scores N scenes at once, each worker loading the model once), or
+    on a folder of labelled images with --data.
     """
     import json
 
@@ -145,6 +162,10 @@ def perception_eval(
     from decograsp.perception.training.evaluate import evaluate, evaluate_on, write_report
     from decograsp.splits import job_seed
 
+    if data is None and calibration is not None:
+        raise ConfigError("--calibration goes with --data (rendered scenes know their camera)")
+    if data is not None:
+        _refuse_scene_options(ctx)
     job_seed(split, seed, scenes - 1)  # bad --seed or --scenes: no work
     scale = backend_of(ctx, workers, backend, address, job_timeout)
     if json_out is not None:
@@ -153,7 +174,13 @@ def perception_eval(
     segmenter.score_threshold = score
     scored = (scenes, seed, background, layout)
     filters = {"split": split, "depth": depth, "arm": arm}
-    if scale.serial:
+    if data is not None:
+        from decograsp.perception.calibration import load_calibration
+        from decograsp.perception.training.folder import evaluate_folder
+
+        camera = None if calibration is None else load_calibration(calibration)
+        report = evaluate_folder(segmenter, data, camera)
+    elif scale.serial:
         report = evaluate(segmenter, *scored, **filters)
     else:
         report = evaluate_on(scale, segmenter, str(model), *scored, **filters)
@@ -162,6 +189,25 @@ def perception_eval(
         write_report(json_out, report)
     summary = {k: v for k, v in report.items() if k != "per_class_ap50"}
     typer.echo(json.dumps(summary, indent=2))
+
+
+SCENE_OPTIONS = {  # parameter -> flag, of the options that choose rendered scenes
+    **{n: f"--{n}" for n in ("scenes", "seed", "split", "background", "layout", "depth")},
+    "arm": "--arm-filter",
+    "workers": "--workers",
+}
+
+
+def _refuse_scene_options(ctx: typer.Context) -> None:
+    """Options that choose rendered scenes mean nothing for a folder: say so, do not ignore."""
+    given = [
+        name
+        for name in SCENE_OPTIONS
+        if (source := ctx.get_parameter_source(name)) is not None and source.name == "COMMANDLINE"
+    ]
+    if given:
+        flags = ", ".join(SCENE_OPTIONS[n] for n in given)
+        raise ConfigError(f"{flags}: options of rendered scenes, not of --data")
 
 
 @app.command("show")

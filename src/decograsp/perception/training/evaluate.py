@@ -5,13 +5,9 @@ randomisation) from seeds the training data never used, and scored with pycocoto
 (mask AP over IoU 0.50:0.95, AP50, per-class AP50). Beyond COCO metrics we measure what
 the grasping loop needs: class accuracy of matched instances, and the error of the pose
 (PCA centre mapped to the table, main-axis angle) against the simulator's ground truth
-as the camera sees it (:mod:`decograsp.sim.truth`: right for toppled objects too).
-
-Matching for those: each ground-truth instance takes the unused prediction with the
-highest mask IoU, if at least 0.5 (class ignored, so that class accuracy is measured on
-found objects). Angles are scored on elongated objects only: non-symmetric classes whose
-ground-truth mask has an eigenvalue ratio above ``ELONGATED_RATIO``, and again on those
-of them that lie toppled.
+as the camera sees it (:mod:`decograsp.sim.truth`: right for toppled objects too), matched
+and scored as :mod:`~decograsp.perception.training.scores` says. A folder of labelled
+images is scored the same way by :mod:`~decograsp.perception.training.folder`.
 """
 
 from __future__ import annotations
@@ -28,19 +24,14 @@ from tqdm import tqdm
 from decograsp.cameras.depth_noise import D435
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import LayoutError
-from decograsp.geometry import wrap_half_turn
 from decograsp.jobs.executor import Backend, gather, worker_cache
 from decograsp.loop import disturb
-from decograsp.objects.catalog import get_class
 from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.arm_filter import MAX_ARM_FRACTION, arm_fraction
-from decograsp.perception.calibration import mid_height, table_pose
-from decograsp.perception.data.coco import encode_mask
 from decograsp.perception.data.synthetic import MIN_VISIBLE_PIXELS_600, MIN_VISIBLE_RATIO
 from decograsp.perception.depth import DepthFilter
-from decograsp.perception.pose import pca_pose
 from decograsp.perception.segmenter import Segmenter
-from decograsp.perception.training.scores import ELONGATED_RATIO, SceneScore, merge_scores
+from decograsp.perception.training.scores import SceneScore, Truth, merge_scores, score_image
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import REGION, SceneConfig
@@ -49,9 +40,8 @@ from decograsp.sim.truth import top_view
 from decograsp.sim.world import SimWorld
 from decograsp.splits import Split, job_seed
 from decograsp.storage import atomic_write_json
-from decograsp.types import Instance, ObjectPose
+from decograsp.types import Frame, Instance, ObjectPose
 
-MATCH_IOU = 0.5
 GRASPED = disturb.KIND  # a cluster after 1-3 loop grasps at random targets (loop/disturb.py)
 HOVERED = "hovered"  # a cluster with the gripper at hover height over one of its objects
 LAYOUTS = (*layouts.LayoutKind, GRASPED, HOVERED)  # what a segmenter can be scored on
@@ -82,12 +72,6 @@ def _sample_layout(world: SimWorld, kind: str, split: Split, seed: int, i: int) 
         raise
 
 
-def _iou(a: np.ndarray, b: np.ndarray) -> float:
-    inter = np.logical_and(a, b).sum()
-    union = np.logical_or(a, b).sum()
-    return float(inter / union) if union else 0.0
-
-
 class Bench:
     """The world and camera a segmenter is scored in, on one table colour.
 
@@ -114,6 +98,35 @@ class Bench:
         self.silhouette = ArmSilhouette(self.camera.model) if arm else None
         w, h = self.world.config.width, self.world.config.height
         self.min_px = MIN_VISIBLE_PIXELS_600 * w * h / 600**2
+
+    def render(self, layout: str, split: Split, seed: int, i: int) -> Frame:
+        """Lay out scene ``i`` of ``layout`` on ``split`` and take its frame."""
+        world = self.world
+        layouts.apply(world, _sample_layout(world, layout, split, seed, i))
+        if layout == layouts.LayoutKind.empty:
+            _pose_arm(world, i, np.random.default_rng(job_seed(split, seed, i)))
+        elif layout == HOVERED:
+            _hover_over_an_object(world, np.random.default_rng([job_seed(split, seed, i), 2]))
+        return self.camera.read()
+
+    def truths(self, frame: Frame) -> list[Truth]:
+        """The frame's objects that are scored: enough of each in view to be labelled.
+
+        The same rule as the training data's (:mod:`~decograsp.perception.data.synthetic`):
+        at least ``min_px`` pixels and :data:`MIN_VISIBLE_RATIO` of the object's full mask.
+        """
+        assert frame.instance_ids is not None
+        h, w = frame.rgb.shape[:2]
+        out = []
+        for k, name in enumerate(frame.instance_names):
+            mask = frame.instance_ids == k
+            m = int(mask.sum())
+            cls = self.world.class_of(name)
+            if m < self.min_px or m / full_mask_area(cls, w, h) < MIN_VISIBLE_RATIO:
+                continue
+            view = top_view(self.world, name)
+            out.append(Truth(cls, mask, view.pose, view.toppled))
+        return out
 
     def close(self) -> None:
         """Free the renderers."""
@@ -157,14 +170,8 @@ def score_scene(
     on_scene: Callable[[int, np.ndarray, list[Instance]], None] | None = None,
 ) -> SceneScore:
     """Render scene ``i``, run ``segmenter`` on it and score its detections."""
-    classes, world, model = segmenter.config.classes, bench.world, bench.camera.model
-    layouts.apply(world, _sample_layout(world, layout, split, seed, i))
-    if layout == layouts.LayoutKind.empty:
-        _pose_arm(world, i, np.random.default_rng(job_seed(split, seed, i)))
-    elif layout == HOVERED:
-        _hover_over_an_object(world, np.random.default_rng([job_seed(split, seed, i), 2]))
-    frame = bench.camera.read()
-    assert frame.instance_ids is not None
+    frame = bench.render(layout, split, seed, i)
+    world = bench.world
     h, w = frame.rgb.shape[:2]
     depth = None
     if frame.depth is not None:
@@ -175,66 +182,12 @@ def score_scene(
     if bench.silhouette is not None and preds:
         robot = bench.silhouette.mask(world.arm_joints(), world.gripper_width())
         preds = [p for p in preds if arm_fraction(p.mask, robot, p.scale) <= MAX_ARM_FRACTION]
-    score = SceneScore({"id": i, "width": w, "height": h, "file_name": f"{i}.png"})
-    score.infer_ms = segmenter.last_infer_ms
     if on_scene is not None:
         on_scene(i, frame.rgb, preds)
-    for p in preds:
-        score.dts.append(
-            {
-                "image_id": i,
-                "category_id": classes.index(p.class_name) + 1,
-                "segmentation": encode_mask(p.mask),
-                "score": p.score,
-            }
-        )
-    used: set[int] = set()
-    for k, name in enumerate(frame.instance_names):
-        mask = frame.instance_ids == k
-        m = int(mask.sum())
-        cls = world.class_of(name)
-        if m < bench.min_px or m / full_mask_area(cls, w, h) < MIN_VISIBLE_RATIO:
-            continue
-        score.gts.append(
-            {
-                "image_id": i,
-                "category_id": classes.index(cls) + 1,
-                "segmentation": encode_mask(mask),
-                "area": m,
-                "iscrowd": 0,
-                "bbox": [0, 0, 0, 0],
-            }
-        )
-        view = top_view(world, name)
-        truth = view.pose
-        gt_pose = pca_pose(mask)
-        if gt_pose is not None:
-            gt_table = table_pose(gt_pose, model, mid_height(cls))
-            score.centre_gt_mm.append(1000 * math.hypot(gt_table.x - truth.x, gt_table.y - truth.y))
-        ious = [(_iou(mask, p.mask), j) for j, p in enumerate(preds) if j not in used]
-        best = max(ious, default=(0.0, -1))
-        if best[0] < MATCH_IOU:
-            continue
-        used.add(best[1])
-        pred = preds[best[1]]
-        score.matched += 1
-        score.correct += pred.class_name == cls
-        pose = pca_pose(pred.mask)
-        if pose is None:
-            continue
-        est = table_pose(pose, model, mid_height(pred.class_name))
-        score.centre_mm.append(1000 * math.hypot(est.x - truth.x, est.y - truth.y))
-        elongated = (
-            not get_class(cls).symmetric
-            and gt_pose is not None
-            and gt_pose.elongation > ELONGATED_RATIO
-        )
-        if elongated:
-            error = math.degrees(abs(wrap_half_turn(est.theta - truth.theta)))
-            score.angle_deg.append(error)
-            if view.toppled:
-                score.angle_toppled_deg.append(error)
-    return score
+    truths = bench.truths(frame)
+    image = {"id": i, "width": w, "height": h, "file_name": f"{i}.png"}
+    classes, model = segmenter.config.classes, bench.camera.model
+    return score_image(classes, image, truths, preds, segmenter.last_infer_ms, model)
 
 
 def evaluate(
@@ -266,7 +219,24 @@ def evaluate(
         ]
     finally:
         bench.close()
-    return merge_scores(scores, segmenter, background, layout, split, seed, depth, arm)
+    return merge_scores(
+        scores, segmenter, _about(background, layout, split, seed, scenes, depth, arm)
+    )
+
+
+def _about(
+    background: str, layout: str, split: Split, seed: int, scenes: int, depth: bool, arm: bool
+) -> dict[str, Any]:
+    """What a report of simulated scenes scored."""
+    return {
+        "depth_filter": depth,
+        "arm_filter": arm,
+        "background": background,
+        "layout": layout,
+        "split": split,
+        "seed": seed,
+        "scene_seeds": [job_seed(split, seed, 0), job_seed(split, seed, scenes - 1)],
+    }
 
 
 def evaluate_on(
@@ -294,7 +264,9 @@ def evaluate_on(
         for i in range(scenes)
     ]
     scores = gather(score_scene_job, jobs, backend, "scenes", progress)
-    return merge_scores(scores, segmenter, background, layout, split, seed, depth, arm)
+    return merge_scores(
+        scores, segmenter, _about(background, layout, split, seed, scenes, depth, arm)
+    )
 
 
 @dataclass(frozen=True)
