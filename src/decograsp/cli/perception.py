@@ -7,7 +7,7 @@ writable before any training step, scene or image is processed.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -43,6 +43,9 @@ from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.jobs.executor import BackendKind
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION
+
+if TYPE_CHECKING:
+    from decograsp.perception.segmenter import Segmenter
 
 app = typer.Typer(help="The segmenter: train, evaluate, show.", no_args_is_help=True)
 
@@ -162,10 +165,7 @@ def perception_eval(
     from decograsp.perception.training.evaluate import evaluate, evaluate_on, write_report
     from decograsp.splits import job_seed
 
-    if data is None and calibration is not None:
-        raise ConfigError("--calibration goes with --data (rendered scenes know their camera)")
-    if data is not None:
-        _refuse_scene_options(ctx)
+    _check_data_options(ctx, data, calibration)
     job_seed(split, seed, scenes - 1)  # bad --seed or --scenes: no work
     scale = backend_of(ctx, workers, backend, address, job_timeout)
     if json_out is not None:
@@ -175,11 +175,7 @@ def perception_eval(
     scored = (scenes, seed, background, layout)
     filters = {"split": split, "depth": depth, "arm": arm}
     if data is not None:
-        from decograsp.perception.calibration import load_calibration
-        from decograsp.perception.training.folder import evaluate_folder
-
-        camera = None if calibration is None else load_calibration(calibration)
-        report = evaluate_folder(segmenter, data, camera)
+        report = _evaluate_folder(segmenter, data, calibration)
     elif scale.serial:
         report = evaluate(segmenter, *scored, **filters)
     else:
@@ -198,8 +194,12 @@ SCENE_OPTIONS = {  # parameter -> flag, of the options that choose rendered scen
 }
 
 
-def _refuse_scene_options(ctx: typer.Context) -> None:
+def _check_data_options(ctx: typer.Context, data: Path | None, calibration: Path | None) -> None:
     """Options that choose rendered scenes mean nothing for a folder: say so, do not ignore."""
+    if data is None:
+        if calibration is not None:
+            raise ConfigError("--calibration goes with --data (rendered scenes know their camera)")
+        return
     given = [
         name
         for name in SCENE_OPTIONS
@@ -208,6 +208,15 @@ def _refuse_scene_options(ctx: typer.Context) -> None:
     if given:
         flags = ", ".join(SCENE_OPTIONS[n] for n in given)
         raise ConfigError(f"{flags}: options of rendered scenes, not of --data")
+
+
+def _evaluate_folder(segmenter: Segmenter, data: Path, calibration: Path | None) -> dict[str, Any]:
+    """The report of ``perception eval --data`` (with the camera of ``--calibration``)."""
+    from decograsp.perception.calibration import load_calibration
+    from decograsp.perception.training.folder import evaluate_folder
+
+    camera = None if calibration is None else load_calibration(calibration)
+    return evaluate_folder(segmenter, data, camera)
 
 
 @app.command("show")
