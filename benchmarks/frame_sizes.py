@@ -1,13 +1,15 @@
-"""The segmenter on one table at three frame sizes: letterboxing keeps the aspect, not the scale.
+"""The segmenter on one table at three frame sizes: the letterbox, plain and camera-matched.
 
 Each dev-split scene (``scattered``, white table) is rendered at 600 x 600, 640 x 480 and
 1280 x 720 by two kinds of camera at the same place:
 
 - *same lens*: the 600 x 600 camera's vertical field of view (36 degrees), so wider frames
-  see more table and each object covers fewer of the network's input pixels (0.75x at
-  640 x 480, 0.56x at 1280 x 720);
-- *same field*: a lens whose longer side spans what the 600 x 600 camera sees, so objects
-  keep the size they had in training.
+  see more table. Plainly letterboxed (the longer side fills the input), each object covers
+  fewer of the network's input pixels (0.75x at 640 x 480, 0.56x at 1280 x 720); matched to
+  the camera (:func:`~decograsp.perception.letterbox.matched_scale`, what the loop does),
+  objects keep their trained size and the input grows instead;
+- *same field*: a lens whose longer side spans what the 600 x 600 camera sees, plainly
+  letterboxed, so objects keep the size they had in training.
 
 For each, the ground-truth objects wholly in the frame (an object cut by the frame's edge is
 not the same object at another size) found by the shipped model at mask IoU >= 0.9 and at
@@ -29,6 +31,7 @@ import torch
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.checkpoint import load_segmenter
+from decograsp.perception.letterbox import matched_scale
 from decograsp.sim import layouts
 from decograsp.sim.scene import CAMERA_FOVY_DEG, SceneConfig
 from decograsp.sim.world import SimWorld
@@ -38,17 +41,20 @@ from report import write_section
 SIZES = ((600, 600), (640, 480), (1280, 720))
 
 
+FRAMINGS = ("same lens, plain", "same lens, matched", "same field, plain")
+
+
 def fovy_for(framing: str, w: int, h: int) -> float:
     """Vertical field of view (degrees) of the camera of ``framing`` at ``w`` x ``h``."""
-    if framing == "same lens":
+    if framing.startswith("same lens"):
         return CAMERA_FOVY_DEG
     half = math.tan(math.radians(CAMERA_FOVY_DEG) / 2) * h / max(w, h)
     return math.degrees(2 * math.atan(half))
 
 
-def found(seg, frame, world) -> tuple[int, int, int]:
+def found(seg, frame, world, scale: float | None) -> tuple[int, int, int]:
     """``(objects, found at IoU >= 0.9 with their class, at >= 0.5 with their class)``."""
-    preds = seg.predict(frame.rgb)
+    preds = seg.predict(frame.rgb, scale=scale)
     ids = frame.instance_ids
     n = high = low = 0
     for k in np.unique(ids[ids >= 0]):
@@ -82,14 +88,16 @@ def main() -> None:
     for i in range(args.scenes):
         rng = np.random.default_rng(job_seed("dev", args.seed, i))
         layouts.apply(world, layouts.make_layout("scattered", world, rng))
-        for framing in ("same lens", "same field"):
+        for framing in FRAMINGS:
             for w, h in SIZES:
                 with SimCamera(world, w, h) as cam:
                     world.model.cam_fovy[cam.cam_id] = fovy_for(framing, w, h)
-                    frame = cam.read()
+                    frame, model = cam.read(), cam.model
                     world.model.cam_fovy[cam.cam_id] = CAMERA_FOVY_DEG
+                size = seg.config.image_size
+                scale = matched_scale(model, size) if framing.endswith("matched") else None
                 row = totals.setdefault((framing, (w, h)), [0, 0, 0])
-                for j, v in enumerate(found(seg, frame, world)):
+                for j, v in enumerate(found(seg, frame, world, scale)):
                     row[j] += v
     lines = [
         "## The segmenter at three frame sizes (`frame_sizes`)",
@@ -97,7 +105,7 @@ def main() -> None:
         f"Shipped segmenter, {args.scenes} dev scenes (`scattered`, white, seed {args.seed});"
         " objects wholly in view found with their class:",
         "",
-        "| camera | frame | objects | IoU >= 0.9 | IoU >= 0.5 |",
+        "| camera, letterbox | frame | objects | IoU >= 0.9 | IoU >= 0.5 |",
         "|---|---|---|---|---|",
     ]
     for (framing, (w, h)), (n, high, low) in totals.items():

@@ -3,7 +3,8 @@
 Angles of objects and of the parallel jaws are symmetric under a half turn
 (:func:`wrap_half_turn`); tool orientations are "pointing straight down, jaw faces at a
 yaw" (:func:`down_rotation`, the simulator's and the UR5 adapter's convention); the UR
-controller speaks axis-angle (:func:`rotvec_to_matrix`, :func:`matrix_to_rotvec`).
+controller speaks axis-angle (:func:`rotvec_to_matrix`, :func:`matrix_to_rotvec`); planar
+convex hulls (:func:`convex_hull`) serve a mask's rectangle and an object's silhouette.
 """
 
 from __future__ import annotations
@@ -69,3 +70,25 @@ def tool_yaw(xmat: NDArray[np.float64]) -> float:
     """Yaw of the jaw faces (the tool y axis) in the table plane, radians in [-pi, pi)."""
     rot = np.asarray(xmat).reshape(3, 3)
     return math.atan2(rot[1, 1], rot[0, 1])
+
+
+def convex_hull(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The convex hull of planar points (N, 2), counter-clockwise for y up (monotone chain)."""
+    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)  # sorted, unique
+    if len(pts) < 3:
+        return pts
+
+    def cross(o: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    lower: list[NDArray[np.float64]] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list[NDArray[np.float64]] = []
+    for p in pts[::-1]:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])

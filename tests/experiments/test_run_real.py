@@ -8,6 +8,7 @@ and ur_rtde and the Compute Box are the faithful fakes of their documented behav
 import json
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,12 +18,13 @@ from decograsp.cameras.sim import SimCamera
 from decograsp.cli import app
 from decograsp.errors import CalibrationError, ConfigError, RobotError
 from decograsp.experiments import specs
-from decograsp.experiments.real import CellConfig, Drivers, run_real
+from decograsp.experiments.real import CellConfig, Drivers, cell_areas, run_real
 from decograsp.experiments.settings import RealRunSettings
 from decograsp.geometry import wrap_half_turn
 from decograsp.loop.build import TrackerKind
 from decograsp.objects.board import MarkerBoard
-from decograsp.perception.calibration import calibrate_image, save_calibration
+from decograsp.perception.areas import FullMaskAreas, areas_for, areas_path, save_areas
+from decograsp.perception.calibration import calibrate_image, load_calibration, save_calibration
 from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.units import BaseFromTable
 from decograsp.sim import layouts
@@ -262,3 +264,16 @@ def test_run_real_cli_needs_its_files_and_says_so(cell: dict, tmp_path: Path) ->
         ],
     )
     assert result.exit_code == 2 and "no such calibration file" in result.output
+
+
+def test_the_real_cell_takes_its_areas_from_beside_the_calibration(cell: dict) -> None:
+    camera = SimpleNamespace(model=load_calibration(cell["calibration"]))
+    computed = cell_areas(settings(cell), camera)  # no file yet: computed for the camera
+    assert computed.pixels == areas_for(camera.model).pixels
+    corn = computed.of("corn")
+    edited = FullMaskAreas(W, H, {**computed.pixels, "corn": 2 * corn})  # an operator's edit
+    path = save_areas(areas_path(cell["calibration"]), edited)
+    try:
+        assert cell_areas(settings(cell), camera).of("corn") == 2 * corn
+    finally:
+        path.unlink()

@@ -10,6 +10,7 @@ from decograsp.cameras.board_capture import ImageSource, SimSource, capture
 from decograsp.cli import app
 from decograsp.errors import ConfigError
 from decograsp.objects.board import DICTIONARIES, MarkerBoard
+from decograsp.perception.areas import areas_for, areas_path, load_areas
 from decograsp.perception.calibrate import calibrate_from
 from decograsp.perception.calibration import intrinsics_from_json, load_calibration
 
@@ -41,7 +42,14 @@ def test_calibrate_from_a_photo_matches_the_simulator(tmp_path) -> None:
     result = runner.invoke(app, [*args, "--intrinsics", str(tmp_path / "k.json")])
     assert result.exit_code == 0, result.output
     assert "against the simulator" not in result.output and f"wrote {out}" in result.output
-    assert load_calibration(out).T_table_camera.shape == (4, 4)
+    camera = load_calibration(out)
+    assert camera.T_table_camera.shape == (4, 4)
+    # Beside it, the full-mask areas of the fitted camera: those of the exact one to 2 %.
+    areas = load_areas(areas_path(out), camera)
+    assert f"wrote {out} and {areas_path(out)}" in result.output
+    exact = areas_for(shot.truth)
+    for name in ("corn", "milk_carton", "orange"):
+        assert areas.of(name) == pytest.approx(exact.of(name), rel=0.02), name
 
 
 def test_an_unknown_aruco_dictionary_is_refused_where_the_board_is_made() -> None:

@@ -8,11 +8,19 @@ import pytest
 import torch
 from torch import nn
 
+from decograsp.cameras.model import PinholeCamera
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.checkpoint import load_segmenter
-from decograsp.perception.letterbox import CHANNEL_MEAN, fitted_shape, frame_scale, letterbox
+from decograsp.perception.letterbox import (
+    CHANNEL_MEAN,
+    TRAINED_FIELD_M,
+    fitted_shape,
+    frame_scale,
+    letterbox,
+    matched_scale,
+)
 from decograsp.perception.pose import pca_pose
-from decograsp.sim.scene import CAMERA_FOVY_DEG, SceneConfig
+from decograsp.sim.scene import CAMERA_FOVY_DEG, CAMERA_HEIGHT, SceneConfig
 from decograsp.sim.world import Placement, SimWorld
 
 MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
@@ -46,6 +54,13 @@ def test_a_wide_frame_is_padded_with_the_colour_the_normalisation_zeroes() -> No
     assert torch.equal(out[:, 240:], pad)
 
 
+def test_a_wider_field_makes_a_wider_input_up_to_its_cap() -> None:
+    x = torch.rand(3, 720, 1280)
+    out = letterbox(x, 320, scale=0.444)
+    assert out.shape == (3, 320, 568)
+    assert letterbox(torch.rand(3, 100, 60), 320, scale=1.0).shape == (3, 320, 320)  # padded
+
+
 def test_a_square_frame_is_plainly_resized() -> None:
     x = torch.rand(4, 600, 600)
     plain = nn.functional.interpolate(
@@ -59,9 +74,10 @@ SPOTS = ((-0.1, -0.08), (0.1, -0.08), (-0.1, 0.08), (0.1, 0.08), (0.0, 0.0))
 OBJECTS = ("juice_box", "sponge", "corn", "glasses_case", "apple")
 
 
-def _frames_of_one_scene() -> list:
-    """One table seen by three cameras whose longer side spans the field the segmenter was
-    trained on (the 600 x 600 camera's), so objects have their trained size in the input."""
+def _frames_of_one_scene(same_field: bool) -> list:
+    """One table seen by three cameras: with ``same_field`` their longer side spans the field
+    the segmenter was trained on (the 600 x 600 camera's), so that plain letterboxing gives
+    objects their trained size; else they have the 600 x 600 camera's lens."""
     seg = load_segmenter(MODEL)
     world = SimWorld(SceneConfig(width=1280, height=720, roster=seg.config.classes))
     world.reset()
@@ -73,19 +89,36 @@ def _frames_of_one_scene() -> list:
     for w, h in SIZES:
         with SimCamera(world, w, h) as cam:
             half = math.tan(math.radians(CAMERA_FOVY_DEG) / 2) * h / max(w, h)
-            world.model.cam_fovy[cam.cam_id] = math.degrees(2 * math.atan(half))
-            frames.append((cam.read(), world))
+            if same_field:
+                world.model.cam_fovy[cam.cam_id] = math.degrees(2 * math.atan(half))
+            frames.append((cam.read(), world, cam.model))
             world.model.cam_fovy[cam.cam_id] = CAMERA_FOVY_DEG
     return [seg, *frames]
 
 
+def test_the_trained_field_is_the_simulated_cameras() -> None:
+    field = 2 * CAMERA_HEIGHT * math.tan(math.radians(CAMERA_FOVY_DEG) / 2)
+    assert field == pytest.approx(TRAINED_FIELD_M, abs=1e-4)
+    seg = load_segmenter(MODEL)
+    world = SimWorld(SceneConfig(roster=("corn",)))
+    with SimCamera(world) as cam:  # the training camera: exactly the plain letterbox
+        assert fitted_shape(600, 600, 320, matched_scale(cam.model, 320)) == (320, 320)
+        far = cam.model.T_table_camera.copy()
+        far[2, 3] = 5.0  # objects a fifth of their size: upsampled, but at most to 2 squares
+        high = PinholeCamera(cam.model.intrinsics, far)
+        assert fitted_shape(600, 600, 320, matched_scale(high, 320)) == (640, 640)
+    assert seg.config.image_size == 320
+
+
 @pytest.mark.slow
-def test_one_scene_at_three_frame_sizes_gives_the_same_detections() -> None:
-    seg, *frames = _frames_of_one_scene()
-    for frame, world in frames:
+@pytest.mark.parametrize("same_field", [True, False], ids=["plain, same field", "matched"])
+def test_one_scene_at_three_frame_sizes_gives_the_same_detections(same_field: bool) -> None:
+    seg, *frames = _frames_of_one_scene(same_field)
+    for frame, world, camera in frames:
         h, w = frame.rgb.shape[:2]
-        full = seg.predict(frame.rgb)
-        small = seg.predict(frame.rgb, full_masks=False)
+        scale = None if same_field else matched_scale(camera, seg.config.image_size)
+        full = seg.predict(frame.rgb, scale=scale)
+        small = seg.predict(frame.rgb, full_masks=False, scale=scale)
         ids = frame.instance_ids
         found = {}
         for k in np.unique(ids[ids >= 0]):

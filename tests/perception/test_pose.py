@@ -102,24 +102,6 @@ def test_table_pose_from_the_rendered_mask_matches_ground_truth(clean_world: Sim
     cam.close()
 
 
-def test_mask_ratio_is_one_alone_and_drops_under_occlusion(clean_world: SimWorld) -> None:
-    from decograsp.perception.data.mask_areas import OUT_OF_VIEW_Q
-    from decograsp.perception.pose import mask_ratio
-
-    cam = SimCamera(clean_world)
-    k = clean_world.object_names.index("corn")
-    clean_world.reset(OUT_OF_VIEW_Q)
-    clean_world.place([Placement("corn", 0.0, 0.0, 0.0)])
-    clean_world.settle(0.3)
-    alone = mask_ratio(cam.read().instance_ids == k, "corn")
-    clean_world.place([Placement("sponge", 0.0, 0.0, 0.0, z=0.06)])
-    clean_world.settle(0.5)
-    covered = mask_ratio(cam.read().instance_ids == k, "corn")
-    cam.close()
-    assert alone == pytest.approx(1.0, abs=0.01)
-    assert covered < 0.8
-
-
 @pytest.mark.parametrize("scale", [(1.875, 1.875), (2.0, 1.5)])
 def test_pca_on_a_low_resolution_mask_gives_the_pose_in_image_pixels(
     scale: tuple[float, float],

@@ -126,4 +126,6 @@ def _echo(result: CalibrationResult) -> None:
             f"against the simulator's exact camera: {table:.3f} mm at the table, "
             f"{above:.3f} mm at 5 cm height (largest over the image)"
         )
-    typer.echo(f"wrote {result.path}")
+    from decograsp.perception.areas import areas_path
+
+    typer.echo(f"wrote {result.path} and {areas_path(result.path)} (full-mask areas M)")

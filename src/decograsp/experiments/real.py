@@ -44,6 +44,7 @@ from decograsp.loop.build import (
 )
 from decograsp.loop.passes import ThreadedPasses
 from decograsp.loop.system import GraspingSystem
+from decograsp.perception.areas import FullMaskAreas, areas_for, areas_path, load_areas
 from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.calibration import load_calibration
 from decograsp.perception.depth import DepthFilter
@@ -191,6 +192,15 @@ def instructions(protocol: ExperimentSpec, speed: float | None) -> str:
     return text
 
 
+def cell_areas(settings: RealRunSettings, camera: RealSenseCamera) -> FullMaskAreas:
+    """The full-mask areas M written beside the calibration file, else the same computed.
+
+    ``decograsp calibrate`` writes them for its camera; an operator may replace them.
+    """
+    path = areas_path(settings.calibration)
+    return load_areas(path, camera.model) if path.exists() else areas_for(camera.model)
+
+
 class RealCell:
     """A real UR5 + RG2 + RealSense cell: the operator sets each scene.
 
@@ -230,7 +240,13 @@ class RealCell:
         if self.settings.arm_filter:
             base_pos, base_yaw = self.cell.base_in_table
             on_arm = ArmFilter(ArmSilhouette(self.camera.model, base_pos, base_yaw))
-        self.detector = SegmenterDetector(self.segmenter, self.camera.model, phantoms, on_arm)
+        self.detector = SegmenterDetector(
+            self.segmenter,
+            self.camera.model,
+            phantoms,
+            on_arm,
+            cell_areas(self.settings, self.camera),
+        )
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -1,10 +1,13 @@
-"""Full top-view mask areas M of the catalog classes at the working camera.
+"""Full top-view mask areas M of the catalog classes, as rendered by the 600 x 600 camera.
 
-The paper orders clutter by the mask ratio r = m / M, where m is the visible mask of an
-instance and M the mask of the whole object seen alone. M is measured once, by rendering
-each class alone at the table centre with the default 600x600 overhead camera, and stored
-in ``full_mask_areas.json`` beside this file. Regenerate after changing the catalog or the
-camera with ``scripts/measure_mask_areas.py``.
+M is the mask of the whole object seen alone (the denominator of the paper's mask ratio
+r = m / M). These are measured once, by rendering each class alone at the table centre with
+the default 600 x 600 overhead camera, and stored in ``full_mask_areas.json`` beside this
+file; regenerate after changing the catalog or the camera with
+``scripts/measure_mask_areas.py``. They serve the rule of which instances count as visible
+in the training data and the evaluation (a labelling rule: kept as measured, so datasets
+stay byte-identical) and the catalog table. The loop's mask ratio uses M for the camera in
+use, computed from the geometry (:mod:`decograsp.perception.areas`, within 1 % of these).
 """
 
 from __future__ import annotations

@@ -59,16 +59,48 @@ class Part:
             return 4.0 / 3.0 * math.pi * s[0] * s[1] * s[2]
         return 4.0 / 3.0 * math.pi * s[0] ** 3
 
-    def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Axis-aligned bounds (lower, upper corners) of the primitive in the object frame."""
+    def rotation(self) -> NDArray[np.float64]:
+        """The primitive's orientation in the object frame (MuJoCo's intrinsic x-y-z Euler)."""
         c = [math.cos(a) for a in self.euler]
         s = [math.sin(a) for a in self.euler]
-        # Rotation matrix of intrinsic x-y-z Euler angles (MuJoCo's default sequence).
-        R = (
+        return (
             np.array([[1, 0, 0], [0, c[0], -s[0]], [0, s[0], c[0]]])
             @ np.array([[c[1], 0, s[1]], [0, 1, 0], [-s[1], 0, c[1]]])
             @ np.array([[c[2], -s[2], 0], [s[2], c[2], 0], [0, 0, 1]])
         )
+
+    def hull_points(self, n: int = 48) -> NDArray[np.float64]:
+        """Points of the primitive's surface, object frame (N, 3), whose convex hull is it.
+
+        Exact for a box (its corners); curved surfaces are sampled with ``n`` points
+        around (a cylinder's rims; a sphere's, ellipsoid's or capsule's caps on a
+        latitude-longitude grid), so that any projection's silhouette is the hull of
+        theirs to within a fraction of a percent.
+        """
+        s = self.size
+        around = np.linspace(0, 2 * math.pi, n, endpoint=False)
+        if self.shape == "box":
+            signs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+            local = signs * np.array(s[:3])
+        elif self.shape == "cylinder":
+            rim = np.stack([s[0] * np.cos(around), s[0] * np.sin(around)], axis=1)
+            local = np.vstack([np.c_[rim, np.full(n, z)] for z in (-s[1], s[1])])
+        else:
+            lat = np.linspace(-math.pi / 2, math.pi / 2, n // 2 + 1)
+            la, lo = np.meshgrid(lat, around)
+            unit = np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], -1)
+            unit = unit.reshape(-1, 3)
+            if self.shape == "ellipsoid":
+                local = unit * np.array(s[:3])
+            elif self.shape == "capsule":
+                local = np.vstack([unit * s[0] + [0, 0, z] for z in (-s[1], s[1])])
+            else:
+                local = unit * s[0]
+        return local @ self.rotation().T + np.array(self.pos)
+
+    def bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Axis-aligned bounds (lower, upper corners) of the primitive in the object frame."""
+        R = self.rotation()
         size = self.size
         if self.shape == "box":
             half = np.abs(R) @ np.array(size[:3])

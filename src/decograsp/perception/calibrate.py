@@ -50,11 +50,15 @@ def calibrate_from(
     out: Path,
     max_reprojection_px: float = MAX_REPROJECTION_PX,
 ) -> CalibrationResult:
-    """Fit the camera to ``board`` in one image of it and write ``out``.
+    """Fit the camera to ``board`` in one image of it; write ``out`` and its areas file.
+
+    The areas file (:func:`~decograsp.perception.areas.areas_path`) holds the catalog's
+    full-mask areas M for the fitted camera, beside the calibration.
 
     Raises:
         CalibrationError: a fit that cannot be trusted (nothing is written then).
     """
+    from decograsp.perception.areas import areas_for, areas_path, save_areas
     from decograsp.perception.calibration import (
         calibrate_image,
         mapping_difference_mm,
@@ -63,6 +67,7 @@ def calibrate_from(
 
     camera, report, seen = calibrate_image(shot.rgb, board, shot.intrinsics, max_reprojection_px)
     save_calibration(out, camera, report, board.as_json())
+    save_areas(areas_path(out), areas_for(camera))
     truth_mm = None
     if shot.truth is not None:
         k, (low, high) = shot.intrinsics, TRUTH_HEIGHTS

@@ -22,11 +22,14 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from decograsp.cameras.model import PinholeCamera
 from decograsp.errors import PerceptionError
+from decograsp.perception.areas import FullMaskAreas, areas_for
 from decograsp.perception.arm_filter import ArmFilter
-from decograsp.perception.calibration import PixelToTable, mid_height, table_pose
+from decograsp.perception.calibration import mid_height, table_pose
 from decograsp.perception.depth import DepthFilter
-from decograsp.perception.pose import mask_ratio, pca_pose
+from decograsp.perception.letterbox import matched_scale
+from decograsp.perception.pose import pca_pose
 from decograsp.perception.segmenter import Segmenter
 from decograsp.types import Detection, Frame
 
@@ -41,15 +44,19 @@ class Detector(Protocol):
 
 def detections_from_masks(
     masks: Iterable[tuple[str, float, NDArray[np.bool_]]],
-    mapping: PixelToTable,
+    mapping: PinholeCamera,
     scale: tuple[float, float] = (1.0, 1.0),
+    areas: FullMaskAreas | None = None,
 ) -> list[Detection]:
     """PCA pose, calibration and mask ratio of ``(class, score, mask)`` triples.
 
     ``scale`` is the image pixels per mask pixel of every mask (see
-    :func:`~decograsp.perception.pose.pca_pose`). Masks too small for a pose are dropped
-    (never a NaN pose).
+    :func:`~decograsp.perception.pose.pca_pose`). The mask ratio is the mask's area in
+    frame pixels over the class's full-mask area for this camera (``areas``; None: from
+    the catalog's geometry and ``mapping``, :mod:`~decograsp.perception.areas`). Masks too
+    small for a pose are dropped (never a NaN pose).
     """
+    areas = areas_for(mapping) if areas is None else areas
     out = []
     for class_name, score, mask in masks:
         pixel = pca_pose(mask, scale)
@@ -60,7 +67,7 @@ def detections_from_masks(
                 class_name=class_name,
                 score=score,
                 pose=table_pose(pixel, mapping, z=mid_height(class_name)),
-                mask_ratio=mask_ratio(mask, class_name),
+                mask_ratio=pixel.n_pixels / areas.of(class_name),
                 ambiguous=pixel.ambiguous,
                 n_pixels=pixel.n_pixels,
                 on_border=pixel.on_border,
@@ -89,37 +96,47 @@ class SegmenterDetector:
 
     Args:
         segmenter: A loaded segmenter (:func:`~decograsp.perception.checkpoint.load_segmenter`).
-        mapping: The camera's pixel -> table mapping (pinhole model or fitted calibration).
+        mapping: The camera (its pinhole model, exact or fitted by calibration).
         depth_filter: Phantom rejection on frames with depth (None: off).
         arm_filter: Rejection of detections on the robot, on frames with the arm's state
             (None: off).
+        areas: The full-mask areas of the mask ratio for this camera (None: from the
+            catalog's geometry).
     """
 
     def __init__(
         self,
         segmenter: Segmenter,
-        mapping: PixelToTable,
+        mapping: PinholeCamera,
         depth_filter: DepthFilter | None = None,
         arm_filter: ArmFilter | None = None,
+        areas: FullMaskAreas | None = None,
     ) -> None:
         self.segmenter = segmenter
         self.mapping = mapping
         self.depth_filter = depth_filter
         self.arm_filter = arm_filter
+        self.areas = areas_for(mapping) if areas is None else areas
+        self.scale = matched_scale(mapping, segmenter.config.image_size)
 
     def detect(self, frame: Frame) -> list[Detection]:
         """Segment the frame and turn each instance into a table-frame detection.
 
-        Poses come from masks at the network's working resolution (no resize to the
-        frame): ``benchmarks/loop_latency.py`` measures what that costs in accuracy.
+        The frame reaches the network at the scale that gives objects their trained size
+        for this camera (:func:`~decograsp.perception.letterbox.matched_scale`). Poses come
+        from masks at the network's working resolution (no resize to the frame):
+        ``benchmarks/loop_latency.py`` measures what that costs in accuracy.
         """
-        instances = self.segmenter.predict(frame.rgb, full_masks=False, depth=frame.depth)
+        instances = self.segmenter.predict(
+            frame.rgb, full_masks=False, depth=frame.depth, scale=self.scale
+        )
         if not instances:
             return []
         detections = detections_from_masks(
             ((i.class_name, i.score, i.mask) for i in instances),
             self.mapping,
             scale=instances[0].scale,
+            areas=self.areas,
         )
         return _evidence_stage(detections, frame, self.depth_filter, self.arm_filter)
 
@@ -129,7 +146,7 @@ class OracleDetector:
 
     Args:
         class_of: Instance name -> class name (``SimWorld.class_of``).
-        mapping: The camera's pixel -> table mapping.
+        mapping: The camera.
         depth_filter: Phantom rejection on frames with depth (None: off; true masks have
             no phantoms, but the stage is the same for both detectors).
         arm_filter: Rejection of detections on the robot (None: off; the same remark).
@@ -138,7 +155,7 @@ class OracleDetector:
     def __init__(
         self,
         class_of: Callable[[str], str],
-        mapping: PixelToTable,
+        mapping: PinholeCamera,
         depth_filter: DepthFilter | None = None,
         arm_filter: ArmFilter | None = None,
     ) -> None:
@@ -146,6 +163,7 @@ class OracleDetector:
         self.mapping = mapping
         self.depth_filter = depth_filter
         self.arm_filter = arm_filter
+        self.areas = areas_for(mapping)
 
     def detect(self, frame: Frame) -> list[Detection]:
         """Detections of every instance visible in the frame's ground-truth id image."""
@@ -156,5 +174,6 @@ class OracleDetector:
         detections = detections_from_masks(
             ((self.class_of(frame.instance_names[k]), 1.0, ids == k) for k in present),
             self.mapping,
+            areas=self.areas,
         )
         return _evidence_stage(detections, frame, self.depth_filter, self.arm_filter)

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.geometry import wrap_half_turn
+from decograsp.geometry import convex_hull, wrap_half_turn
 
 MIN_PIXELS = 20
 AMBIGUOUS_RATIO = 0.8  # lambda2 / lambda1 above this: orientation ambiguous
@@ -73,7 +73,7 @@ class PixelPose:
 def _min_area_rect_angle(us: NDArray[np.float64], vs: NDArray[np.float64]) -> float:
     """Angle (same convention as theta) of an edge of the minimum-area bounding rectangle."""
     pts = np.unique(np.stack([us, -vs], axis=1), axis=0)
-    hull = _convex_hull(pts)
+    hull = convex_hull(pts)
     best, best_angle = math.inf, 0.0
     for i in range(len(hull)):
         edge = hull[(i + 1) % len(hull)] - hull[i]
@@ -84,27 +84,6 @@ def _min_area_rect_angle(us: NDArray[np.float64], vs: NDArray[np.float64]) -> fl
         if area < best - 1e-9:
             best, best_angle = area, angle
     return wrap_half_turn(best_angle)
-
-
-def _convex_hull(pts: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Andrew's monotone chain; ``pts`` sorted unique (N, 2)."""
-    if len(pts) < 3:
-        return pts
-
-    def cross(o: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
-
-    lower: list[NDArray[np.float64]] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list[NDArray[np.float64]] = []
-    for p in pts[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
 
 
 def pca_pose(mask: NDArray[np.bool_], scale: tuple[float, float] = (1.0, 1.0)) -> PixelPose | None:
@@ -153,16 +132,3 @@ def pca_pose(mask: NDArray[np.bool_], scale: tuple[float, float] = (1.0, 1.0)) -
         thin=l2 < THIN_EIGENVALUE,
         on_border=on_border,
     )
-
-
-def mask_ratio(mask: NDArray[np.bool_], class_name: str) -> float:
-    """The paper's clutter-ordering ratio r = m / M: visible over full top-view mask area.
-
-    Near 1 for an unoccluded object, small for a buried one; can exceed 1 slightly for
-    objects near the image edge (perspective) or mis-sized masks. M is scaled to the
-    mask's own size, so a mask at the segmenter's working resolution gives the same r.
-    """
-    from decograsp.objects.mask_area import full_mask_area
-
-    h, w = mask.shape
-    return float(np.count_nonzero(mask)) / full_mask_area(class_name, w, h)

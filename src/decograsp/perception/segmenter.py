@@ -211,10 +211,11 @@ class Segmenter:
         rgb: NDArray[np.uint8],
         full_masks: bool = True,
         depth: NDArray[np.floating] | None = None,
+        scale: float | None = None,
     ) -> list[Instance]:
         """Instances in an RGB image (H, W, 3) uint8 of any size and aspect.
 
-        The image is letterboxed into the network's square input
+        The image is letterboxed into the network's input
         (:mod:`~decograsp.perception.letterbox`), never squashed.
 
         Args:
@@ -227,6 +228,9 @@ class Segmenter:
                 about 1.2x slower (``benchmarks/loop_latency.py``).
             depth: Depth (H, W) metres aligned to ``rgb``, for an RGB-D model (required
                 there, ignored by an RGB one).
+            scale: Input pixels per image pixel, for the camera's
+                (:func:`~decograsp.perception.letterbox.matched_scale`); None: the longer
+                side fills the square input.
 
         Raises:
             ConfigError: not an RGB image; an RGB-D model without a depth image of the
@@ -249,9 +253,14 @@ class Segmenter:
         # Boxes under the threshold would be discarded anyway: dropping them inside the
         # network spares the mask head (the dominant cost on a CPU) from computing them.
         self.model.roi_heads.score_thresh = self.score_threshold
-        out = self.model([letterbox(x, size)])[0]
+        canvas = letterbox(x, size, scale)
+        # The input is at its working scale already: the network's own transform, which
+        # would fit it into min_size/max_size, is told its size so that it leaves it be.
+        self.model.transform.min_size = (min(canvas.shape[1:]),)
+        self.model.transform.max_size = max(canvas.shape[1:])
+        out = self.model([canvas])[0]
         keep = out["scores"] >= self.score_threshold
-        fh, fw = fitted_shape(h, w, size)
+        fh, fw = fitted_shape(h, w, size, scale)
         masks = out["masks"][keep][:, :, :fh, :fw]  # the letterbox's padding holds no object
         sx, sy = w / fw, h / fh
         scale = (1.0, 1.0) if full_masks else (sx, sy)

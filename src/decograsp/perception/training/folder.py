@@ -6,7 +6,10 @@ with LabelMe and imports them scores the shipped model, or a fine-tuned one, on 
 those. Each image is scored as a rendered scene is (:func:`~decograsp.perception.training.
 scores.score_image`): mask AP, AP50, per-class AP50, class accuracy, inference time.
 
-Pose errors need the true pose of each object and the camera that took the images:
+With the camera that took the images (``--calibration``) the images reach the network as the
+loop's frames do, at the scale that gives objects their trained size
+(:func:`~decograsp.perception.letterbox.matched_scale`); without, plainly letterboxed.
+Pose errors need the true pose of each object and that camera:
 annotations that carry a ``pose`` (``[x, y, theta]`` in the table frame, as ``data
 generate`` writes) are scored against the calibrated camera given (``--calibration``); a
 folder without either reports no pose errors, and says why.
@@ -30,6 +33,7 @@ from decograsp.perception.data.coco import (
     decode_mask,
     load_dataset,
 )
+from decograsp.perception.letterbox import matched_scale
 from decograsp.perception.segmenter import Segmenter
 from decograsp.perception.training.scores import SceneScore, Truth, merge_scores, score_image
 from decograsp.types import ObjectPose
@@ -101,11 +105,12 @@ def evaluate_folder(
     _check_fits(ds, segmenter, camera)
     has_poses = any("pose" in a for anns in ds.annotations.values() for a in anns)
     classes = segmenter.config.classes
+    scale = None if camera is None else matched_scale(camera, segmenter.config.image_size)
     scores: list[SceneScore] = []
     for k, record in enumerate(tqdm(ds.images, desc="eval folder", disable=not progress)):
         rgb = read_rgb(ds.image_path(record))
         depth = _depth(ds, record) if segmenter.config.uses_depth else None
-        preds = segmenter.predict(rgb, depth=depth)
+        preds = segmenter.predict(rgb, depth=depth, scale=scale)
         h, w = rgb.shape[:2]
         image = {"id": k, "width": w, "height": h, "file_name": record["file_name"]}
         truths = _truths(ds, record, posed=camera is not None)

@@ -1,0 +1,155 @@
+"""Full-mask areas M for the camera in use: the denominator of the mask ratio r = m / M.
+
+The paper orders clutter by r = m / M, the visible mask of an instance over the mask of the
+whole object seen alone. M is a property of the camera as much as of the object: twice the
+distance, a quarter of the pixels; twice the resolution, four times as many. So M is
+computed for the camera the frames come from, from the catalog's geometry and the pinhole
+model: each class stands alone, upright at yaw 0, at the table frame's origin; each of its
+primitives is convex, so its silhouette is the convex hull of its projected surface points
+(:meth:`~decograsp.objects.parts.Part.hull_points`), and the object's mask is the union of
+its primitives', counted at pixel centres. The simulated cell's exact camera and a real
+cell's fitted calibration are both a :class:`~decograsp.cameras.model.PinholeCamera`, so one
+code path serves both. ``decograsp calibrate`` writes the areas beside the calibration file
+(:func:`areas_path`), and a real run reads them from there: the file is where an operator
+can see, and replace, the M the clearing order is computed with.
+
+(The training data's rule for which instances are labelled visible keeps the areas measured
+once by rendering at 600 x 600, :mod:`decograsp.objects.mask_area`, so datasets stay
+byte-identical; the test ``test_full_mask_areas`` holds the two within a few percent.)
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from decograsp.cameras.model import PinholeCamera
+from decograsp.errors import CalibrationError, ConfigError
+from decograsp.geometry import convex_hull
+from decograsp.objects.catalog import CATALOG
+from decograsp.objects.parts import ObjectClass
+from decograsp.storage import atomic_write_json
+
+AREAS_VERSION = 1
+
+
+def silhouette_pixels(cls: ObjectClass, camera: PinholeCamera) -> int:
+    """Pixels of ``camera``'s frame (not clipped to it) covered by ``cls`` alone at the origin."""
+    hulls = [convex_hull(camera.project(part.hull_points())) for part in cls.parts]
+    corners = np.vstack(hulls)
+    (u0, v0), (u1, v1) = np.floor(corners.min(0)), np.ceil(corners.max(0))
+    us, vs = np.meshgrid(np.arange(u0, u1 + 1), np.arange(v0, v1 + 1))
+    inside = np.zeros(us.shape, dtype=bool)
+    for hull in hulls:
+        if len(hull) < 3:
+            continue
+        # In pixel coordinates (v down) the hull turns the other way: inside is the side
+        # every edge has the centre on.
+        edges = np.roll(hull, -1, axis=0) - hull
+        sides = edges[:, 0, None, None] * (vs - hull[:, 1, None, None]) - edges[
+            :, 1, None, None
+        ] * (us - hull[:, 0, None, None])
+        inside |= np.all(sides >= 0, axis=0) | np.all(sides <= 0, axis=0)
+    return int(inside.sum())
+
+
+@dataclass(frozen=True)
+class FullMaskAreas:
+    """M of each class, in pixels of the frames of one camera.
+
+    Attributes:
+        width: Frame width of the camera, pixels.
+        height: Frame height, pixels.
+        pixels: Class name -> M.
+    """
+
+    width: int
+    height: int
+    pixels: dict[str, float]
+
+    def of(self, class_name: str) -> float:
+        """M of ``class_name``.
+
+        Raises:
+            ConfigError: a class without an area (not in the catalog, so no geometry).
+        """
+        try:
+            return self.pixels[class_name]
+        except KeyError:
+            raise ConfigError(
+                f"no full-mask area for {class_name!r}: only catalog classes have the geometry"
+                " it is computed from (add the class to the catalog)"
+            ) from None
+
+    def as_json(self) -> dict[str, Any]:
+        """The file's contents."""
+        return {
+            "version": AREAS_VERSION,
+            "width": self.width,
+            "height": self.height,
+            "pixels": {k: round(v, 1) for k, v in sorted(self.pixels.items())},
+        }
+
+
+_COMPUTED: dict[tuple[Any, ...], FullMaskAreas] = {}  # a camera's areas, computed once
+
+
+def areas_for(camera: PinholeCamera, classes: Iterable[str] | None = None) -> FullMaskAreas:
+    """M of every catalog class (or of ``classes``) for ``camera``, from the geometry.
+
+    Raises:
+        ConfigError: a class not in the catalog.
+    """
+    names = tuple(CATALOG) if classes is None else tuple(classes)
+    unknown = [n for n in names if n not in CATALOG]
+    if unknown:
+        raise ConfigError(f"no geometry for {', '.join(unknown)}: not catalog classes")
+    key = (camera.intrinsics, camera.T_table_camera.tobytes(), names)
+    if key not in _COMPUTED:
+        k = camera.intrinsics
+        pixels = {n: float(silhouette_pixels(CATALOG[n], camera)) for n in names}
+        _COMPUTED[key] = FullMaskAreas(k.width, k.height, pixels)
+    return _COMPUTED[key]
+
+
+def areas_path(calibration: str | Path) -> Path:
+    """Where ``decograsp calibrate`` writes the areas of a calibration file's camera."""
+    p = Path(calibration)
+    return p.with_name(f"{p.stem}.areas.json")
+
+
+def save_areas(path: str | Path, areas: FullMaskAreas) -> Path:
+    """Write ``areas`` atomically."""
+    return atomic_write_json(path, areas.as_json())
+
+
+def load_areas(path: str | Path, camera: PinholeCamera) -> FullMaskAreas:
+    """Read an areas file and check it is for ``camera``'s frame size.
+
+    Raises:
+        CalibrationError: a missing or malformed file, or one for another frame size.
+    """
+    path = Path(path)
+    try:
+        d = json.loads(path.read_text())
+        if d.get("version") != AREAS_VERSION:
+            raise CalibrationError(f"{path}: areas version {d.get('version')!r}")
+        stored = FullMaskAreas(
+            int(d["width"]), int(d["height"]), {str(k): float(v) for k, v in d["pixels"].items()}
+        )
+    except FileNotFoundError:
+        raise CalibrationError(f"{path}: no such areas file (run decograsp calibrate)") from None
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as e:
+        raise CalibrationError(f"{path}: not a valid areas file ({e})") from None
+    k = camera.intrinsics
+    if (stored.width, stored.height) != (k.width, k.height):
+        raise CalibrationError(
+            f"{path} is for {stored.width}x{stored.height} frames, the camera gives"
+            f" {k.width}x{k.height}: calibrate again, which rewrites both"
+        )
+    return stored
