@@ -12,7 +12,7 @@ from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable
 from decograsp.robots.ur5_rtde import UR5Robot
 
-VENDOR = ("rtde_control", "rtde_receive", "pyrealsense2", "pymodbus", "cv2")
+VENDOR = ("rtde_control", "rtde_receive", "pyrealsense2", "pymodbus", "cv2", "rerun")
 
 IMPORT_ALL = f"""
 import importlib, pkgutil, sys
@@ -27,7 +27,7 @@ for name in names:
     importlib.import_module(name)
 from typer.testing import CliRunner
 from decograsp.cli import app
-for command in ([], ["calibrate"], ["run-real"]):
+for command in ([], ["calibrate"], ["run-real"], ["demo"]):
     result = CliRunner().invoke(app, [*command, "--help"])
     assert result.exit_code == 0, (command, result.output)
 print(len(names))

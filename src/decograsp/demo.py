@@ -38,6 +38,7 @@ from decograsp.loop.build import (
     needs_depth,
 )
 from decograsp.loop.system import GraspingSystem
+from decograsp.loop.view import LoopView
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
@@ -98,8 +99,16 @@ def _table(attempts: list[Attempt], left: int) -> Table:
     return table
 
 
-def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) -> dict[str, Any]:
-    """Clear a table of ``settings.objects`` objects; write ``demo.gif`` and ``summary.json``."""
+def run_demo(
+    settings: DemoSettings,
+    out: Path,
+    console: Console | None = None,
+    view: LoopView | None = None,
+) -> dict[str, Any]:
+    """Clear a table of ``settings.objects`` objects; write ``demo.gif`` and ``summary.json``.
+
+    ``view`` watches the loop (:mod:`decograsp.loop.view`, e.g. Rerun).
+    """
     console = console or Console()
     world = SimWorld(SceneConfig(background=settings.background, tray=settings.tray))
     layout = layouts.scattered(
@@ -140,6 +149,7 @@ def run_demo(settings: DemoSettings, out: Path, console: Console | None = None) 
         robot,
         settings=loop_settings(settings),
         identify=ground_truth_identity(camera),
+        view=view,
     )
     names = [o.name for o in world.objects_on_table()]
     attempts: list[Attempt] = []

@@ -38,7 +38,7 @@ class GripperError(RobotError):
 
 
 class MissingDependency(DecograspError, ImportError):
-    """An optional vendor SDK (the ``real`` extra) is not installed."""
+    """An optional package (an extra: ``real``, ``cluster``, ``viz``) is not installed."""
 
 
 class CameraError(DecograspError):

@@ -25,6 +25,7 @@ from decograsp.cli.options import (
     LandingOption,
     MemoryOption,
     PolicyFolder,
+    RecordOption,
     SegmenterFolder,
     SplitOption,
     SplitSeed,
@@ -32,15 +33,18 @@ from decograsp.cli.options import (
     TrackerOption,
     TrainingSeed,
     TrayOption,
+    ViewKind,
+    ViewOption,
     Workers,
     backend_of,
     check_colour,
     clearing,
     finite,
     job_count,
+    open_view,
     steps,
 )
-from decograsp.errors import JobsFailed
+from decograsp.errors import ConfigError, JobsFailed
 from decograsp.experiments.records import RunReport, headline
 from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
@@ -133,6 +137,8 @@ def experiment(
     address: Address = None,
     job_timeout: JobTimeout = None,
     share_cores: ShareCores = False,
+    view: ViewOption = ViewKind.none,
+    record: RecordOption = None,
 ) -> None:
     """Run one of the paper's experiments in the simulator with the full vision loop.
 
@@ -140,8 +146,8 @@ def experiment(
     object's fate is recorded. Tune and replay on the dev split (the default); the report
     uses the test split, once. Every trial is recorded in --json as soon as it ends;
     rerunning the same command resumes an interrupted run (and retries failed trials).
-    --workers N runs N trials at once with the serial run's records (docs/scaling.md).
-    Definitions: docs/experiments.md.
+    --workers N runs N trials at once with the serial run's records (docs/scaling.md);
+    --view rerun / --record FILE.rrd watch a serial run. Definitions: docs/experiments.md.
     """
     from decograsp.experiments.settings import RunSettings
     from decograsp.experiments.sim_cell import run_sim
@@ -168,7 +174,10 @@ def experiment(
     check_run(spec, settings)
     scale = backend_of(ctx, workers, backend, address, job_timeout)
     _check_outputs(json_out, video)
-    report = run_sim(spec, settings, json_out, video, backend=scale, share_cores=share_cores)
+    if (view != ViewKind.none or record is not None) and not scale.serial:
+        raise ConfigError("--view and --record watch one loop: run with --workers 1")
+    with open_view(view, record) as watch:
+        report = run_sim(spec, settings, json_out, video, scale, share_cores, view=watch)
     typer.echo(json.dumps(headline(report), indent=2))
     _check_failures(report)
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+from contextlib import AbstractContextManager, nullcontext
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
@@ -326,3 +327,37 @@ TrayOption = Annotated[
 def clearing(grasp_height: bool, landing: bool, memory: bool, **cell: bool) -> dict[str, bool]:
     """The clearing options as settings keywords (``cell``: the simulated cell's ``tray``)."""
     return {"grasp_height": grasp_height, "landing": landing, "memory": memory, **cell}
+
+
+# ------------------------------------------------------------------ the live view
+class ViewKind(StrEnum):
+    """How to watch the loop live."""
+
+    none = "none"
+    rerun = "rerun"
+
+
+ViewOption = Annotated[
+    ViewKind,
+    typer.Option(
+        "--view",
+        help="Watch the loop live: rerun opens the Rerun viewer (needs a display and the viz "
+        "extra: pip install 'decograsp[viz]').",
+    ),
+]
+RecordOption = Annotated[
+    Path | None,
+    typer.Option(
+        "--record",
+        help="Record the loop to FILE.rrd, to replay with `rerun FILE.rrd` (the viz extra).",
+    ),
+]
+
+
+def open_view(view: ViewKind, record: Path | None) -> AbstractContextManager[Any]:
+    """The view the options ask for, as a context (None inside it when none is asked)."""
+    if view == ViewKind.none and record is None:
+        return nullcontext(None)
+    from decograsp.view.rerun_view import RerunView
+
+    return RerunView(live=view == ViewKind.rerun, record=record)

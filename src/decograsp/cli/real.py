@@ -17,11 +17,15 @@ from decograsp.cli.options import (
     LandingOption,
     MemoryOption,
     PolicyFolder,
+    RecordOption,
     SegmenterFolder,
     Threads,
     TrackerOption,
+    ViewKind,
+    ViewOption,
     clearing,
     job_count,
+    open_view,
 )
 from decograsp.experiments.records import headline
 from decograsp.inputs import check_writable
@@ -71,6 +75,8 @@ def run_real(
     landing: LandingOption = CLEARING.landing,
     memory: MemoryOption = CLEARING.memory,
     tracker: TrackerOption = TrackerKind.detections,
+    view: ViewOption = ViewKind.none,
+    record: RecordOption = None,
     threads: Threads = THREADS,
 ) -> None:
     """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
@@ -79,7 +85,8 @@ def run_real(
     every planned motion is printed and logged (to the --json file's .log), but nothing
     moves. Before each trial set the scene the prompt describes and press Enter. A robot
     fault stops the run; rerun the same command after recovering the arm to resume.
-    Read docs/real-robot.md first.
+    --view rerun shows what the system sees and decides, step by step; --record FILE.rrd
+    keeps it to replay a failed trial. Read docs/real-robot.md first.
     """
     from decograsp.experiments import specs
     from decograsp.experiments.real import CellConfig, log_to
@@ -106,7 +113,8 @@ def run_real(
     log_to(check_writable(json_out.with_suffix(".log")))
     mode = "EXECUTING: the robot will move" if execute else "dry run: nothing will move"
     typer.secho(f"{task} on {robot_ip} ({mode})", fg="red" if execute else "green")
-    report = run(protocol, settings, cell_config, json_out, _prompt(wait=not yes))
+    with open_view(view, record) as watch:
+        report = run(protocol, settings, cell_config, json_out, _prompt(wait=not yes), view=watch)
     typer.echo(json.dumps(headline(report), indent=2))
 
 

@@ -22,13 +22,17 @@ from decograsp.cli.options import (
     LandingOption,
     Layout,
     MemoryOption,
+    RecordOption,
     SceneSeed,
     Threads,
     TrayOption,
     Viewer,
+    ViewKind,
+    ViewOption,
     Width,
     clearing,
     finite,
+    open_view,
 )
 from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind
@@ -141,6 +145,8 @@ def demo(
     ] = ControllerKind.policy,
     gif_size: Annotated[int, typer.Option(min=32, max=1024, help="GIF frame size, px.")] = 240,
     viewer: Viewer = False,
+    view: ViewOption = ViewKind.none,
+    record: RecordOption = None,
     depth_filter: DepthFilterOption = False,
     arm_filter: ArmFilterOption = False,
     grasp_height: GraspHeightOption = CLEARING.grasp_height,
@@ -153,6 +159,7 @@ def demo(
 
     Camera -> Mask R-CNN -> PCA pose -> PPO policy -> UR5 + RG2, re-perceiving every
     control step (the paper's Algorithm 1); prints each attempt live and writes a GIF.
+    --view rerun / --record FILE.rrd show or record every look, choice and step.
     """
     from decograsp.demo import DemoSettings, run_demo
 
@@ -169,4 +176,5 @@ def demo(
         arm_filter=arm_filter,
         **clearing(grasp_height, landing, memory, tray=tray),
     )
-    run_demo(settings, out)
+    with open_view(view, record) as watch:
+        run_demo(settings, out, view=watch)

@@ -44,6 +44,7 @@ from decograsp.loop.build import (
 )
 from decograsp.loop.passes import ThreadedPasses
 from decograsp.loop.system import GraspingSystem
+from decograsp.loop.view import LoopView
 from decograsp.perception.areas import FullMaskAreas, areas_for, areas_path, load_areas
 from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.calibration import load_calibration
@@ -212,6 +213,7 @@ class RealCell:
         cell: The robot side of the cell's set-up.
         prompt: Shows a trial's set-up and returns once the operator has set the scene.
         drivers: Vendor modules to use instead of the installed SDKs (tests).
+        view: Watches the loop (:mod:`decograsp.loop.view`); None: nobody.
     """
 
     backgrounds = ("real",)
@@ -223,9 +225,10 @@ class RealCell:
         cell: CellConfig,
         prompt: Callable[[str], None],
         drivers: Drivers | None = None,
+        view: LoopView | None = None,
     ) -> None:
         self.spec, self.settings, self.cell = spec, settings, cell
-        self.prompt, self.drivers = prompt, drivers
+        self.prompt, self.drivers, self.view = prompt, drivers, view
         self.n_trials = settings.trials * max(1, len(spec.speeds))
         self.segmenter = load_perception(PerceptionKind.maskrcnn, settings.perception_model)
         self.controller = load_controller(ControllerKind.policy, settings.policy_model)
@@ -281,6 +284,7 @@ class RealCell:
             settings=loop_settings(self.settings, stream=stream),
             on_step=on_step,
             passes=self.passes,
+            view=self.view,
         )
 
     def present(self) -> list[str]:
@@ -327,11 +331,13 @@ def run_real(
     out: Path,
     prompt: Callable[[str], None],
     drivers: Drivers | None = None,
+    view: LoopView | None = None,
 ) -> RunReport:
     """Run (or resume) ``spec``'s trials on the cell; the run file is saved after each.
 
     ``prompt`` is called with the set-up of each trial and returns when the operator has
-    set the scene (the CLI waits for Enter).
+    set the scene (the CLI waits for Enter); ``view`` watches the loop
+    (:mod:`decograsp.loop.view`).
 
     Raises:
         ConfigError: a protocol the cell cannot run (disturbance without
@@ -344,5 +350,5 @@ def run_real(
             "mid-approach: list some in the cell file's disturbance_q_deg"
         )
     report = resume_report(out, spec, settings, RealCell.backgrounds)
-    with RealCell(spec, settings, cell, prompt, drivers) as real:
+    with RealCell(spec, settings, cell, prompt, drivers, view) as real:
         return run_trials(spec, settings, real, report, out, progress=False)

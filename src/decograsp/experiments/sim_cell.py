@@ -18,7 +18,7 @@ from PIL import Image
 
 from decograsp.cameras.depth_noise import D435
 from decograsp.cameras.sim import SimCamera
-from decograsp.errors import UnreachableError
+from decograsp.errors import ConfigError, UnreachableError
 from decograsp.experiments.parallel import check_sharing, run_parallel
 from decograsp.experiments.records import RunReport
 from decograsp.experiments.runner import TrialEnd, TrialStart, resume_report, run_trials
@@ -38,6 +38,7 @@ from decograsp.loop.build import (
 )
 from decograsp.loop.clock import Clock, SimulatedClock, WallClock
 from decograsp.loop.system import GraspingSystem
+from decograsp.loop.view import LoopView
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
 from decograsp.sim import layouts
@@ -94,6 +95,7 @@ class SimCell:
         settings: The run's settings (split, seed, perception, loop variants).
         video_dir: Folder for a GIF of each background's first trial (None: no GIFs).
         video_name: Stem of the GIFs: ``<video_name>_<background>.gif``.
+        view: Watches every trial's loop (:mod:`decograsp.loop.view`); None: nobody.
     """
 
     def __init__(
@@ -102,8 +104,9 @@ class SimCell:
         settings: RunSettings,
         video_dir: Path | None = None,
         video_name: str | None = None,
+        view: LoopView | None = None,
     ) -> None:
-        self.spec, self.settings = spec, settings
+        self.spec, self.settings, self.view = spec, settings, view
         self.video_dir, self.video_name = video_dir, video_name or spec.name
         self.backgrounds = spec.backgrounds
         self.controller = load_controller(settings.controller, settings.policy_model)
@@ -174,6 +177,7 @@ class SimCell:
             on_step=on_step,
             identify=ground_truth_identity(self.camera),
             passes=simulated_passes(s.tracker, detector),
+            view=self.view,
         )
 
     def present(self) -> list[str]:
@@ -218,21 +222,25 @@ def run_sim(
     progress: bool = True,
     backend: Backend | None = None,
     share_cores: bool = False,
+    view: LoopView | None = None,
 ) -> RunReport:
     """Run (or resume, from ``out``) an experiment on the simulated cell.
 
     GIFs are named after ``out`` (variants of one spec keep their own) or the spec. With
     a parallel ``backend`` the trials run as jobs (:mod:`decograsp.experiments.parallel`);
-    a trial that fails there is in the report's ``failures``.
+    a trial that fails there is in the report's ``failures``. ``view`` watches the loop
+    (:mod:`decograsp.loop.view`; one loop, so serial runs only).
 
     Raises:
-        ConfigError: ``out`` holds a different run, or a timing-sensitive run would share
-            its cores without ``share_cores``.
+        ConfigError: ``out`` holds a different run, a timing-sensitive run would share
+            its cores without ``share_cores``, or a view of a parallel run.
     """
     backend = backend or Backend()
+    if view is not None and not backend.serial:
+        raise ConfigError("a view watches one loop: run with --workers 1")
     check_sharing(spec, settings, backend, share_cores)
     report = resume_report(out, spec, settings, spec.backgrounds)
     if not backend.serial:
         return run_parallel(spec, settings, report, backend, out, video_dir, progress)
-    cell = SimCell(spec, settings, video_dir, out.stem if out is not None else None)
+    cell = SimCell(spec, settings, video_dir, out.stem if out is not None else None, view)
     return run_trials(spec, settings, cell, report, out, progress)

@@ -32,10 +32,9 @@ instance a chosen detection is, for scoring).
 from __future__ import annotations
 
 import contextlib
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -55,35 +54,17 @@ from decograsp.loop.clock import Clock, WallClock
 from decograsp.loop.landing import LandingPlanner
 from decograsp.loop.memory import FailureMemory
 from decograsp.loop.passes import DetectionPasses, follow
+from decograsp.loop.target import AttemptTarget, Look
+from decograsp.loop.view import LoopView, Unwatched
 from decograsp.perception.arm_filter import Silhouette
 from decograsp.perception.choose import Chooser, confirmed, largest_mask_ratio, preferring
 from decograsp.perception.detect import Detector
 from decograsp.perception.following import FollowedTarget
 from decograsp.perception.tracking import MIN_VISIBLE, TargetTracker
-from decograsp.policy.action import Controller, GraspTrigger, clip_action
+from decograsp.policy.action import Controller, clip_action
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, Robot
 from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState, StepTimes
-
-Look = tuple[float, float]  # seconds of the camera read and of perception
-
-
-@dataclass
-class _Target:
-    """What one attempt knows about its target."""
-
-    chosen: Detection
-    tracker: TargetTracker | FollowedTarget
-    instance: str | None  # ground truth (simulation), for scoring
-    redetections: int
-    depth: np.ndarray | None  # of the frame it was chosen in
-    trigger: GraspTrigger = field(default_factory=GraspTrigger)
-    compute: list[float] = field(default_factory=list)  # perception + policy per step
-
-    @property
-    def compute_ms(self) -> float:
-        """Median compute time per step, milliseconds."""
-        return round(1000 * float(np.median(self.compute)), 1) if self.compute else math.nan
 
 
 class GraspingSystem:
@@ -102,6 +83,7 @@ class GraspingSystem:
         passes: Detection passes at their own rate, the target followed in every frame
             between them (:mod:`decograsp.loop.passes`); None: a pass on every frame.
         silhouette: The arm as the camera sees it; the template is matched beside it.
+        view: Told every look, choice, step and attempt (:mod:`decograsp.loop.view`).
     """
 
     def __init__(
@@ -116,6 +98,7 @@ class GraspingSystem:
         identify: Callable[[Detection, Frame], str | None] | None = None,
         passes: DetectionPasses | None = None,
         silhouette: Silhouette | None = None,
+        view: LoopView | None = None,
     ) -> None:
         self.camera, self.detector, self.policy, self.robot = camera, detector, policy, robot
         self.clock = clock or WallClock()
@@ -123,6 +106,7 @@ class GraspingSystem:
         self.on_step = on_step
         self.identify = identify
         self.passes, self.silhouette = passes, silhouette
+        self.view = view or Unwatched()
         self.times = StepTimes()
         self.compute_s = 0.0  # every look and policy call, measured (seconds)
         self._look: Look = (0.0, 0.0)  # the last look of _look_once
@@ -139,10 +123,15 @@ class GraspingSystem:
         lifted object to be of that class (where the robot can tell, i.e. in simulation).
         Otherwise lifting the chosen object is success, whatever label perception gave it.
         """
-        choose = self._preferred(choose)
+        attempt = self._attempt(self._preferred(choose), wanted)
+        self.view.attempted(attempt)
+        return attempt
+
+    def _attempt(self, choose: Chooser, wanted: str | None) -> Attempt:
         first, frame = self._choose(choose)
         if first is None:  # named as the class asked for, if any
             return Attempt(wanted or "", "nothing to grasp", False, 0, 0.0)
+        self.view.chose(first)
         target = self._track(first, frame, self.settings.redetections)
         stale = go_to_hover(self.robot)  # the choosing frame shows the world before it
         step, started = 0, frame.timestamp
@@ -158,6 +147,7 @@ class GraspingSystem:
             pose = moved(pose, velocity, self.clock.elapse(sum(look), 1.0))  # where it is now
             action, age = self._decide(pose, look, target)
             fire = target.trigger.update(action)
+            self.view.stepped(pose, self.robot.state(), action, fire)
             if fire and self.settings.aim:
                 state = self.robot.state()
                 at = aim_point(pose, velocity, age, state, self.robot.grasp_speed)
@@ -209,7 +199,7 @@ class GraspingSystem:
         frame: Frame,
         redetections: int,
         velocity: tuple[float, float] | None = None,
-    ) -> _Target:
+    ) -> AttemptTarget:
         """Start following ``chosen`` (seen in ``frame``)."""
         lost, t = self.settings.lost_frames, frame.timestamp
         tracker = (
@@ -218,9 +208,9 @@ class GraspingSystem:
             else FollowedTarget(chosen, frame.rgb, t, self.camera.model, lost, velocity)
         )
         instance = None if self.identify is None else self.identify(chosen, frame)
-        return _Target(chosen, tracker, instance, redetections, frame.depth)
+        return AttemptTarget(chosen, tracker, instance, redetections, frame.depth)
 
-    def _perceive(self, target: _Target, fresh: bool) -> tuple[ObjectPose | None, Look]:
+    def _perceive(self, target: AttemptTarget, fresh: bool) -> tuple[ObjectPose | None, Look]:
         """The target's pose in a new frame (or, on the first step, in the choosing one)."""
         if not fresh:
             return target.chosen.pose, self._look
@@ -230,13 +220,16 @@ class GraspingSystem:
         tracker, offloaded = target.tracker, 0.0
         if isinstance(tracker, FollowedTarget) and self.passes is not None:
             pose, offloaded = follow(tracker, self.passes, frame, arm.tcp, self.silhouette)
+            self.view.looked(frame, ())
         else:  # the arm has not moved since the frame
-            pose = tracker.update(self.detector.detect(frame), frame.timestamp, arm.tcp)
+            seen = self.detector.detect(frame)
+            self.view.looked(frame, seen)
+            pose = tracker.update(seen, frame.timestamp, arm.tcp)
         look = (t1 - t0, time.perf_counter() - t1 - offloaded)
         self.compute_s += sum(look)
         return pose, look
 
-    def _where(self, target: _Target) -> tuple[ObjectPose, tuple[float, float]] | None:
+    def _where(self, target: AttemptTarget) -> tuple[ObjectPose, tuple[float, float]] | None:
         """The target now, in a new frame, and its motion (None: not in this frame)."""
         pose, look = self._perceive(target, fresh=True)
         elapsed = self.clock.elapse(sum(look), 1.0)
@@ -246,8 +239,8 @@ class GraspingSystem:
         return moved(pose, velocity, elapsed), velocity
 
     def _look_again(
-        self, target: _Target, choose: Chooser
-    ) -> tuple[_Target, ObjectPose | None, Look]:
+        self, target: AttemptTarget, choose: Chooser
+    ) -> tuple[AttemptTarget, ObjectPose | None, Look]:
         """Lost: look again from home and re-choose.
 
         Not from the clear view: its extra motion lets a moving target get away; that is
@@ -260,6 +253,7 @@ class GraspingSystem:
         if again is None:
             target.redetections = left
             return target, None, self._look
+        self.view.chose(again)
         old = target.tracker
         same = again.class_name == old.class_name and old.measured
         new = self._track(again, frame, left, old.velocity if same else None)
@@ -267,7 +261,9 @@ class GraspingSystem:
         go_to_hover(self.robot)
         return new, again.pose, self._look
 
-    def _decide(self, pose: ObjectPose, look: Look, target: _Target) -> tuple[np.ndarray, float]:
+    def _decide(
+        self, pose: ObjectPose, look: Look, target: AttemptTarget
+    ) -> tuple[np.ndarray, float]:
         """The policy's action on ``pose``; and how old the frame is once it is decided."""
         t2 = time.perf_counter()
         obs = build_observation(pose, self.robot.state().tcp)
@@ -289,7 +285,7 @@ class GraspingSystem:
             self._step_s = self.robot.move_by(*motion).duration
 
     def _grasp_now(
-        self, target: _Target, wanted: str | None, steps: int, at: ObjectPose | None = None
+        self, target: AttemptTarget, wanted: str | None, steps: int, at: ObjectPose | None = None
     ) -> Attempt:
         if at is None:  # the paper's rule: straight down, at its fixed height
             where, z, variant, opening = self.robot.state().tcp, GRASP_Z, None, None
@@ -327,7 +323,7 @@ class GraspingSystem:
             variant,
         )
 
-    def _no_grasp(self, target: _Target, outcome: str, steps: int) -> Attempt:
+    def _no_grasp(self, target: AttemptTarget, outcome: str, steps: int) -> Attempt:
         if self.memory is not None:
             self.memory.record(target.chosen, None, False)
         lifted = None if self.identify is None else ()
@@ -390,6 +386,7 @@ class GraspingSystem:
         t1 = time.perf_counter()
         seen = self.detector.detect(frame)
         self._look = (t1 - t0, time.perf_counter() - t1)
+        self.view.looked(frame, seen)
         self._depth = frame.depth
         self.compute_s += sum(self._look)
         return seen, frame

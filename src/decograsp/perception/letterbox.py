@@ -38,9 +38,7 @@ TRAINED_FIELD_M = 0.6498
 MAX_SIDE_FACTOR = 2.0  # a matched input's longer side is at most this many squares
 
 
-def fitted_shape(
-    height: int, width: int, size: int, scale: float | None = None
-) -> tuple[int, int]:
+def fitted_shape(height: int, width: int, size: int, scale: float | None = None) -> tuple[int, int]:
     """``(h, w)`` of a frame scaled by ``scale`` (None: so its longer side is ``size``)."""
     s = size / max(height, width) if scale is None else scale
     return max(1, round(height * s)), max(1, round(width * s))

@@ -1,0 +1,1 @@
+"""Views of the running loop (optional extras): Rerun, live and recorded."""
