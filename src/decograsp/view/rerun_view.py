@@ -116,7 +116,6 @@ class RerunView:
         self.rec.set_sinks(*sinks)
         self._step = 0
         self._path: list[list[float]] = []
-        self._classes: dict[str, int] = {}
 
     @property
     def _partial(self) -> Path:
