@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,10 +13,14 @@ from decograsp.errors import CalibrationError, ConfigError
 from decograsp.objects.catalog import CATALOG
 from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.areas import areas_for, areas_path, load_areas, save_areas
+from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.data.mask_areas import OUT_OF_VIEW_Q
-from decograsp.perception.detect import OracleDetector
+from decograsp.perception.detect import OracleDetector, SegmenterDetector
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import Placement, SimWorld
+from decograsp.types import Frame
+
+MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
 
 
 def _raised(camera: PinholeCamera, dz: float) -> PinholeCamera:
@@ -139,3 +144,49 @@ def test_silhouettes_are_counted_outside_the_frame_too(world: SimWorld) -> None:
     assert u < 60 and math.isfinite(u)
     # Half of the corn is off the frame; clipped, its area would be about half.
     assert areas_for(shifted).of("corn") == pytest.approx(areas_for(camera).of("corn"), rel=0.05)
+
+
+@pytest.mark.slow
+def test_calibrate_areas_measures_objects_from_views_of_each_alone(tmp_path) -> None:
+    from PIL import Image
+    from typer.testing import CliRunner
+
+    from decograsp.cli import app
+    from decograsp.perception.calibration import CalibrationReport, save_calibration
+
+    world = SimWorld(SceneConfig(roster=("corn", "banana")))
+    views = tmp_path / "views"
+    views.mkdir()
+    with SimCamera(world) as cam:
+        camera = cam.model
+        for name in ("corn", "banana"):
+            world.reset(OUT_OF_VIEW_Q)
+            world.place([Placement(name, 0.0, 0.0, 0.0)])
+            world.settle(0.3)
+            Image.fromarray(cam.read().rgb).save(views / f"{name}.png")
+        world.reset(OUT_OF_VIEW_Q)
+        empty = cam.read().rgb
+    report = CalibrationReport(48, (0.1, 0.1), 10.0, 0.1, 0.1, 0.2, 0.1, 1.0)
+    calibration = save_calibration(tmp_path / "calibration.json", camera, report, {})
+    runner = CliRunner()
+    args = ["calibrate", "areas", "--calibration", str(calibration), "--views", str(views)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    areas = load_areas(areas_path(calibration), camera)
+    geometry = areas_for(camera)
+    assert areas.of("sponge") == geometry.of("sponge")  # the others: from the geometry
+    # M is now what this segmenter sees of each object alone (the banana's mask is about a
+    # fifth short of its silhouette): the loop's ratio of that view is 1.
+    segmenter = load_segmenter(MODEL)
+    detector = SegmenterDetector(segmenter, camera, areas=areas)
+    for name in ("corn", "banana"):
+        assert areas.of(name) != geometry.of(name), name  # measured, not computed
+        frame = Frame(np.array(Image.open(views / f"{name}.png")), 0.0, 0)
+        (seen,) = [d for d in detector.detect(frame) if d.class_name == name]
+        assert seen.mask_ratio == pytest.approx(1.0, abs=0.03), name
+    Image.fromarray(empty).save(views / "sponge.png")
+    result = runner.invoke(app, args)
+    assert result.exit_code != 0 and "no sponge found in its view" in result.output
+    (views / "sponge.png").rename(views / "unicorn.png")
+    result = runner.invoke(app, args)
+    assert result.exit_code != 0 and "'unicorn': not a class of the model" in result.output

@@ -63,7 +63,7 @@ def main() -> None:
 app.command()(scene.scene)
 app.command()(scene.catalog)
 app.command()(scene.demo)
-app.command()(calibrate.calibrate)
+app.add_typer(calibrate.app, name="calibrate")
 app.add_typer(data.app, name="data")
 app.add_typer(perception.app, name="perception")
 app.add_typer(policy.app, name="policy")

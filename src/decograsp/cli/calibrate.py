@@ -8,7 +8,9 @@ from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 
+from decograsp.cli.options import PerceptionModel, Score
 from decograsp.errors import ConfigError
+from decograsp.storage import SHIPPED_PERCEPTION
 
 if TYPE_CHECKING:
     from decograsp.cameras.board_capture import CalibrationSource
@@ -17,7 +19,16 @@ if TYPE_CHECKING:
 T = TypeVar("T")
 
 
+app = typer.Typer(
+    help="The camera over the table, from an ArUco marker board; `calibrate areas`: the "
+    "full-mask areas of objects from views of each alone.",
+    invoke_without_command=True,
+)
+
+
+@app.callback()
 def calibrate(
+    ctx: typer.Context,
     out: Annotated[Path, typer.Option(help="Calibration file to write (JSON).")] = Path(
         "calibration.json"
     ),
@@ -57,8 +68,11 @@ def calibrate(
     states, then calibrate from exactly one source: --realsense, --image with
     --intrinsics, or --sim. The fit checks the corners' spread, the homography's
     conditioning and the reprojection error, and refuses a calibration it cannot trust.
+    Beside it, the catalog's full-mask areas for the fitted camera (CALIBRATION.areas.json).
     See docs/real-robot.md.
     """
+    if ctx.invoked_subcommand is not None:
+        return
     from decograsp.cameras.board_capture import capture
     from decograsp.inputs import check_writable
     from decograsp.objects.board import MarkerBoard
@@ -75,6 +89,60 @@ def calibrate(
         raise ConfigError(f"--max-reprojection-px {max_reprojection_px}: a number above 0")
     check_writable(out)  # before a camera is opened or a board rendered
     _echo(calibrate_from(capture(source, layout), layout, out, max_reprojection_px))
+
+
+VIEW_SUFFIXES = (".png", ".jpg", ".jpeg")
+
+
+@app.command("areas")
+def areas(
+    calibration: Annotated[
+        Path, typer.Option(help="Calibration file; the areas file beside it is updated.")
+    ],
+    views: Annotated[
+        Path,
+        typer.Option(
+            help="Folder of frames of this camera, each of one object alone at the board's "
+            "centre, named after its class (CLASS.png or .jpg).",
+        ),
+    ],
+    model: PerceptionModel = Path(SHIPPED_PERCEPTION),
+    score: Score = 0.5,
+) -> None:
+    """Measure full-mask areas M from views of each object alone, into the areas file.
+
+    For objects the catalog does not hold (a class of your fine-tuned model) or holds at
+    another size: the model's best detection of the class in its view gives M. The other
+    classes keep the areas computed from the catalog's geometry.
+    """
+    from decograsp.inputs import read_rgb
+    from decograsp.perception.areas import (
+        FullMaskAreas,
+        areas_for,
+        areas_path,
+        load_areas,
+        measure_areas,
+        save_areas,
+    )
+    from decograsp.perception.calibration import load_calibration
+    from decograsp.perception.checkpoint import load_segmenter
+
+    camera = load_calibration(calibration)
+    files = sorted(p for p in views.glob("*") if p.suffix.lower() in VIEW_SUFFIXES)
+    if not files:
+        raise ConfigError(f"--views {views}: no CLASS.png or CLASS.jpg in it")
+    segmenter = load_segmenter(model)
+    segmenter.score_threshold = score
+    measured = measure_areas(segmenter, camera, {p.stem: read_rgb(p) for p in files})
+    path = areas_path(calibration)
+    known = load_areas(path, camera) if path.exists() else areas_for(camera)
+    k = camera.intrinsics
+    save_areas(path, FullMaskAreas(k.width, k.height, {**known.pixels, **measured}))
+    for name, m in measured.items():
+        was = known.pixels.get(name)
+        before = "new" if was is None else f"was {was:.0f}"
+        typer.echo(f"{name}: M = {m:.0f} px ({before})")
+    typer.echo(f"wrote {path}")
 
 
 def _source(

@@ -11,7 +11,9 @@ its primitives', counted at pixel centres. The simulated cell's exact camera and
 cell's fitted calibration are both a :class:`~decograsp.cameras.model.PinholeCamera`, so one
 code path serves both. ``decograsp calibrate`` writes the areas beside the calibration file
 (:func:`areas_path`), and a real run reads them from there: the file is where an operator
-can see, and replace, the M the clearing order is computed with.
+can see, and replace, the M the clearing order is computed with. For an object the catalog
+does not hold, or holds at another size, ``decograsp calibrate areas`` measures M from a
+view of it alone (:func:`measure_areas`) into the same file.
 
 (The training data's rule for which instances are labelled visible keeps the areas measured
 once by rendering at 600 x 600, :mod:`decograsp.objects.mask_area`, so datasets stay
@@ -24,16 +26,21 @@ import json
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from decograsp.cameras.model import PinholeCamera
 from decograsp.errors import CalibrationError, ConfigError
 from decograsp.geometry import convex_hull
 from decograsp.objects.catalog import CATALOG
 from decograsp.objects.parts import ObjectClass
+from decograsp.perception.letterbox import matched_scale
 from decograsp.storage import atomic_write_json
+
+if TYPE_CHECKING:
+    from decograsp.perception.segmenter import Segmenter
 
 AREAS_VERSION = 1
 
@@ -153,3 +160,34 @@ def load_areas(path: str | Path, camera: PinholeCamera) -> FullMaskAreas:
             f" {k.width}x{k.height}: calibrate again, which rewrites both"
         )
     return stored
+
+
+def measure_areas(
+    segmenter: Segmenter, camera: PinholeCamera, views: dict[str, NDArray[np.uint8]]
+) -> dict[str, float]:
+    """M of each class from a frame of it alone (``views``: class -> RGB frame of ``camera``).
+
+    The segmenter's best detection of the class in its view, its mask counted in frame
+    pixels: how an object the catalog does not hold (or holds at another size) gets its M.
+
+    Raises:
+        ConfigError: a class the model does not know, a frame of another size than the
+            camera's, or a view in which the class is not found.
+    """
+    k, size = camera.intrinsics, segmenter.config.image_size
+    scale = matched_scale(camera, size)
+    out = {}
+    for name, rgb in views.items():
+        if name not in segmenter.config.classes:
+            raise ConfigError(f"view of {name!r}: not a class of the model")
+        if rgb.shape[:2] != (k.height, k.width):
+            raise ConfigError(
+                f"view of {name!r} is {rgb.shape[1]}x{rgb.shape[0]} px, the camera's frames"
+                f" {k.width}x{k.height}"
+            )
+        found = [i for i in segmenter.predict(rgb, scale=scale) if i.class_name == name]
+        if not found:
+            raise ConfigError(f"no {name} found in its view: is it alone, in view, and lit?")
+        best = max(found, key=lambda i: i.score)
+        out[name] = float(np.count_nonzero(best.mask))
+    return out
