@@ -277,3 +277,35 @@ def test_the_real_cell_takes_its_areas_from_beside_the_calibration(cell: dict) -
         assert cell_areas(settings(cell), camera).of("corn") == 2 * corn
     finally:
         path.unlink()
+
+
+def test_a_dry_run_is_recorded_for_rerun(cell: dict) -> None:
+    pytest.importorskip("rerun")
+    from rerun.chunk import RrdReader
+
+    from decograsp.view.rerun_view import RerunView
+
+    fakes, _, _ = drivers(cell)
+    record = cell["folder"] / "transfer.rrd"
+    with RerunView(record=record) as view:
+        report = run_real(
+            specs.get("transfer"),
+            settings(cell),
+            CellConfig.load(cell["cell"]),
+            cell["folder"] / "transfer_recorded.json",
+            lambda _: None,
+            fakes,
+            view=view,
+        )
+    chunks = list(RrdReader(record).stream().collect().stream())
+    paths = {c.entity_path for c in chunks}
+    assert {"/camera/image", "/camera/target", "/table/tcp", "/policy/trigger"} <= paths
+    lines = [
+        t
+        for c in chunks
+        if c.entity_path == "/attempts"
+        for row in c.to_record_batch().column("TextLog:text").to_pylist()
+        for t in row
+    ]
+    (attempt,) = report.trials[0].attempts
+    assert lines == [f"corn: {attempt.outcome} after {attempt.steps} steps"]
