@@ -44,7 +44,7 @@ from decograsp.cli.options import (
     open_view,
     steps,
 )
-from decograsp.errors import ConfigError, JobsFailed
+from decograsp.errors import JobsFailed
 from decograsp.experiments.records import RunReport, headline
 from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
@@ -174,9 +174,7 @@ def experiment(
     check_run(spec, settings)
     scale = backend_of(ctx, workers, backend, address, job_timeout)
     _check_outputs(json_out, video)
-    if (view != ViewKind.none or record is not None) and not scale.serial:
-        raise ConfigError("--view and --record watch one loop: run with --workers 1")
-    with open_view(view, record) as watch:
+    with open_view(view, record, serial=scale.serial) as watch:
         report = run_sim(spec, settings, json_out, video, scale, share_cores, view=watch)
     typer.echo(json.dumps(headline(report), indent=2))
     _check_failures(report)

@@ -354,10 +354,18 @@ RecordOption = Annotated[
 ]
 
 
-def open_view(view: ViewKind, record: Path | None) -> AbstractContextManager[Any]:
-    """The view the options ask for, as a context (None inside it when none is asked)."""
+def open_view(
+    view: ViewKind, record: Path | None, serial: bool = True
+) -> AbstractContextManager[Any]:
+    """The view the options ask for, as a context (None inside it when none is asked).
+
+    Raises:
+        ConfigError: a view of a parallel run (``serial`` False): it watches one loop.
+    """
     if view == ViewKind.none and record is None:
         return nullcontext(None)
+    if not serial:
+        raise ConfigError("--view and --record watch one loop: run with --workers 1")
     from decograsp.view.rerun_view import RerunView
 
     return RerunView(live=view == ViewKind.rerun, record=record)
