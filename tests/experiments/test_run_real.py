@@ -8,6 +8,7 @@ and ur_rtde and the Compute Box are the faithful fakes of their documented behav
 import json
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,12 +18,13 @@ from decograsp.cameras.sim import SimCamera
 from decograsp.cli import app
 from decograsp.errors import CalibrationError, ConfigError, RobotError
 from decograsp.experiments import specs
-from decograsp.experiments.real import CellConfig, Drivers, run_real
+from decograsp.experiments.real import CellConfig, Drivers, cell_areas, run_real
 from decograsp.experiments.settings import RealRunSettings
 from decograsp.geometry import wrap_half_turn
 from decograsp.loop.build import TrackerKind
 from decograsp.objects.board import MarkerBoard
-from decograsp.perception.calibration import calibrate_image, save_calibration
+from decograsp.perception.areas import FullMaskAreas, areas_for, areas_path, save_areas
+from decograsp.perception.calibration import calibrate_image, load_calibration, save_calibration
 from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.units import BaseFromTable
 from decograsp.sim import layouts
@@ -262,3 +264,48 @@ def test_run_real_cli_needs_its_files_and_says_so(cell: dict, tmp_path: Path) ->
         ],
     )
     assert result.exit_code == 2 and "no such calibration file" in result.output
+
+
+def test_the_real_cell_takes_its_areas_from_beside_the_calibration(cell: dict) -> None:
+    camera = SimpleNamespace(model=load_calibration(cell["calibration"]))
+    computed = cell_areas(settings(cell), camera)  # no file yet: computed for the camera
+    assert computed.pixels == areas_for(camera.model).pixels
+    corn = computed.of("corn")
+    edited = FullMaskAreas(W, H, {**computed.pixels, "corn": 2 * corn})  # an operator's edit
+    path = save_areas(areas_path(cell["calibration"]), edited)
+    try:
+        assert cell_areas(settings(cell), camera).of("corn") == 2 * corn
+    finally:
+        path.unlink()
+
+
+def test_a_dry_run_is_recorded_for_rerun(cell: dict) -> None:
+    pytest.importorskip("rerun")
+    from rerun.chunk import RrdReader
+
+    from decograsp.view.rerun_view import RerunView
+
+    fakes, _, _ = drivers(cell)
+    record = cell["folder"] / "transfer.rrd"
+    with RerunView(record=record) as view:
+        report = run_real(
+            specs.get("transfer"),
+            settings(cell),
+            CellConfig.load(cell["cell"]),
+            cell["folder"] / "transfer_recorded.json",
+            lambda _: None,
+            fakes,
+            view=view,
+        )
+    chunks = list(RrdReader(record).stream().collect().stream())
+    paths = {c.entity_path for c in chunks}
+    assert {"/camera/image", "/camera/target", "/table/tcp", "/policy/trigger"} <= paths
+    lines = [
+        t
+        for c in chunks
+        if c.entity_path == "/attempts"
+        for row in c.to_record_batch().column("TextLog:text").to_pylist()
+        for t in row
+    ]
+    (attempt,) = report.trials[0].attempts
+    assert lines == [f"corn: {attempt.outcome} after {attempt.steps} steps"]
