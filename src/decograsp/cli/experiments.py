@@ -175,7 +175,9 @@ def experiment(
     scale = backend_of(ctx, workers, backend, address, job_timeout)
     _check_outputs(json_out, video)
     with open_view(view, record, serial=scale.serial) as watch:
-        report = run_sim(spec, settings, json_out, video, scale, share_cores, view=watch)
+        report = run_sim(
+            spec, settings, json_out, video, backend=scale, share_cores=share_cores, view=watch
+        )
     typer.echo(json.dumps(headline(report), indent=2))
     _check_failures(report)
 
