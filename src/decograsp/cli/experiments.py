@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -48,7 +48,7 @@ from decograsp.errors import JobsFailed
 from decograsp.experiments.records import RunReport, headline
 from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
-from decograsp.jobs.executor import BackendKind
+from decograsp.jobs.executor import Backend, BackendKind
 from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind, TrackerKind
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
@@ -172,14 +172,22 @@ def experiment(
         **clearing(grasp_height, landing, memory, tray=tray),
     )
     check_run(spec, settings)
-    scale = backend_of(ctx, workers, backend, address, job_timeout)
-    _check_outputs(json_out, video)
+    scale = _checked_backend(ctx, (workers, backend, address, job_timeout), json_out, video)
     with open_view(view, record, serial=scale.serial) as watch:
         report = run_sim(
             spec, settings, json_out, video, backend=scale, share_cores=share_cores, view=watch
         )
     typer.echo(json.dumps(headline(report), indent=2))
     _check_failures(report)
+
+
+def _checked_backend(
+    ctx: typer.Context, scale: tuple[Any, ...], json_out: Path | None, video: Path | None
+) -> Backend:
+    """The backend the options ask for, once the outputs are known writable."""
+    chosen = backend_of(ctx, *scale)
+    _check_outputs(json_out, video)
+    return chosen
 
 
 def _check_outputs(json_out: Path | None, video: Path | None) -> None:
