@@ -55,7 +55,7 @@ from decograsp.loop.landing import LandingPlanner
 from decograsp.loop.memory import FailureMemory
 from decograsp.loop.passes import DetectionPasses, follow
 from decograsp.loop.target import AttemptTarget, Look
-from decograsp.loop.view import LoopView, Unwatched
+from decograsp.loop.view import LoopView
 from decograsp.perception.arm_filter import Silhouette
 from decograsp.perception.choose import Chooser, confirmed, largest_mask_ratio, preferring
 from decograsp.perception.detect import Detector
@@ -106,7 +106,7 @@ class GraspingSystem:
         self.on_step = on_step
         self.identify = identify
         self.passes, self.silhouette = passes, silhouette
-        self.view = view or Unwatched()
+        self.view = view or LoopView()
         self.times = StepTimes()
         self.compute_s = 0.0  # every look and policy call, measured (seconds)
         self._look: Look = (0.0, 0.0)  # the last look of _look_once

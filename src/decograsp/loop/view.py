@@ -11,48 +11,29 @@ a view only observes (it must not change what it is given). The Rerun view
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
 
 import numpy as np
 
 from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState
 
 
-class LoopView(Protocol):
-    """The loop's events, for display or recording."""
+class LoopView:
+    """The loop's events, for display or recording.
+
+    This base ignores every event (the view of a loop nobody watches); a view overrides
+    the ones it shows.
+    """
 
     def looked(self, frame: Frame, detections: Sequence[Detection]) -> None:
         """A frame was read and perceived (``detections``: none on a tracked-only frame)."""
-        ...
 
     def chose(self, target: Detection) -> None:
         """The attempt's target was chosen (again, after a lost target)."""
-        ...
 
     def stepped(
         self, tracked: ObjectPose, arm: RobotState, action: np.ndarray, fired: bool
     ) -> None:
         """A control step: the tracked target, the arm, the policy's action, the trigger."""
-        ...
 
     def attempted(self, attempt: Attempt) -> None:
         """An attempt ended."""
-        ...
-
-
-class Unwatched:
-    """The view of a loop nobody watches: every event ignored."""
-
-    def looked(self, frame: Frame, detections: Sequence[Detection]) -> None:
-        """Ignored."""
-
-    def chose(self, target: Detection) -> None:
-        """Ignored."""
-
-    def stepped(
-        self, tracked: ObjectPose, arm: RobotState, action: np.ndarray, fired: bool
-    ) -> None:
-        """Ignored."""
-
-    def attempted(self, attempt: Attempt) -> None:
-        """Ignored."""

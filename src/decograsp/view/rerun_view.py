@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from decograsp.errors import ConfigError, MissingDependency
+from decograsp.loop.view import LoopView
 from decograsp.perception.pose import pca_pose
 from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState
 
@@ -81,7 +82,7 @@ def _spawn_viewer(rr: ModuleType, rec: Any) -> None:
         ) from None
 
 
-class RerunView:
+class RerunView(LoopView):
     """Log the loop's events to Rerun (see the module docstring).
 
     Args:
