@@ -266,6 +266,16 @@ TrackerOption = Annotated[
 ]
 ShipTo = Annotated[Path, typer.Option("--out", help="Model folder to write.")]
 Score = Annotated[float, finite(0.0, 1.0, "Detection score threshold (as deployed).")]
+MaxOverlap = Annotated[
+    float,
+    finite(
+        0.0,
+        1.0,
+        "Drop a detection lying more than this fraction inside a higher-scoring one, of any"
+        " class (as deployed; 1 keeps all).",
+        "--max-overlap",
+    ),
+]
 JsonOut = Annotated[Path | None, typer.Option("--json", help="Write the report here.")]
 Evals = Annotated[
     list[Path], typer.Option("--eval", help="Test-split evaluation JSONs to record (repeatable).")

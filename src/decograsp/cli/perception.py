@@ -22,6 +22,7 @@ from decograsp.cli.options import (
     JobTimeout,
     JsonOut,
     Machine,
+    MaxOverlap,
     PerceptionModel,
     Resume,
     RunFolder,
@@ -41,6 +42,7 @@ from decograsp.cli.options import (
 from decograsp.errors import ConfigError
 from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.jobs.executor import BackendKind
+from decograsp.perception.segmenter_config import MAX_OVERLAP
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION
 
@@ -148,6 +150,7 @@ def perception_eval(
     json_out: JsonOut = None,
     threads: Threads = THREADS,
     score: Score = 0.5,
+    max_overlap: MaxOverlap = MAX_OVERLAP,
     workers: Workers = 1,
     backend: BackendOption = BackendKind.local,
     address: Address = None,
@@ -171,7 +174,7 @@ def perception_eval(
     if json_out is not None:
         check_writable(json_out)
     segmenter = load_segmenter(model)
-    segmenter.score_threshold = score
+    segmenter.score_threshold, segmenter.max_overlap = score, max_overlap
     scored = (scenes, seed, background, layout)
     filters = {"split": split, "depth": depth, "arm": arm}
     if data is not None:

@@ -35,7 +35,7 @@ from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
 
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.perception.letterbox import CHANNEL_MEAN, CHANNEL_STD, fitted_shape, letterbox
-from decograsp.perception.segmenter_config import SegmenterConfig
+from decograsp.perception.segmenter_config import MAX_OVERLAP, SegmenterConfig
 from decograsp.types import Instance
 
 
@@ -185,6 +185,27 @@ def load_init_weights(model: nn.Module, path: str | Path) -> tuple[int, int]:
     return len(fits), len(state) - len(fits)
 
 
+def overlapping(masks: torch.Tensor, max_overlap: float) -> torch.Tensor:
+    """Which of ``masks`` (N, H, W) bool, in decreasing score, to drop as duplicates.
+
+    Mask R-CNN suppresses overlapping boxes within a class only, so one object can come
+    out twice: as two classes (a corn also read as a carrot), or as a whole mask and a
+    piece of it. Each mask lying more than ``max_overlap`` of its area inside a kept,
+    higher-scoring one is dropped; masks that overlap less (neighbours, whose visible
+    parts do not overlap in truth) are all kept.
+    """
+    drop = torch.zeros(len(masks), dtype=torch.bool)
+    if max_overlap >= 1.0 or len(masks) < 2:
+        return drop
+    flat = masks.flatten(1).float()
+    inside = flat @ flat.T  # (i, j): pixels of i also in j
+    area = flat.sum(1)
+    for i in range(1, len(masks)):
+        kept = ~drop[:i]
+        drop[i] = bool((inside[i, :i][kept] > max_overlap * area[i]).any())
+    return drop
+
+
 @dataclass
 class Segmenter:
     """A trained segmenter ready for inference on RGB frames.
@@ -194,12 +215,16 @@ class Segmenter:
         model: The network (kept in eval mode).
         score_threshold: Instances below this score are not returned.
         mask_threshold: Pixel probability above which a pixel is in the mask.
+        max_overlap: An instance whose mask lies more than this fraction inside a
+            higher-scoring instance's mask is dropped, whatever the two classes
+            (:func:`overlapping`); 1.0, the default, keeps every instance.
     """
 
     config: SegmenterConfig
     model: MaskRCNN
     score_threshold: float = 0.5
     mask_threshold: float = 0.5
+    max_overlap: float = MAX_OVERLAP
     last_infer_ms: float = field(default=0.0, init=False)
 
     def __post_init__(self) -> None:
@@ -259,9 +284,14 @@ class Segmenter:
         self.model.transform.min_size = (min(canvas.shape[1:]),)
         self.model.transform.max_size = max(canvas.shape[1:])
         out = self.model([canvas])[0]
-        keep = out["scores"] >= self.score_threshold
         fh, fw = fitted_shape(h, w, size, scale)
-        masks = out["masks"][keep][:, :, :fh, :fw]  # the letterbox's padding holds no object
+        masks = out["masks"][:, :, :fh, :fw]  # the letterbox's padding holds no object
+        keep = out["scores"].argsort(descending=True)
+        keep = keep[out["scores"][keep] >= self.score_threshold]
+        # Decided at the working resolution, so that full and working-resolution masks
+        # come from the same instances.
+        keep = keep[~overlapping(masks[keep, 0] > self.mask_threshold, self.max_overlap)]
+        masks = masks[keep]
         sx, sy = w / fw, h / fh
         scale = (1.0, 1.0) if full_masks else (sx, sy)
         if len(masks) and full_masks:

@@ -14,6 +14,11 @@ from typing import Any
 
 from decograsp.errors import ConfigError
 
+MAX_OVERLAP = 1.0
+"""The deployed :attr:`~decograsp.perception.segmenter.Segmenter.max_overlap`: every
+instance is kept. Dropping duplicates of another class was measured on dev scenes and
+costs the tracker and the semantic chooser more than it gives (docs/perception.md)."""
+
 
 @dataclass(frozen=True)
 class SegmenterConfig:

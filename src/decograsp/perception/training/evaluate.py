@@ -254,13 +254,24 @@ def evaluate_on(
 ) -> dict[str, Any]:
     """:func:`evaluate` with the scenes as jobs on ``backend``; ``segmenter`` is ``model``'s.
 
-    Each worker loads the model once (with ``segmenter``'s score threshold).
+    Each worker loads the model once (with ``segmenter``'s score threshold and overlap).
 
     Raises:
         JobsFailed: scenes failed on their workers.
     """
     jobs = [
-        SceneJob(model, segmenter.score_threshold, background, layout, split, seed, i, depth, arm)
+        SceneJob(
+            model,
+            segmenter.score_threshold,
+            segmenter.max_overlap,
+            background,
+            layout,
+            split,
+            seed,
+            i,
+            depth,
+            arm,
+        )
         for i in range(scenes)
     ]
     scores = gather(score_scene_job, jobs, backend, "scenes", progress)
@@ -275,6 +286,7 @@ class SceneJob:
 
     model: str
     score_threshold: float
+    max_overlap: float
     background: str
     layout: str
     split: Split
@@ -291,11 +303,14 @@ def score_scene_job(job: SceneJob) -> SceneScore:
     def make() -> tuple[Segmenter, Bench]:
         segmenter = load_segmenter(job.model)
         segmenter.score_threshold = job.score_threshold
+        segmenter.max_overlap = job.max_overlap
         config = segmenter.config
         bench = Bench(config.classes, job.background, job.depth, config.uses_depth, job.arm)
         return segmenter, bench
 
-    key = repr((job.model, job.score_threshold, job.background, job.depth, job.arm))
+    key = repr(
+        (job.model, job.score_threshold, job.max_overlap, job.background, job.depth, job.arm)
+    )
     segmenter, bench = worker_cache("perception-eval", key, make)
     return score_scene(segmenter, bench, job.layout, job.split, job.seed, job.scene)
 

@@ -228,5 +228,6 @@ def merge_scores(
         "n_predictions": len(dts),
         "false_positives": len(dts) - matched,  # above the threshold, matching no object
         "score_threshold": segmenter.score_threshold,
+        "max_overlap": segmenter.max_overlap,
         **about,
     }
