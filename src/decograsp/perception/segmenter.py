@@ -286,7 +286,7 @@ class Segmenter:
         out = self.model([canvas])[0]
         fh, fw = fitted_shape(h, w, size, scale)
         masks = out["masks"][:, :, :fh, :fw]  # the letterbox's padding holds no object
-        keep = out["scores"].argsort(descending=True)
+        keep = out["scores"].argsort(descending=True, stable=True)
         keep = keep[out["scores"][keep] >= self.score_threshold]
         # Decided at the working resolution, so that full and working-resolution masks
         # come from the same instances.
