@@ -1,6 +1,6 @@
 """Stand-in segmenters for scoring tests: fixed, readable outputs instead of a network's.
 
-Each reports the world classes, the deployed threshold and an RGB config, as
+Each reports the world classes, the deployed thresholds and an RGB config, as
 ``perception eval`` reads them from a real :class:`~decograsp.perception.segmenter.Segmenter`.
 """
 
@@ -16,6 +16,7 @@ from decograsp.types import Instance
 class _Segmenter:
     classes: tuple[str, ...] = class_names(ObjectSet.world)
     score_threshold: float = 0.5
+    max_overlap: float = 1.0
     last_infer_ms: float = 0.0
     config: object = field(init=False)
 

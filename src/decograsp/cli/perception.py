@@ -77,14 +77,21 @@ def perception_train(
     init_weights: Annotated[
         Path | None, typer.Option(help="Local torchvision checkpoint to start from.")
     ] = None,
+    calibration: Annotated[
+        Path | None,
+        typer.Option(
+            help="Calibration of the camera that took the images (`decograsp calibrate`): "
+            "they are fitted at the scale the loop gives its frames, not plainly.",
+        ),
+    ] = None,
     threads: Threads = THREADS,
 ) -> None:
     """Train a Mask R-CNN segmenter on a dataset folder, from scratch or --init-weights.
 
     To fine-tune a shipped model, pass --init-weights models/perception/weights.safetensors
-    with a lower --lr and a short --warmup. Checkpoints are written atomically every 200
-    steps and at the end; --resume continues with exactly the batches an uninterrupted run
-    would have seen.
+    with a lower --lr and a short --warmup, and --calibration for images of your camera.
+    Checkpoints are written atomically every 200 steps and at the end; --resume continues
+    with exactly the batches an uninterrupted run would have seen.
     """
     from decograsp.perception.training.train import TrainConfig, train
 
@@ -97,6 +104,7 @@ def perception_train(
         warmup=warmup,
         seed=seed,
         init_weights=str(init_weights) if init_weights else None,
+        calibration=str(calibration) if calibration else None,
     )
     budget = None if time_budget is None else time_budget * 60
     check_writable_folder(out)

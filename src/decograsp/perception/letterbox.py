@@ -17,7 +17,8 @@ A square frame of the simulated camera gets the same factor either way and is re
 exactly as before letterboxing existed. The masks that come back cover the scaled frame
 (the top-left :func:`fitted_shape` of the input), with one frame-pixels-per-mask-pixel
 scale per axis. Training (:class:`~decograsp.perception.data.dataset.SegmentationDataset`)
-letterboxes its images the plain way.
+letterboxes its images the same way: matched to their camera where it is given
+(``perception train --calibration``), plainly otherwise.
 """
 
 from __future__ import annotations
@@ -42,6 +43,12 @@ def fitted_shape(height: int, width: int, size: int, scale: float | None = None)
     """``(h, w)`` of a frame scaled by ``scale`` (None: so its longer side is ``size``)."""
     s = size / max(height, width) if scale is None else scale
     return max(1, round(height * s)), max(1, round(width * s))
+
+
+def input_shape(height: int, width: int, size: int, scale: float | None = None) -> tuple[int, int]:
+    """``(h, w)`` of the network's input for such a frame: fitted, then padded to the square."""
+    h, w = fitted_shape(height, width, size, scale)
+    return max(h, size), max(w, size)
 
 
 def frame_scale(
@@ -73,7 +80,7 @@ def letterbox(x: torch.Tensor, size: int, scale: float | None = None) -> torch.T
     scaled = nn.functional.interpolate(
         x[None], size=(h, w), mode="bilinear", antialias=True, align_corners=False
     )[0]
-    ch, cw = max(h, size), max(w, size)
+    ch, cw = input_shape(height, width, size, scale)
     if (h, w) == (ch, cw):
         return scaled
     out = torch.tensor(CHANNEL_MEAN[:c], dtype=x.dtype)[:, None, None].repeat(1, ch, cw)

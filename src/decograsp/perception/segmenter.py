@@ -280,7 +280,8 @@ class Segmenter:
         self.model.roi_heads.score_thresh = self.score_threshold
         canvas = letterbox(x, size, scale)
         # The input is at its working scale already: the network's own transform, which
-        # would fit it into min_size/max_size, is told its size so that it leaves it be.
+        # would fit it into min_size/max_size, is told its shape so that it leaves it be
+        # (training does the same).
         self.model.transform.min_size = (min(canvas.shape[1:]),)
         self.model.transform.max_size = max(canvas.shape[1:])
         out = self.model([canvas])[0]

@@ -199,6 +199,20 @@ def _check_image(ds: CocoDataset, record: Any) -> None:
             )
 
 
+def check_frame_size(ds: CocoDataset, width: int, height: int) -> None:
+    """Refuse a dataset with an image of another size than a camera's ``width`` x ``height``.
+
+    Raises:
+        ConfigError: naming the first such image (the camera would be the wrong one).
+    """
+    for record in ds.images:
+        if (record["width"], record["height"]) != (width, height):
+            raise ConfigError(
+                f"image {record['file_name']!r} of {ds.root} is {record['width']}x"
+                f"{record['height']} px, the calibration's camera {width}x{height}"
+            )
+
+
 def check_images(ds: CocoDataset) -> None:
     """Check every image of ``ds`` decodes at its record's size, with masks to match.
 

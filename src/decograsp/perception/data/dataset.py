@@ -1,9 +1,11 @@
 """Torch view of a dataset folder for Mask R-CNN training, with ``transforms.v2``.
 
 Targets follow torchvision's Mask R-CNN contract: ``boxes`` float XYXY pixels, ``labels``
-int64 (1..K), ``masks`` uint8 (N, H, W). Images are letterboxed once into the square
-working resolution here (:mod:`~decograsp.perception.letterbox`: aspect kept, padded as at
-inference, so the network's own transform has nothing left to do), then augmented: flips
+int64 (1..K), ``masks`` uint8 (N, H, W). Images are letterboxed once into the working
+resolution here (:mod:`~decograsp.perception.letterbox`: aspect kept, padded as at
+inference, so the network's own transform has nothing left to do): plainly, or at the scale
+the loop will give their camera's frames (``scale``, from the calibration), so that
+fine-tuning shows objects at the size inference will. Then they are augmented: flips
 (a tabletop seen from above has no preferred handedness) and colour jitter.
 ``SanitizeBoundingBoxes`` drops instances that augmentation left without area.
 
@@ -43,6 +45,9 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
         classes: The model's class list; the dataset's classes are mapped onto it by name.
         depth: Give RGB-D images (four channels); the dataset must have depth files.
         depth_noise: The sensor model applied to each depth image (None: exact depth).
+        scale: Input pixels per image pixel, the camera's
+            (:func:`~decograsp.perception.letterbox.matched_scale`); None: each image's
+            longer side fills the square.
 
     Raises:
         ConfigError: dataset classes the model lacks; ``depth`` on a dataset without depth.
@@ -56,9 +61,11 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
         classes: tuple[str, ...] | None = None,
         depth: bool = False,
         depth_noise: StereoDepthNoise | None = D435,
+        scale: float | None = None,
     ) -> None:
         self.coco = coco
         self.size = size
+        self.scale = scale
         self.depth = depth
         self.depth_noise = depth_noise
         if depth and not coco.has_depth:
@@ -85,11 +92,12 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
         self.augment_rgbd = v2.Compose([*flips, v2.SanitizeBoundingBoxes()])
 
     def _letterbox(self, h: int, w: int, fill: tuple[float, ...]) -> v2.Transform:
-        """An ``h`` x ``w`` image into the square input: aspect kept, padded with ``fill``."""
-        fh, fw = fitted_shape(h, w, self.size)
+        """An ``h`` x ``w`` image into the input: aspect kept, padded with ``fill``."""
+        fh, fw = fitted_shape(h, w, self.size, self.scale)
         steps: list[Any] = [v2.Resize((fh, fw), antialias=True)]
-        if (fh, fw) != (self.size, self.size):
-            pad = [0, 0, self.size - fw, self.size - fh]  # left, top, right, bottom
+        if fh < self.size or fw < self.size:
+            # left, top, right, bottom: up to at least the square
+            pad = [0, 0, max(0, self.size - fw), max(0, self.size - fh)]
             steps.append(v2.Pad(pad, fill={tv_tensors.Image: fill, "others": 0}))
         return v2.Compose(steps)
 

@@ -28,6 +28,7 @@ from decograsp.errors import ConfigError
 from decograsp.inputs import open_image, read_rgb
 from decograsp.perception.data.coco import (
     CocoDataset,
+    check_frame_size,
     check_images,
     decode_depth,
     decode_mask,
@@ -53,13 +54,7 @@ def _check_fits(ds: CocoDataset, segmenter: Segmenter, camera: PinholeCamera | N
             " images"
         )
     if camera is not None:
-        k = camera.intrinsics
-        for record in ds.images:
-            if (record["width"], record["height"]) != (k.width, k.height):
-                raise ConfigError(
-                    f"image {record['file_name']!r} is {record['width']}x{record['height']}"
-                    f" px, the calibration's camera {k.width}x{k.height}"
-                )
+        check_frame_size(ds, camera.intrinsics.width, camera.intrinsics.height)
 
 
 def _truths(ds: CocoDataset, record: dict[str, Any], posed: bool) -> list[Truth]:

@@ -25,9 +25,11 @@ from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
 
 from decograsp.errors import ConfigError
+from decograsp.perception.calibration import load_calibration
 from decograsp.perception.checkpoint import save_segmenter
-from decograsp.perception.data.coco import check_images, load_dataset
+from decograsp.perception.data.coco import check_frame_size, check_images, load_dataset
 from decograsp.perception.data.dataset import SegmentationDataset, collate
+from decograsp.perception.letterbox import input_shape, matched_scale
 from decograsp.perception.segmenter import build_model, load_init_weights
 from decograsp.perception.segmenter_config import preset
 from decograsp.runs import load_torch, open_run, save_torch
@@ -52,6 +54,9 @@ class TrainConfig:
         seed: Seed of batches, augmentation and initialisation.
         checkpoint_every: Steps between checkpoints.
         init_weights: Optional local torchvision checkpoint to start from.
+        calibration: Optional calibration file of the camera that took the images
+            (``decograsp calibrate``): they are then fitted at the scale the loop gives
+            that camera's frames, not plainly.
     """
 
     data: str
@@ -64,6 +69,7 @@ class TrainConfig:
     seed: int = 0
     checkpoint_every: int = 200
     init_weights: str | None = None
+    calibration: str | None = None
 
 
 @dataclass(frozen=True)
@@ -151,8 +157,16 @@ def train(
         raise ConfigError(f"dataset {cfg.data} has no images")
     check_images(coco)  # a bad image is refused here, not hours in with a run left behind
     seg_config = preset(cfg.config, coco.classes)
+    size = seg_config.image_size
+    scale, shape = None, (size, size)
+    if cfg.calibration is not None:
+        camera = load_calibration(cfg.calibration)
+        k = camera.intrinsics
+        check_frame_size(coco, k.width, k.height)  # so every input has one shape
+        scale = matched_scale(camera, size)
+        shape = input_shape(k.height, k.width, size, scale)
     dataset = SegmentationDataset(
-        coco, seg_config.image_size, augment=True, depth=seg_config.uses_depth
+        coco, size, augment=True, depth=seg_config.uses_depth, scale=scale
     )  # refuses an RGB-D model on a dataset without depth, before a run folder exists
     resuming = open_run(
         run, TRAIN_CONFIG, asdict(cfg), resume, may_change=("iterations", "checkpoint_every")
@@ -161,6 +175,9 @@ def train(
 
     torch.manual_seed(cfg.seed)
     model = build_model(seg_config)
+    # The inputs are at their working scale already (matched ones may be wider than the
+    # square): the network's own transform is told their shape, so it leaves them be.
+    model.transform.min_size, model.transform.max_size = (min(shape),), max(shape)
     if cfg.init_weights and state is None:
         load_init_weights(model, cfg.init_weights)
     optim = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
