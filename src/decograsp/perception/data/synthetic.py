@@ -18,11 +18,13 @@ are the same with or without it, and sensor noise is the trainer's to add.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from PIL import Image
 from tqdm import tqdm
 
@@ -60,6 +62,29 @@ MIN_VISIBLE_RATIO = 0.05  # instances hidden more than this are not labelled
 MIN_VISIBLE_PIXELS_600 = 30  # at 600x600; scaled with the image area
 
 
+def labelled(
+    frame: Frame, class_of: Callable[[str], str]
+) -> Iterator[tuple[str, str, NDArray[np.bool_], float]]:
+    """The frame's instances enough in view to be labelled: ``(name, class, mask, ratio)``.
+
+    At least :data:`MIN_VISIBLE_PIXELS_600` pixels (scaled with the frame's area) and
+    :data:`MIN_VISIBLE_RATIO` of the class's full mask: the rule of the training data and of
+    the evaluation's ground truth alike.
+    """
+    assert frame.instance_ids is not None
+    h, w = frame.rgb.shape[:2]
+    min_pixels = MIN_VISIBLE_PIXELS_600 * w * h / 600**2
+    for k, name in enumerate(frame.instance_names):
+        mask = frame.instance_ids == k
+        m = int(mask.sum())
+        if m < min_pixels:
+            continue
+        cls = class_of(name)
+        ratio = m / full_mask_area(cls, w, h)
+        if ratio >= MIN_VISIBLE_RATIO:
+            yield name, cls, mask, ratio
+
+
 class SceneSampler:
     """Draws one randomised, labelled scene at a time from a world of the perception classes.
 
@@ -83,7 +108,6 @@ class SceneSampler:
         self.randomizer = DomainRandomizer(self.world, config)
         self.robot = SimUR5(self.world)
         self.camera = SimCamera(self.world, depth=depth)
-        self.min_pixels = MIN_VISIBLE_PIXELS_600 * width * height / 600**2
 
     def _arm_pose(self, rng: np.random.Generator) -> tuple[np.ndarray, str]:
         """Home 40 %, the clear view 20 %, otherwise a random reachable pose above the objects.
@@ -135,18 +159,8 @@ class SceneSampler:
             layouts.apply(self.world, layout, arm_q=arm_q)
             extra = {"layout": layout.kind, "objects": len(layout.placements), "arm": arm}
         frame = self.camera.read()
-        assert frame.instance_ids is not None
-        h, w = frame.rgb.shape[:2]
         anns = []
-        for k, name in enumerate(frame.instance_names):
-            mask = frame.instance_ids == k
-            m = int(mask.sum())
-            if m == 0:
-                continue
-            cls = self.world.class_of(name)
-            ratio = m / full_mask_area(cls, w, h)
-            if m < self.min_pixels or ratio < MIN_VISIBLE_RATIO:
-                continue
+        for name, cls, mask, ratio in labelled(frame, self.world.class_of):
             s = self.world.object_state(name)
             anns.append(
                 annotation(

@@ -26,9 +26,8 @@ from decograsp.cameras.sim import SimCamera
 from decograsp.errors import LayoutError
 from decograsp.jobs.executor import Backend, gather, worker_cache
 from decograsp.loop import disturb
-from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.arm_filter import MAX_ARM_FRACTION, arm_fraction
-from decograsp.perception.data.synthetic import MIN_VISIBLE_PIXELS_600, MIN_VISIBLE_RATIO
+from decograsp.perception.data.synthetic import labelled
 from decograsp.perception.depth import DepthFilter
 from decograsp.perception.segmenter import Segmenter
 from decograsp.perception.training.scores import SceneScore, Truth, merge_scores, score_image
@@ -96,8 +95,6 @@ class Bench:
         self.camera = SimCamera(self.world, depth=depth or model_depth)
         self.depth_filter = DepthFilter(self.camera.model) if depth else None
         self.silhouette = ArmSilhouette(self.camera.model) if arm else None
-        w, h = self.world.config.width, self.world.config.height
-        self.min_px = MIN_VISIBLE_PIXELS_600 * w * h / 600**2
 
     def render(self, layout: str, split: Split, seed: int, i: int) -> Frame:
         """Lay out scene ``i`` of ``layout`` on ``split`` and take its frame."""
@@ -110,20 +107,9 @@ class Bench:
         return self.camera.read()
 
     def truths(self, frame: Frame) -> list[Truth]:
-        """The frame's objects that are scored: enough of each in view to be labelled.
-
-        The same rule as the training data's (:mod:`~decograsp.perception.data.synthetic`):
-        at least ``min_px`` pixels and :data:`MIN_VISIBLE_RATIO` of the object's full mask.
-        """
-        assert frame.instance_ids is not None
-        h, w = frame.rgb.shape[:2]
+        """The frame's objects that are scored: those training data would label (``labelled``)."""
         out = []
-        for k, name in enumerate(frame.instance_names):
-            mask = frame.instance_ids == k
-            m = int(mask.sum())
-            cls = self.world.class_of(name)
-            if m < self.min_px or m / full_mask_area(cls, w, h) < MIN_VISIBLE_RATIO:
-                continue
+        for name, cls, mask, _ in labelled(frame, self.world.class_of):
             view = top_view(self.world, name)
             out.append(Truth(cls, mask, view.pose, view.toppled))
         return out
