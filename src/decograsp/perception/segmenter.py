@@ -289,9 +289,9 @@ class Segmenter:
         masks = out["masks"][:, :, :fh, :fw]  # the letterbox's padding holds no object
         keep = out["scores"].argsort(descending=True, stable=True)
         keep = keep[out["scores"][keep] >= self.score_threshold]
-        # Decided at the working resolution, so that full and working-resolution masks
-        # come from the same instances.
-        keep = keep[~overlapping(masks[keep, 0] > self.mask_threshold, self.max_overlap)]
+        if self.max_overlap < 1.0:  # decided at the working resolution, so that full and
+            # working-resolution masks come from the same instances
+            keep = keep[~overlapping(masks[keep, 0] > self.mask_threshold, self.max_overlap)]
         masks = masks[keep]
         sx, sy = w / fw, h / fh
         scale = (1.0, 1.0) if full_masks else (sx, sy)

@@ -31,7 +31,12 @@ from decograsp.cameras.depth_noise import D435, StereoDepthNoise
 from decograsp.errors import ConfigError
 from decograsp.inputs import open_image, read_rgb
 from decograsp.perception.data.coco import CocoDataset, decode_depth, decode_mask
-from decograsp.perception.letterbox import CHANNEL_MEAN, PAD_RGB_UINT8, fitted_shape
+from decograsp.perception.letterbox import (
+    CHANNEL_MEAN,
+    PAD_RGB_UINT8,
+    fitted_shape,
+    input_shape,
+)
 from decograsp.perception.segmenter import depth_channel
 
 
@@ -94,10 +99,10 @@ class SegmentationDataset(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]])
     def _letterbox(self, h: int, w: int, fill: tuple[float, ...]) -> v2.Transform:
         """An ``h`` x ``w`` image into the input: aspect kept, padded with ``fill``."""
         fh, fw = fitted_shape(h, w, self.size, self.scale)
+        ch, cw = input_shape(h, w, self.size, self.scale)
         steps: list[Any] = [v2.Resize((fh, fw), antialias=True)]
-        if fh < self.size or fw < self.size:
-            # left, top, right, bottom: up to at least the square
-            pad = [0, 0, max(0, self.size - fw), max(0, self.size - fh)]
+        if (fh, fw) != (ch, cw):
+            pad = [0, 0, cw - fw, ch - fh]  # left, top, right, bottom
             steps.append(v2.Pad(pad, fill={tv_tensors.Image: fill, "others": 0}))
         return v2.Compose(steps)
 
