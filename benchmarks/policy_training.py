@@ -20,7 +20,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import argparse
 import statistics
 import tempfile
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +36,11 @@ from decograsp.policy.train import (
     first_reaching,
     train_policy,
 )
-from report import finish_success_figure, write_section
+from decograsp.storage import atomic_write_json
+from report import commit, finish_success_figure, machine, write_section
+
+ROOT = Path(__file__).resolve().parents[1]
+RAW = ROOT / "benchmarks" / "results" / "policy_training.json"
 
 
 @dataclass
@@ -48,6 +52,27 @@ class Run:
     result: PolicyTrainResult
     chosen: dict[str, Any]  # the evaluation that chose the best checkpoint
     test: dict[str, Any] | None
+
+
+def _write_raw(args: argparse.Namespace, results: dict[str, list[Run]]) -> None:
+    """Every run as measured: its options, evaluations, chosen checkpoint and test score."""
+    raw = {
+        "options": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
+        "commit": commit(),
+        "machine": machine(),
+        "runs": [
+            {
+                "variant": r.variant,
+                "seed": r.seed,
+                "training": asdict(r.result),
+                "chosen": r.chosen,
+                "test": r.test,
+            }
+            for runs in results.values()
+            for r in runs
+        ],
+    }
+    atomic_write_json(args.json, raw)
 
 
 def _median_worst(values: list[float | None], unit: str) -> str:
@@ -101,6 +126,12 @@ def main() -> None:
     )
     parser.add_argument(
         "--kinematic-steps", action="store_true", help="the approach without physics"
+    )
+    parser.add_argument(
+        "--json",
+        type=Path,
+        default=RAW,
+        help=f"the raw results, every run's evaluations (default: {RAW.relative_to(ROOT)})",
     )
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -161,6 +192,7 @@ def main() -> None:
                 )
             )
     _plot(results)
+    _write_raw(args, results)
     body = "\n".join(
         [
             f"## Policy training, {' vs '.join(f'`{v}`' for v in variants)} (`policy_training`)",
@@ -194,6 +226,8 @@ def main() -> None:
             *per_seed,
             "",
             "![success against training episodes](docs/images/policy_training.png)",
+            "",
+            f"Raw results, every run's evaluations: `{args.json.resolve().relative_to(ROOT)}`.",
         ]
     )
     write_section("policy_training", body)

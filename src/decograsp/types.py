@@ -222,29 +222,47 @@ class StepTimes:
     tracker, ``policy`` the observation and the policy's forward pass. The loop latency
     of the targets (docs/experiments.md) is perception + policy; the time a simulated
     world lets pass per step (a ``SimulatedClock`` without a fixed latency,
-    :mod:`decograsp.loop.clock`) is all three.
+    :mod:`decograsp.loop.clock`) is all three. ``age`` is, per step, how old the
+    detection its action rests on is when the action is sent (capture to command);
+    ``passes`` every detection pass that ran at its own rate (one entry per pass).
     """
 
     frame: list[float] = field(default_factory=list)
     perception: list[float] = field(default_factory=list)
     policy: list[float] = field(default_factory=list)
+    age: list[float] = field(default_factory=list)
+    passes: list[float] = field(default_factory=list)
 
-    def add(self, frame: float, perception: float, policy: float) -> None:
+    def add(self, frame: float, perception: float, policy: float, age: float) -> None:
         """Record one step."""
         self.frame.append(frame)
         self.perception.append(perception)
         self.policy.append(policy)
+        self.age.append(age)
 
     def extend(self, other: StepTimes) -> None:
         """Append another record's steps."""
         self.frame += other.frame
         self.perception += other.perception
         self.policy += other.policy
+        self.age += other.age
+        self.passes += other.passes
 
     @property
     def loop(self) -> list[float]:
         """Perception + policy per step."""
         return [a + b for a, b in zip(self.perception, self.policy, strict=True)]
+
+    def stages(self) -> dict[str, list[float]]:
+        """Every stage's entries by name, ``loop`` included."""
+        return {
+            "frame": self.frame,
+            "perception": self.perception,
+            "policy": self.policy,
+            "loop": self.loop,
+            "age": self.age,
+            "pass": self.passes,
+        }
 
 
 @dataclass(frozen=True)

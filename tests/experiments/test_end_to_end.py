@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 
 from decograsp.cli import app
 from decograsp.errors import CheckpointError, ConfigError
+from decograsp.experiments.baseline_report import END_TO_END
 from decograsp.experiments.end_to_end import (
     EndToEndConfig,
     _build,
@@ -23,7 +24,7 @@ from decograsp.experiments.end_to_end_state import (
     restore,
     trainer_checkpoint,
 )
-from decograsp.experiments.report import END_TO_END, build_report
+from decograsp.experiments.report import build_report
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.pixels import PIXELS, PixelGraspEnv
 from decograsp.runs import load_torch, save_torch
@@ -170,8 +171,9 @@ def test_the_ratio_is_a_lower_bound_when_pixels_never_get_there(tmp_path) -> Non
     assert short["ratio"] is None and short["ratio_lower_bound"] == 4.5
     (tmp_path / "end_to_end.json").write_text(json.dumps(short))
     text = build_report(tmp_path).read_text()
-    assert "| pixels | not reached | 10.0 % | 10.0 % | 900 |" in text
-    assert "pixels over poses: **> 4.5x (lower bound" in text
+    verdict = "the pixel agent did not reach 80 % within 4.5x the pose agent's episodes"
+    assert f"| 0 | 200 | not reached | 10.0 % | - | 900 | {verdict} (900 episodes;" in text
+    assert "pixels over poses: >" not in text  # the budget bounds the ratio: no more claimed
     assert (tmp_path / "end_to_end.png").stat().st_size > 1000
 
 

@@ -23,8 +23,8 @@ runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def run(name: str, out, *extra: str):
-    args = ["experiment", name, "--trials", "1", "--seed", "3", "--json", str(out)]
+def run(name: str, out, *extra: str, seed: int = 3):
+    args = ["experiment", name, "--trials", "1", "--seed", str(seed), "--json", str(out)]
     result = runner.invoke(
         app, [*args, "--perception", "oracle", "--controller", "scripted", *extra]
     )
@@ -128,7 +128,7 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     assert result.exit_code == 0, result.output
     text = (tmp_path / "REPORT.md").read_text()
     variant = "oracle + scripted, aimed grasp, depth height + landing check + failure memory"
-    assert f"| transfer (`transfer`) | {variant} + tray | dev | 1 |" in text  # the defaults
+    assert f"| transfer (`transfer`) | {variant} + tray | dev | - | 1 |" in text  # the defaults
     assert "## Definitions" in text and "`grasp_success`: grasps that lifted" in text
     fates = json.loads((tmp_path / "clutter_oracle.json").read_text())["fates"]
     row = next(line for line in text.splitlines() if line.startswith("| clutter_oracle | "))
@@ -154,7 +154,7 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     assert f"% ({k}/{n}) |" in target  # every rate with its denominator
     median = shipped["loop_ms"]["p50"]
     assert f"| `transfer_shipped` | loop latency p50 <= 150 ms | {median} ms | " in text
-    assert "| run | loop | perception | policy | frame |" in text
+    assert "| run | loop | perception | policy | frame | pass | age |" in text
     assert "## Attempt outcomes" in text
     missing = runner.invoke(app, ["experiments", "run", "--out", str(tmp_path)])
     assert missing.exit_code == 2 and "--all" in missing.output
@@ -173,10 +173,14 @@ def test_summary_rates_print_like_the_counts_they_come_from() -> None:
 
 
 def test_the_split_and_the_table_colour_are_chosen_and_recorded(tmp_path) -> None:
-    report = run("transfer", tmp_path / "t.json", "--split", "test", "--background", "0.2,0.3,0.4")
+    # A fresh folder's ledger has no test seed taken: the first is 0.
+    report = run(
+        "transfer", tmp_path / "t.json", "--split", "test", "--background", "0.2,0.3,0.4", seed=0
+    )
     assert report["split"] == "test" and report["backgrounds"] == ["0.2,0.3,0.4"]
+    assert report["test_seed"] == 0 and report["source"] and not report["seen"]
     trial = report["trials"][0]
-    assert trial["background"] == "0.2,0.3,0.4" and trial["layout_seed"] == job_seed("test", 3, 0)
+    assert trial["background"] == "0.2,0.3,0.4" and trial["layout_seed"] == job_seed("test", 0, 0)
     out = tmp_path / "bad.json"
     bad = runner.invoke(
         app, ["experiment", "clutter", "--background", "purple", "--json", str(out)]
@@ -227,10 +231,16 @@ def test_semantic_success_counts_named_targets_never_found_as_missed() -> None:
 
 def test_the_committed_report_is_rebuilt_exactly_from_its_jsons(tmp_path) -> None:
     from decograsp.experiments.report import REPORT, build_report
+    from decograsp.experiments.seed_table import SEED_TABLE
 
     results = Path(__file__).resolve().parents[2] / "docs" / "results"
-    copy = tmp_path / "results"
-    shutil.copytree(results, copy)
-    (copy / REPORT).unlink()
-    build_report(copy)
-    assert (copy / REPORT).read_text() == (results / REPORT).read_text()
+    for folder in (results, results / "history" / "test-seed-0"):
+        if not (folder / REPORT).is_file():
+            continue  # a report still being scored has no REPORT.md yet
+        copy = tmp_path / folder.name
+        shutil.copytree(folder, copy)
+        (copy / REPORT).unlink()
+        build_report(copy)
+        assert (copy / REPORT).read_text() == (folder / REPORT).read_text()
+        if (folder / SEED_TABLE).is_file():
+            assert (copy / SEED_TABLE).read_text() == (folder / SEED_TABLE).read_text()

@@ -84,7 +84,7 @@ def test_a_damaged_run_file_is_one_line_naming_it_and_what_to_do(tmp_path, conte
 
 
 def test_resuming_refuses_a_damaged_or_unwritable_results_file_and_leaves_it_alone(tmp_path):
-    from decograsp.experiments.runner import resume_report
+    from decograsp.experiments.resume import resume_report
     from decograsp.experiments.settings import RunSettings
 
     spec, settings = SPECS["transfer"], RunSettings(trials=1, seed=0)

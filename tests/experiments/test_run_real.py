@@ -204,7 +204,7 @@ def test_the_cell_file_places_the_arm_twin_where_the_base_is() -> None:
 
 
 @pytest.mark.slow
-def test_a_fault_stops_the_run_keeps_finished_trials_and_resumes(cell: dict) -> None:
+def test_a_fault_stops_the_run_counts_its_trial_as_failed_and_resumes_after_it(cell: dict) -> None:
     out = cell["folder"] / "resumed.json"
     cfg = CellConfig.load(cell["cell"])
     protocol = specs.get("transfer")
@@ -215,14 +215,18 @@ def test_a_fault_stops_the_run_keeps_finished_trials_and_resumes(cell: dict) -> 
             fake_ur.protective = True  # a protective stop as the second trial starts
 
     with pytest.raises(RobotError, match="protective"):
-        run_real(protocol, settings(cell, trials=2), cfg, out, prompt, fakes)
-    assert json.loads(out.read_text())["n_trials"] == 1  # the finished trial is kept
+        run_real(protocol, settings(cell, trials=3), cfg, out, prompt, fakes)
+    done = json.loads(out.read_text())
+    assert done["n_trials"] == 2  # the finished trial is kept, the faulted one recorded
+    faulted = done["trials"][1]
+    assert "protective" in faulted["fault"] and not faulted["success"]
+    assert done["success_rate"] <= 0.5  # a failed trial in the rate, not left out
     fakes, _, _ = drivers(cell)  # the operator recovered the arm
     prompts: list[str] = []
-    report = run_real(protocol, settings(cell, trials=2), cfg, out, prompts.append, fakes)
-    assert [p.split(":")[0] for p in prompts] == ["trial 2/2"]  # resumed, not restarted
-    assert [t.trial for t in report.trials] == [0, 1]
-    assert report.trials[1].objects == 1  # perception saw the corn
+    report = run_real(protocol, settings(cell, trials=3), cfg, out, prompts.append, fakes)
+    assert [p.split(":")[0] for p in prompts] == ["trial 3/3"]  # resumed, not restarted
+    assert [t.trial for t in report.trials] == [0, 1, 2]
+    assert report.trials[2].objects == 1  # perception saw the corn
 
 
 def test_refusals_before_any_motion(cell: dict, tmp_path: Path) -> None:

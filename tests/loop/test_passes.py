@@ -149,5 +149,52 @@ def test_a_streamed_attempt_gives_up_after_its_seconds_of_frames(clean_world) ->
         attempt = system.grasp()
     assert attempt.outcome == "step limit"
     assert attempt.steps > 3  # the step count is not the streamed loop's budget
-    # The budget counts from the choosing frame, the move to the hover height included.
-    assert 0.5 < frames[-1] - frames[0] < 1.5
+    # The budget counts from the choosing frame: its look (80 ms) and the move to the
+    # hover height are spent before the first step.
+    assert 0.4 < frames[-1] - frames[0] < 1.5 - 0.08
+
+
+def test_each_step_records_how_old_its_detection_is(clean_world) -> None:
+    """Between passes a step rests on the last pass's frame: older than the pass took."""
+    _, camera, system, _ = streamed(clean_world, 0.0, detector=SlowerDetector)
+    with camera:
+        system.grasp()
+    times = system.times
+    assert len(times.age) == len(times.policy) > 0
+    assert min(times.age) >= 0.0
+    assert max(times.age) >= SlowerDetector.seconds  # a pass's frame, used once released
+
+
+def test_passes_on_the_loops_own_cores_are_charged_to_its_steps(clean_world) -> None:
+    _, camera, system, passes = streamed(clean_world, 0.0, inline_passes=True)
+    with camera:
+        system.grasp()
+    assert len(passes.seconds) > 0
+    assert max(system.times.perception) >= PASS_S  # the step that ran a pass waited for it
+
+
+def test_the_choosing_look_advances_the_simulated_clock_before_the_arm_moves(clean_world) -> None:
+    """The world runs on for the first look's measured compute, as a real cell's does."""
+    layout = layouts.moving(clean_world, np.random.default_rng(1), speed=0.05)
+    layouts.apply(clean_world, layout)
+    camera = SimCamera(clean_world)
+    waits: list[tuple[float, float]] = []  # (world time when asked, seconds)
+
+    def wait(seconds: float) -> None:
+        waits.append((clean_world.time, seconds))
+        clean_world.settle(seconds)
+
+    t0 = clean_world.time
+    system = GraspingSystem(
+        camera,
+        SlowDetector(clean_world.class_of, camera.model),
+        ScriptedController(),
+        SimUR5(clean_world),
+        clock=SimulatedClock(wait),
+        settings=LoopSettings(max_steps=2),
+    )
+    with camera:
+        system.grasp()
+    first_time, first_seconds = waits[0]
+    assert first_time == t0  # before the arm's move to the hover height
+    assert first_seconds >= PASS_S  # the look's measured time, detection included

@@ -224,18 +224,35 @@ def test_no_mujoco_compile_warnings_for_the_full_model() -> None:
     assert sum(int(d.warning[i].number) for i in range(len(d.warning))) == 0
 
 
-def test_moving_object_stops_being_driven_once_grasped(world: SimWorld) -> None:
+def test_a_driven_object_keeps_its_drive_through_a_touch_until_lifted(world: SimWorld) -> None:
+    """A motorised toy is pushed by the fingers, not stopped by them; lifting ends the drive."""
+    from decograsp.robots.base import grasp_descent
+    from decograsp.robots.safety import TcpVelocity
     from decograsp.robots.sim_ur5 import SimUR5
 
     layout = layouts.moving(world, np.random.default_rng(1), speed=0.0, path="straight")
     layouts.apply(world, layout)
     name = layout.moving[0]
     robot = SimUR5(world)
-    robot.move_to_hover(world.object_state(name).pose)
-    world.drive(name, paths.StraightPath(0.02, 0.0))
-    result = robot.grasp()
+    pose = world.object_state(name).pose
+    robot.move_to_hover(pose)
+    robot.move_to(grasp_descent(robot.current_target(), pose, robot.limits))
+    speed = 0.02
+    world.drive(name, paths.StraightPath(speed, 0.0))
+    seen: list[tuple[bool, str | None, float]] = []
+    world.observe(
+        lambda: seen.append(
+            (world.touching_gripper(name), world.driven_object, world.object_state(name).z)
+        ),
+        0.01,
+    )
+    result = robot.grasp(carry=TcpVelocity(vx=speed))  # the jaws close carried along
+    world.observe(None)
     assert result.success and result.object_name == name
-    assert world.driven_object is None  # released to the physics when the pads touched it
+    touched = [(driven, z) for touching, driven, z in seen if touching]
+    assert any(driven == name for driven, _ in touched)  # held by the pads, still driven
+    assert world.driven_object is None  # lifted: the drive let go
+    assert all(driven is None for _, driven, z in seen if z > 0.02)
 
 
 def test_the_tray_rim_is_outside_the_image_and_keeps_a_pushed_object_in_view() -> None:

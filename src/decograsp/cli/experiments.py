@@ -58,6 +58,23 @@ app = typer.Typer(
 )
 
 
+Rescore = Annotated[
+    bool,
+    typer.Option(
+        "--rescore",
+        help="Test split: score scenes that the results folder's ledger says were scored "
+        "with other code (refused without it: take the next unused seed instead); the "
+        "report marks such rows seen.",
+    ),
+]
+InlinePasses = Annotated[
+    bool,
+    typer.Option(
+        "--inline-passes",
+        help="Template tracker: run each Mask R-CNN pass on the loop's own cores (its "
+        "time added to its step) instead of a device of its own.",
+    ),
+]
 ShareCores = Annotated[
     bool,
     typer.Option(
@@ -137,6 +154,8 @@ def experiment(
     address: Address = None,
     job_timeout: JobTimeout = None,
     share_cores: ShareCores = False,
+    inline_passes: InlinePasses = False,
+    rescore: Rescore = False,
     view: ViewOption = ViewKind.none,
     record: RecordOption = None,
 ) -> None:
@@ -169,14 +188,13 @@ def experiment(
         policy_model=str(policy_model),
         depth_filter=depth_filter,
         arm_filter=arm_filter,
+        inline_passes=inline_passes,
         **clearing(grasp_height, landing, memory, tray=tray),
     )
     check_run(spec, settings)
     scale = _checked_backend(ctx, (workers, backend, address, job_timeout), json_out, video)
     with open_view(view, record, serial=scale.serial) as watch:
-        report = run_sim(
-            spec, settings, json_out, video, backend=scale, share_cores=share_cores, view=watch
-        )
+        report = run_sim(spec, settings, json_out, video, scale, share_cores, watch, rescore)
     typer.echo(json.dumps(headline(report), indent=2))
     _check_failures(report)
 
@@ -220,6 +238,7 @@ def run_all(
         int | None, job_count("Trials per condition for every run (default: each protocol's).")
     ] = None,
     seed: SplitSeed = 0,
+    rescore: Rescore = False,
     threads: Threads = THREADS,
     workers: Workers = 1,
     backend: BackendOption = BackendKind.local,
@@ -228,19 +247,22 @@ def run_all(
 ) -> None:
     """Run every experiment with the shipped models and the baseline; write OUT/REPORT.md.
 
-    Every run draws the test split's scenes (decograsp.splits): the report is scored once,
-    on scenes nothing was tuned on. The end-to-end baseline (PPO from pixels vs from poses)
-    runs last. Long: hours on a laptop CPU at the protocols' trial counts; --workers N or
-    --backend ray runs the static runs' trials N at once (docs/scaling.md). Each run is
-    resumable (its JSON is kept trial by trial, the baseline at every evaluation), so
-    interrupt and rerun at will.
+    Every run draws the test split's scenes of test seed --seed (decograsp.splits): the
+    report is scored once, on scenes nothing was tuned on. OUT's ledger (test_seeds.json,
+    written out as TEST_SEEDS.md) refuses scenes scored before with other code unless
+    --rescore, and a seed other than each experiment's next unused one. The end-to-end
+    baseline (PPO from pixels vs from poses) runs last. Long: hours on a laptop CPU at the
+    protocols' trial counts; --workers N or --backend ray runs the static runs' trials N
+    at once (docs/scaling.md). Each run is resumable (its JSON is kept trial by trial, the
+    baseline at every evaluation), so interrupt and rerun at will.
     """
     from decograsp.experiments.suite import run_suite
 
     if not all_runs:
         raise typer.BadParameter("pass --all (single experiments: `decograsp experiment NAME`)")
     scale = backend_of(ctx, workers, backend, address, job_timeout)
-    typer.echo(f"wrote {run_suite(out, trials, seed, typer.echo, _echo_evaluation, scale)}")
+    path = run_suite(out, trials, seed, typer.echo, _echo_evaluation, scale, rescore)
+    typer.echo(f"wrote {path}")
 
 
 @app.command("end-to-end")
@@ -300,8 +322,8 @@ def end_to_end(
     the defaults; interrupt and rerun to resume. Tune the pixel agent's options on
     `--split dev`, then run the chosen ones once on `--split test` (docs/experiments.md).
     """
+    from decograsp.experiments.baseline_report import END_TO_END
     from decograsp.experiments.end_to_end import EndToEndConfig, compare
-    from decograsp.experiments.report import END_TO_END
     from decograsp.inputs import check_writable_folder
 
     given = {

@@ -47,6 +47,13 @@ def _line_plot(
     ax.set_ylabel(ylabel)
     ax.set_ylim(0, 1.05)
     ax.legend()
+    return save_figure(fig, path)
+
+
+def save_figure(fig: Any, path: Path) -> str:
+    """Write a matplotlib figure as a PNG atomically and close it (returns its name)."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
@@ -69,79 +76,6 @@ def speed_plot(runs: dict[str, RunReport], out: Path) -> str | None:
     if not series:
         return None
     return _line_plot(series, "object speed (cm/s)", "success rate", out / "moving_success.png")
-
-
-def end_to_end_ratio(result: dict[str, Any]) -> str:
-    """Episodes to the success level, pixels over poses, as the report states it."""
-    if result["ratio"] is not None:
-        return f"{result['ratio']:.1f}x"
-    if result.get("ratio_lower_bound") is not None:
-        return f"> {result['ratio_lower_bound']:.1f}x (lower bound: pixels never got there)"
-    return "undefined (the pose agent did not reach the level)"
-
-
-def end_to_end_lines(result: dict[str, Any], figure: str | None) -> list[str]:
-    """The end-to-end baseline's section: the settings, a table per agent and the ratio."""
-    cfg, level = result["config"], result["config"]["level"]
-    lines = [
-        "",
-        "## End-to-end baseline: PPO from pixels vs from poses",
-        "",
-        # A result without its env's id was run before v1 (the jaws' angle representative).
-        f"The paper's data-efficiency claim, measured: the same env "
-        f"(`{result.get('env_id', 'decograsp/Grasp-v0')}`"
-        f"{', kinematic approach steps' if cfg.get('kinematic') else ''}) and PPO settings "
-        f"(the `fast` preset), seed {cfg['seed']}; poses: the paper's MLP, "
-        f"{cfg['timesteps']} steps; pixels: {_pixel_agent(result)}. Evaluation every "
-        f"{cfg['eval_every']} steps on the same {cfg['eval_episodes']} fixed episodes of the "
-        f"{cfg.get('eval_split', 'dev')} split.",
-        "",
-        f"| observation | episodes to {100 * level:.0f} % | best success | final success "
-        "| training episodes | wall s |",
-        "|---|---|---|---|---|---|",
-    ]
-    for obs, curve in result["curves"].items():
-        reached = result["episodes_to_level"][obs]
-        last = curve[-1] if curve else {}
-        best = max((e["success_rate"] for e in curve), default=None)
-        lines.append(
-            f"| {obs} | {reached if reached is not None else 'not reached'} | {pct(best)} | "
-            f"{pct(last.get('success_rate'))} | {last.get('episodes', '-')} | "
-            f"{last.get('wall_seconds', '-')} |"
-        )
-    lines += [
-        "",
-        f"Episodes to {100 * level:.0f} %, pixels over poses: **{end_to_end_ratio(result)}**.",
-    ]
-    if figure:
-        lines += ["", f"![success against training episodes]({figure})"]
-    return lines
-
-
-def _pixel_agent(result: dict[str, Any]) -> str:
-    """The pixel agent's settings and budget, in words."""
-    cfg = result["config"]
-    network = "a small CNN" if cfg.get("pixel_network") == "small" else "SB3's NatureCNN"
-    size, stack = cfg.get("image_size", 64), cfg.get("frame_stack", 1)
-    frames = f", {stack} frames stacked" if stack > 1 else ""
-    if cfg.get("pixel_episodes_ratio") is not None:
-        budget = (
-            f"{result.get('pixel_episode_budget')} episodes "
-            f"({cfg['pixel_episodes_ratio']:g}x the pose agent's to {100 * cfg['level']:.0f} %)"
-        )
-    else:
-        budget = f"{cfg.get('pixel_timesteps') or cfg['timesteps']} steps"
-    lr = f", base learning rate {cfg['pixel_lr']:g}" if "pixel_lr" in cfg else ""
-    return f"{network} on the {size} x {size} overhead image{frames}{lr}, {budget}"
-
-
-def end_to_end_plot(result: dict[str, Any], path: Path) -> str:
-    """Evaluation success against training episodes, both agents."""
-    series = {
-        obs: ([e["episodes"] for e in c], [e["success_rate"] for e in c])
-        for obs, c in result["curves"].items()
-    }
-    return _line_plot(series, "training episodes", "evaluation success", path)
 
 
 def write_figures(folder: Path, perception_model: str, policy_model: str, seed: int = 0) -> None:

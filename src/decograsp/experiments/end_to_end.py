@@ -40,6 +40,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from decograsp.errors import ConfigError
+from decograsp.experiments.baseline_report import END_TO_END
 from decograsp.experiments.end_to_end_state import (
     OBSERVATIONS,
     checkpoint_path,
@@ -49,7 +50,6 @@ from decograsp.experiments.end_to_end_state import (
     resume_state,
     trainer_checkpoint,
 )
-from decograsp.experiments.report import END_TO_END
 from decograsp.inputs import read_json
 from decograsp.policy import ENV_ID
 from decograsp.policy.checkpoint import LoadedPolicy

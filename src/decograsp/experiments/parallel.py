@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from decograsp.errors import ConfigError
 from decograsp.experiments.records import Execution, RunReport, TrialFailure, TrialRecord
-from decograsp.experiments.runner import add_trial, latency_report, pending, run_trial
+from decograsp.experiments.runner import add_trial, pending, run_trial
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.specs import ExperimentSpec, Task
 from decograsp.jobs.executor import Backend, JobFailure, run_jobs, worker_cache
@@ -91,7 +91,6 @@ def run_parallel(
     name = out.stem if out is not None else None
     folder = None if video_dir is None else str(video_dir)
     jobs = [TrialJob(spec, settings, folder, name, bg, t) for bg, t in todo]
-    times = StepTimes()
     report.executions.append(
         Execution(str(backend.kind), backend.workers, backend.worker_threads(), 0)
     )
@@ -102,9 +101,7 @@ def run_parallel(
         if isinstance(result, JobFailure):
             add_trial(spec, report, TrialFailure(background, trial, result.error), out)
         else:
-            times.extend(result[1])
-            report.latency = latency_report(times)
-            add_trial(spec, report, result[0], out)
+            add_trial(spec, report, result[0], out, result[1])
         bar.update()
 
     with bar:

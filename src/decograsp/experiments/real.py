@@ -30,7 +30,8 @@ import numpy as np
 from decograsp.cameras.realsense import RealSenseCamera
 from decograsp.errors import ConfigError
 from decograsp.experiments.records import RunReport
-from decograsp.experiments.runner import TrialEnd, TrialStart, resume_report, run_trials
+from decograsp.experiments.resume import resume_report
+from decograsp.experiments.runner import TrialEnd, TrialStart, run_trials
 from decograsp.experiments.settings import RealRunSettings
 from decograsp.experiments.specs import ExperimentSpec
 from decograsp.loop.build import (
@@ -217,6 +218,7 @@ class RealCell:
     """
 
     backgrounds = ("real",)
+    stops_on_fault = True  # a protective stop ends the run: no further commands
 
     def __init__(
         self,

@@ -50,6 +50,8 @@ class TrialRecord:
         fates: Instance -> fate (:data:`~decograsp.experiments.scoring.FATES`; simulation).
         sim_seconds: Simulated duration: arm motion plus the loop's compute (simulation).
         planned_motions: Every motion sent or, in a dry run, planned (a real cell).
+        fault: Why the trial ended early, when it raised (``SafetyViolation: ...``, a
+            physics fault): a failed trial, counted in every rate; None: it ran to its end.
     """
 
     trial: int
@@ -68,6 +70,7 @@ class TrialRecord:
     fates: dict[str, str] | None = None
     sim_seconds: float | None = None
     planned_motions: tuple[str, ...] | None = None
+    fault: str | None = None
 
 
 @dataclass(frozen=True)
@@ -86,11 +89,14 @@ class Rates:
     no_grasps: Count
     remove_completion: float | None = None
     cleared: Count | None = None
+    strict_completion: float | None = None
+    strictly_cleared: Count | None = None
     named_success: float | None = None
     named_targets: Count | None = None
     sim_seconds: float | None = None
     picks_per_hour: float | None = None
     fates: dict[str, int] | None = None
+    faults: dict[str, int] | None = None
 
     def counts(self, rate: str) -> tuple[int, int] | None:
         """``(k, n)`` behind ``rate``: its own counts, or the trials a success rate is of."""
@@ -106,6 +112,7 @@ _COUNTS = {  # a rate -> the field holding its counts
     "grasp_success": "grasps",
     "no_grasp_rate": "no_grasps",
     "remove_completion": "cleared",
+    "strict_completion": "strictly_cleared",
     "named_success": "named_targets",
 }
 
@@ -123,10 +130,15 @@ class Summary(Rates):
 
 @dataclass(frozen=True)
 class Latency:
-    """Percentiles of the loop's compute per control step, milliseconds."""
+    """Percentiles of the loop's compute per control step, milliseconds.
+
+    ``stage_ms`` holds ``frame``, ``perception`` and ``policy`` per step; with detection
+    passes at their own rate also ``pass`` (each Mask R-CNN pass) and ``age`` (how old
+    the detection a step's action rests on is when the action is sent).
+    """
 
     loop_ms: Percentiles = field(default_factory=dict)  # perception + policy
-    stage_ms: dict[str, Percentiles] = field(default_factory=dict)  # frame, perception, policy
+    stage_ms: dict[str, Percentiles] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -182,6 +194,14 @@ class RunReport:
         models: The sha256 of the weights each trial ran with, by model folder kind
             (``policy``, ``segmenter``; none for the scripted controller or the true
             masks); None in files written before it was recorded.
+        step_counts: Every step's time by stage, to 0.1 ms, counted (``"12.3"`` -> steps),
+            over every invocation of the run: ``latency`` is computed from it.
+        test_seed: The test seed of a test-split run (None: another split).
+        source: Fingerprint of the code that made the results
+            (:func:`~decograsp.experiments.ledger.measured_source`).
+        commit: The git commit it ran at (``+dirty``: uncommitted changes).
+        scored_at: When its test scenes were admitted to the ledger (UTC).
+        seen: Its scenes were scored before with other code (``--rescore``).
     """
 
     experiment: str
@@ -198,6 +218,12 @@ class RunReport:
     failures: list[TrialFailure] = field(default_factory=list)
     executions: list[Execution] = field(default_factory=list)
     models: dict[str, str] | None = None
+    step_counts: dict[str, dict[str, int]] = field(default_factory=dict)
+    test_seed: int | None = None
+    source: str | None = None
+    commit: str | None = None
+    scored_at: str | None = None
+    seen: bool = False
 
 
 def _plain(value: Any) -> JSON:

@@ -14,10 +14,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from decograsp.experiments.baseline_report import (
+    baseline_lines,
+    baseline_plot,
+    load_baselines,
+    verdict,
+)
 from decograsp.experiments.breakdown import (
-    end_to_end_lines,
-    end_to_end_plot,
-    end_to_end_ratio,
     failed_classes,
     fates_table,
     outcomes_table,
@@ -26,16 +29,20 @@ from decograsp.experiments.breakdown import (
     ratio,
     speed_plot,
 )
-from decograsp.experiments.records import Rates, RunReport, Summary, TrialRecord, parse_run
-from decograsp.experiments.scoring import DEFINITIONS, FATE_MEANINGS, cleared, summarise
-from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
+from decograsp.experiments.labels import SHARED_NOTE, primary, seed_label, shared, variant
+from decograsp.experiments.records import Rates, RunReport, Summary, parse_run
+from decograsp.experiments.scoring import (
+    DEFINITIONS,
+    FATE_MEANINGS,
+    summarise,
+)
+from decograsp.experiments.seed_table import write_seed_table
 from decograsp.experiments.specs import LATENCY_TARGET_MS, SPECS
+from decograsp.experiments.table_i import table_i
 from decograsp.inputs import read_json
-from decograsp.loop.build import TrackerKind
 from decograsp.storage import atomic_write_bytes
 
 REPORT = "REPORT.md"
-END_TO_END = "end_to_end.json"  # the end-to-end baseline's result, when it was run
 DAMAGED = "rerun the command that wrote it (it resumes), or move it out of the folder"
 
 
@@ -72,42 +79,11 @@ def _summary(r: RunReport) -> Summary:
     return r.summary
 
 
-def _settings(r: RunReport) -> RunSettings | RealRunSettings:
-    return settings_from_json(r.settings)
-
-
-def _rule(r: RunReport) -> str:
-    """Which grasp rule a run used: aimed (ours) or the paper's (straight down)."""
-    return "aimed" if _settings(r).aim else "paper's"
-
-
-def _variant(r: RunReport) -> str:
-    s = _settings(r)
-    variant = f"{s.perception} + {s.controller}, {_rule(r)} grasp"
-    if r.experiment == "clutter":
-        variant += f", order {s.ordering}"
-    if r.experiment == "moving" and s.descend:
-        variant += ", descend"
-    if s.tracker != TrackerKind.detections:
-        variant += f", {s.tracker} tracker"
-    added = (
-        ("depth height", s.grasp_height),
-        ("landing check", s.landing),
-        ("failure memory", s.memory),
-        ("tray", getattr(s, "tray", False)),  # a real cell's bound is not a setting
-    )
-    if any(on for _, on in added):
-        variant += ", " + " + ".join(name for name, on in added if on)
-    if r.models is not None:  # which weights, so that runs of two models are told apart
-        variant += "".join(f"; {kind} {sha[:7]}" for kind, sha in sorted(r.models.items()))
-    return variant
-
-
 def _headline(runs: dict[str, RunReport]) -> list[str]:
     lines = [
-        "| experiment | variant | split | trials | success rate | grasp success | lifted any "
-        "| no grasp | remove completion | picks / h | paper |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| experiment | variant | split | test seed | trials | success rate | grasp success "
+        "| lifted any | no grasp | remove completion | picks / h | paper |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for stem, r in runs.items():
         paper, s = r.paper, _summary(r)
@@ -119,7 +95,7 @@ def _headline(runs: dict[str, RunReport]) -> list[str]:
         successes = sum(t.success for t in r.trials)
         picks = "-" if s.picks_per_hour is None else s.picks_per_hour
         lines.append(
-            f"| {r.experiment} (`{stem}`) | {_variant(r)} | {r.split or '-'} | "
+            f"| {r.experiment} (`{stem}`) | {variant(r)} | {r.split or '-'} | {seed_label(r)} | "
             f"{s.n_trials} | {ratio(s.success_rate, (successes, s.n_trials))} | "
             f"{grasps} | {pct(s.lifted_any)} | "
             f"{ratio(s.no_grasp_rate, s.no_grasps)} | "
@@ -130,11 +106,44 @@ def _headline(runs: dict[str, RunReport]) -> list[str]:
 
 
 def _splits_line(runs: dict[str, RunReport]) -> list[str]:
-    """Which seed splits the runs drew (the report should be the test split's, once)."""
+    """Which seed splits and test seeds the runs drew, at which commits; rows seen."""
     splits = sorted({r.split or "none (before the seed splits)" for r in runs.values()})
     if not splits:
         return []
-    return ["", f"Scenes: the {' and '.join(splits)} split{'s' if len(splits) > 1 else ''}."]
+    lines = ["", f"Scenes: the {' and '.join(splits)} split{'s' if len(splits) > 1 else ''}."]
+    seeds = sorted({r.test_seed for r in runs.values() if r.test_seed is not None})
+    if seeds:
+        commits = sorted({r.commit or "unknown" for r in runs.values() if r.test_seed is not None})
+        lines[-1] += (
+            f" Test seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}, "
+            f"scored at commit{'s' if len(commits) > 1 else ''} {', '.join(commits)} "
+            "(every scoring: `TEST_SEEDS.md`)."
+        )
+    seen = [stem for stem, r in runs.items() if r.seen or (r.split == "test" and not r.source)]
+    if seen:
+        lines += [
+            "",
+            "**Seen** (scenes scored before with other code, or runs from before the ledger, "
+            "whose scenes may have been rescored): " + ", ".join(f"`{s}`" for s in seen) + ".",
+        ]
+    return lines
+
+
+def _faults(runs: dict[str, RunReport]) -> list[str]:
+    """Trials that ended in a fault: failed trials, in every rate, by cause."""
+    lines = []
+    for stem, r in runs.items():
+        faults = _summary(r).faults
+        if faults:
+            causes = ", ".join(f"{cause} {n}" for cause, n in faults.items())
+            first = next(t for t in r.trials if t.fault)
+            lines.append(
+                f"- `{stem}`: {sum(faults.values())} of {len(r.trials)} trials ({causes}); "
+                f"first: {first.background} trial {first.trial}: {first.fault}"
+            )
+    if not lines:
+        return []
+    return ["", "## Trials that ended in a fault (failed, in every rate)", "", *lines]
 
 
 def _unfinished(runs: dict[str, RunReport]) -> list[str]:
@@ -148,14 +157,6 @@ def _unfinished(runs: dict[str, RunReport]) -> list[str]:
     return ["", "Unfinished runs:", "", *lines] if lines else []
 
 
-SHARED_NOTE = " (shared): measured with other workers beside it, on shared cores."
-
-
-def _shared(r: RunReport) -> str:
-    """A latency row's mark: its trials ran beside other workers (shared cores)."""
-    return " (shared)" if any(e.workers > 1 for e in r.executions) else ""
-
-
 def _definitions() -> list[str]:
     """The report's legend: every rate as :mod:`decograsp.experiments.scoring` defines it."""
     lines = ["", "## Definitions", ""]
@@ -167,71 +168,6 @@ def _definitions() -> list[str]:
         "policy's trigger fires; *paper's* (`--no-aim`) closes straight below where the "
         "trigger left the jaws. The paper's figures were measured with its own rule.",
     ]
-    return lines
-
-
-def _shipped(r: RunReport) -> bool:
-    """Mask R-CNN + PPO in the paper's order: the system the paper's figures describe."""
-    s = _settings(r)
-    return s.perception == "maskrcnn" and s.controller == "policy" and s.ordering == "mask_ratio"
-
-
-def _primary(r: RunReport) -> bool:
-    """The runs our targets refer to: the shipped system with the aimed grasp."""
-    return _shipped(r) and _settings(r).aim
-
-
-def _count(rows: list[TrialRecord]) -> tuple[str, str]:
-    """``"k/n"`` of grasps and of cleared tables over trial records."""
-    grasps = sum(r.grasps_succeeded for r in rows)
-    attempts = sum(r.grasp_attempts for r in rows)
-    done = sum(cleared(r) for r in rows)
-    g = f"{pct(grasps / attempts) if attempts else '-'} ({grasps}/{attempts})"
-    return g, f"{pct(done / len(rows))} ({done}/{len(rows)})"
-
-
-PAPER_TABLE_I = {  # the paper's Table I: grasp success and remove completion, with counts
-    "brown": ("100 % (112/112)", "100 % (10/10)"),
-    "green": ("100 % (120/120)", "100 % (10/10)"),
-    "dense": ("93.7 % (104/111)", "80 % (8/10)"),
-}
-
-
-def _table_i(runs: dict[str, RunReport]) -> list[str]:
-    """The paper's Table I (multiple-object removal) with our counts beside it.
-
-    Every row names its run and grasp rule. The paper's column is filled only for the
-    shipped system (Mask R-CNN + PPO, the paper's order), with either rule; runs of other
-    variants (oracle masks, the scripted controller, ordering off) have no paper figure.
-    """
-    rows: list[tuple[str, str, str, list[TrialRecord]]] = []
-    for stem, r in runs.items():
-        if r.experiment == "multi-object":
-            scenarios = [
-                (bg, [t for t in r.trials if t.background == bg])
-                for bg in dict.fromkeys(t.background for t in r.trials)
-            ]
-        elif r.experiment == "clutter":
-            scenarios = [("dense", r.trials)]
-        else:
-            continue
-        for name, trials in scenarios:
-            paper_row = name if _shipped(r) else ""
-            rows.append((f"{name} (`{stem}`)", _rule(r), paper_row, trials))
-    if not rows:
-        return []
-    lines = [
-        "",
-        "## Table I: multiple-object removal",
-        "",
-        "| scenario (run) | grasp rule | grasp success (ours) | grasp success (paper) "
-        "| remove completion (ours) | remove completion (paper) |",
-        "|---|---|---|---|---|---|",
-    ]
-    for name, rule, paper_row, trials in rows:
-        g, c = _count(trials)
-        pg, pc = PAPER_TABLE_I.get(paper_row, ("-", "-"))
-        lines.append(f"| {name} | {rule} | {g} | {pg} | {c} | {pc} |")
     return lines
 
 
@@ -266,9 +202,9 @@ def _target_rows(stem: str, r: RunReport) -> list[str]:
     return rows
 
 
-def _targets(runs: dict[str, RunReport], baseline: dict[str, Any] | None) -> list[str]:
+def _targets(runs: dict[str, RunReport], baselines: list[dict[str, Any]]) -> list[str]:
     """Each target of the project beside what the primary runs measured."""
-    rows = [row for stem, r in runs.items() if _primary(r) for row in _target_rows(stem, r)]
+    rows = [row for stem, r in runs.items() if primary(r) for row in _target_rows(stem, r)]
     fastest = []
     for stem, r in runs.items():
         per_speed = _summary(r).per_speed or {}
@@ -288,7 +224,7 @@ def _targets(runs: dict[str, RunReport], baseline: dict[str, Any] | None) -> lis
         *rows,
         "",
         *fastest,
-        *_baseline_line(baseline),
+        *_baseline_line(baselines),
         *(
             [
                 "",
@@ -301,13 +237,11 @@ def _targets(runs: dict[str, RunReport], baseline: dict[str, Any] | None) -> lis
     ]
 
 
-def _baseline_line(baseline: dict[str, Any] | None) -> list[str]:
-    if baseline is None:
-        return []
-    level = 100 * baseline["config"]["level"]
+def _baseline_line(baselines: list[dict[str, Any]]) -> list[str]:
     return [
-        f"- end-to-end baseline, episodes to {level:.0f} % success, pixels over poses: "
-        f"{end_to_end_ratio(baseline)}"
+        f"- end-to-end baseline, seed {b['config']['seed']}, episodes to "
+        f"{100 * b['config']['level']:.0f} % success, pixels over poses: {verdict(b)}"
+        for b in baselines
     ]
 
 
@@ -315,8 +249,7 @@ def build_report(folder: str | Path) -> Path:
     """Write ``folder/REPORT.md`` from the run JSONs in ``folder``."""
     folder = Path(folder)
     runs = load_runs(folder)
-    path = folder / END_TO_END
-    baseline = read_json(path, "end-to-end result", DAMAGED) if path.is_file() else None
+    baselines = load_baselines(folder)
     lines = [
         "# decograsp experiment report",
         "",
@@ -326,14 +259,15 @@ def build_report(folder: str | Path) -> Path:
         "beside this file.",
         *_splits_line(runs),
         *_unfinished(runs),
+        *_faults(runs),
         "",
         "## Results beside the paper",
         "",
         *_headline(runs),
         *_definitions(),
-        *_table_i(runs),
+        *table_i(runs),
         *fates_table(runs),
-        *_targets(runs, baseline),
+        *_targets(runs, baselines),
         *per_condition(runs, "per_background", "table"),
         *per_condition(runs, "per_speed", "speed m/s"),
         *outcomes_table(runs),
@@ -356,11 +290,17 @@ def build_report(folder: str | Path) -> Path:
         "## Loop latency per control step (ms, p50 / p90 / p99)",
         "",
         "`loop` = perception + policy (the latency target: <= 150 ms median); `frame` is the "
-        "camera read, a render in simulation."
-        + ("" if not any(_shared(r) for r in runs.values()) else SHARED_NOTE),
+        "camera read, a render in simulation. `age`: how old the detection a step's action "
+        "rests on is when the action is sent (the frame's capture to the command). With the "
+        "template tracker, `pass` is each Mask R-CNN pass: the loop's own rows assume the "
+        "passes run on a device of their own beside the loop, each taking the time measured "
+        "on this CPU (released at its frame's time plus that time), so `loop` leaves them "
+        "out; the rows marked *passes on the loop's cores* charge each pass to the step that "
+        "ran it instead. Every look is charged, the one that chooses a target included."
+        + ("" if not any(shared(r) for r in runs.values()) else SHARED_NOTE),
         "",
-        "| run | loop | perception | policy | frame |",
-        "|---|---|---|---|---|",
+        "| run | loop | perception | policy | frame | pass | age |",
+        "|---|---|---|---|---|---|---|",
     ]
 
     def cell(ms: dict[str, float]) -> str:
@@ -369,9 +309,10 @@ def build_report(folder: str | Path) -> Path:
     for stem, r in runs.items():
         stages = r.latency.stage_ms
         lines.append(
-            f"| {stem}{_shared(r)} | {cell(r.latency.loop_ms)} | "
+            f"| {stem}{shared(r)} | {cell(r.latency.loop_ms)} | "
             f"{cell(stages.get('perception', {}))} | {cell(stages.get('policy', {}))} | "
-            f"{cell(stages.get('frame', {}))} |"
+            f"{cell(stages.get('frame', {}))} | {cell(stages.get('pass', {}))} | "
+            f"{cell(stages.get('age', {}))} |"
         )
     for picture, caption in (
         ("pca.png", "Perception on one multi-object scene: masks, PCA centres and main axes"),
@@ -379,8 +320,7 @@ def build_report(folder: str | Path) -> Path:
     ):
         if (folder / picture).is_file():
             lines += ["", f"![{caption}]({picture})"]
-    if baseline is not None:
-        lines += end_to_end_lines(baseline, end_to_end_plot(baseline, folder / "end_to_end.png"))
+    lines += baseline_lines(baselines, baseline_plot(baselines, folder / "end_to_end.png"))
     plot = speed_plot(runs, folder)
     if plot:
         lines += ["", "## Moving objects", "", f"![success against speed]({plot})"]
@@ -389,4 +329,5 @@ def build_report(folder: str | Path) -> Path:
         lines += ["", "## One episode per experiment", ""]
         lines += [f"![{g.stem}](videos/{g.name})" for g in gifs]
     lines.append("")
+    write_seed_table(folder)
     return atomic_write_bytes(folder / REPORT, "\n".join(lines).encode())

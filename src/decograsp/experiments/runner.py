@@ -12,35 +12,29 @@ gripper and perception say what happened).
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 from tqdm import tqdm
 
-from decograsp.errors import ConfigError
+from decograsp.experiments import ledger
 from decograsp.experiments.records import (
     Execution,
     Latency,
-    Percentiles,
     RunReport,
     TrialFailure,
     TrialRecord,
-    read_run,
     write_run,
 )
+from decograsp.experiments.resume import scoring_of
 from decograsp.experiments.scoring import grasps, summarise, target_lifted, trial_goal
-from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
+from decograsp.experiments.settings import RealRunSettings, RunSettings
 from decograsp.experiments.specs import MAX_FAILURES, ExperimentSpec, Ordering, Task
-from decograsp.inputs import check_writable
-from decograsp.loop.build import ControllerKind, PerceptionKind
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.choose import largest_mask_ratio, named
-from decograsp.splits import job_seed
-from decograsp.storage import model_folder
 from decograsp.types import Attempt, StepTimes
 
 
@@ -76,6 +70,7 @@ class Cell(Protocol):
     """A grasping cell the runner drives through the trials of a run."""
 
     backgrounds: tuple[str, ...]  # the conditions it runs every trial on
+    stops_on_fault: bool  # a trial's fault ends the run (a real arm), once it is recorded
 
     def start(self, trial: int, background: str, speed: float | None) -> TrialStart:
         """Set the scene of one trial."""
@@ -109,6 +104,7 @@ def run_task(
     present: Callable[[], list[str]],
     n_objects: int,
     ordering: Ordering = Ordering.mask_ratio,
+    attempts: list[Attempt] | None = None,
 ) -> list[Attempt]:
     """The attempts of one trial of ``spec``'s task.
 
@@ -119,15 +115,17 @@ def run_task(
         present: The classes on the table now, for drawing semantic targets.
         n_objects: Objects on the table at the start (caps a clearing run's attempts).
         ordering: Clearing order: largest mask ratio first, or at random.
+        attempts: Where each attempt is appended as it ends (kept if the trial raises).
     """
+    attempts = [] if attempts is None else attempts
     if spec.task == Task.clear:
         if ordering == Ordering.mask_ratio:
             choose = largest_mask_ratio
         else:  # ordering off: any detection, drawn at random
             choose = lambda d: d[int(rng.integers(len(d)))] if d else None  # noqa: E731
-        return system.clear(choose, MAX_FAILURES, 2 * n_objects)
+        system.clear(choose, MAX_FAILURES, 2 * n_objects, on_attempt=attempts.append)
+        return attempts
     if spec.task == Task.semantic:
-        attempts = []
         for _ in range(spec.targets_per_trial):
             classes = present()
             if not classes:
@@ -135,7 +133,8 @@ def run_task(
             wanted = classes[int(rng.integers(len(classes)))]
             attempts.append(system.grasp(named(wanted, system.robot.state().tcp), wanted))
         return attempts
-    return [system.grasp(largest_mask_ratio)]
+    attempts.append(system.grasp(largest_mask_ratio))
+    return attempts
 
 
 def run_trial(
@@ -146,10 +145,23 @@ def run_trial(
     settings: RunSettings | RealRunSettings,
     times: StepTimes,
 ) -> TrialRecord:
-    """One trial on ``cell``, scored; its steps' compute times are added to ``times``."""
+    """One trial on ``cell``, scored; its steps' compute times are added to ``times``.
+
+    A trial that raises (a safety stop, a physics fault, any error of the loop) is a
+    failed trial, recorded with its ``fault`` and the attempts it finished: what a real
+    cell's operator would write down. Only the process dying leaves it unrecorded.
+
+    Raises:
+        FaultedTrial: the trial faulted on a cell that ``stops_on_fault`` (its record
+            attached, the error as its cause).
+    """
     speed = spec.speeds[trial // settings.trials] if spec.speeds else None  # trials per speed
     start = cell.start(trial, background, speed)
     steps, disturbed = 0, False
+    attempts: list[Attempt] = []
+    system: GraspingSystem | None = None
+    fault: str | None = None
+    error: Exception | None = None
 
     def on_step() -> None:
         nonlocal steps, disturbed
@@ -160,11 +172,21 @@ def run_trial(
 
     try:
         system = cell.system(on_step)
-        attempts = run_task(spec, system, start.rng, cell.present, start.objects, settings.ordering)
+        run_task(spec, system, start.rng, cell.present, start.objects, settings.ordering, attempts)
+    except Exception as e:  # every fault is a result, listed by its cause
+        fault, error = f"{type(e).__name__}: {e}".splitlines()[0][:300], e
     finally:
         cell.stop()
-    times.extend(system.times)
-    end = cell.tally(attempts, system)
+    end = TrialEnd(objects_left=start.objects)
+    if system is not None:
+        times.extend(system.times)
+        if system.passes is not None:
+            times.passes += system.passes.seconds
+        try:
+            end = cell.tally(attempts, system)
+        except Exception:  # a broken world after a fault: nothing more is known
+            if fault is None:
+                raise
     record = TrialRecord(
         trial=trial,
         background=background,
@@ -179,14 +201,26 @@ def run_trial(
         fates=end.fates,
         sim_seconds=end.sim_seconds,
         planned_motions=end.planned_motions,
+        fault=fault,
     )
     closed = grasps(attempts)
-    return replace(
+    record = replace(
         record,
-        success=trial_goal(spec, record),
+        success=fault is None and trial_goal(spec, record),
         grasp_attempts=len(closed),
         grasps_succeeded=sum(target_lifted(a) for a in closed),
     )
+    if error is not None and cell.stops_on_fault:
+        raise FaultedTrial(record) from error
+    return record
+
+
+class FaultedTrial(Exception):
+    """A trial's fault that ends the run, carrying the trial's record to keep."""
+
+    def __init__(self, record: TrialRecord) -> None:
+        super().__init__(record.fault)
+        self.record = record
 
 
 def run_trials(
@@ -200,14 +234,18 @@ def run_trials(
     """The trials ``report`` does not hold yet, on every condition; written after each."""
     import torch
 
-    times = StepTimes()
     todo = pending(spec, settings, report)
     if todo:
         report.executions.append(Execution("local", 1, torch.get_num_threads(), 0))
     for background, trial in tqdm(todo, desc=spec.name, disable=not progress):
-        record = run_trial(spec, cell, trial, background, settings, times)
-        report.latency = latency_report(times)
-        add_trial(spec, report, record, out)
+        times = StepTimes()
+        try:
+            record = run_trial(spec, cell, trial, background, settings, times)
+        except FaultedTrial as stop:  # recorded as failed, then the run ends with the fault
+            add_trial(spec, report, stop.record, out, times)
+            assert stop.__cause__ is not None
+            raise stop.__cause__ from None
+        add_trial(spec, report, record, out, times)
     return report
 
 
@@ -221,11 +259,18 @@ def pending(
 
 
 def add_trial(
-    spec: ExperimentSpec, report: RunReport, record: TrialRecord | TrialFailure, out: Path | None
+    spec: ExperimentSpec,
+    report: RunReport,
+    record: TrialRecord | TrialFailure,
+    out: Path | None,
+    times: StepTimes | None = None,
 ) -> None:
     """Merge a finished (or failed) trial into ``report`` in seed order; write the run file.
 
-    A finished trial counts to this invocation's execution (``report.executions[-1]``).
+    A finished trial counts to this invocation's execution (``report.executions[-1]``),
+    and its step ``times`` to the run's counts, so that the latency covers every
+    invocation of a resumed run. A test-split run's scoring is entered in the ledger of
+    ``out``'s folder (:mod:`decograsp.experiments.ledger`).
     """
     key = (record.background, record.trial)
     report.failures = [f for f in report.failures if (f.background, f.trial) != key]
@@ -237,104 +282,30 @@ def add_trial(
         report.summary = summarise(report.trials, spec)
         last = report.executions[-1]
         report.executions[-1] = replace(last, trials=last.trials + 1)
+        if times is not None:
+            count_steps(report.step_counts, times)
+            report.latency = latency_of(report.step_counts)
     if out is not None:
+        if report.test_seed is not None:
+            ledger.record(out.parent, scoring_of(report, out.name))
         write_run(out, report)
 
 
-def resume_report(
-    out: Path | None,
-    spec: ExperimentSpec,
-    settings: RunSettings | RealRunSettings,
-    backgrounds: tuple[str, ...],
-) -> RunReport:
-    """The run to continue: ``out``'s if it holds this very run, else a fresh one.
-
-    The header records the split and the seeds of its scenes (a simulated run), the
-    backgrounds and the speeds. Called before the first trial, it also checks that ``out``
-    can be written (creating its folders), so no finished trial is lost to a bad path.
-
-    Raises:
-        ConfigError: ``out`` cannot be written, is damaged (never overwritten: one line
-            says which file and what to do), or holds another experiment or settings.
-    """
-    fresh = RunReport(
-        experiment=spec.name,
-        title=spec.title,
-        settings=json.loads(json.dumps(asdict(settings))),  # enums and tuples as JSON reads them
-        paper=json.loads(json.dumps(spec.paper)),
-        backgrounds=backgrounds,
-        speeds=spec.speeds or None,
-        models=run_models(settings),
-    )
-    if isinstance(settings, RunSettings):
-        n = settings.trials * max(1, len(spec.speeds))
-        last = job_seed(settings.split, settings.seed, n - 1)
-        fresh.split = str(settings.split)
-        fresh.layout_seeds = (job_seed(settings.split, settings.seed, 0), last)
-    if out is None:
-        return fresh
-    check_writable(out)
-    if not out.is_file():
-        return fresh
-    old = read_run(out)
-    # A file written before a setting existed records what it ran with, not today's default.
-    recorded = json.loads(json.dumps(asdict(settings_from_json(old.settings))))
-    if (old.experiment, recorded, old.speeds, old.backgrounds) != (
-        fresh.experiment,
-        fresh.settings,
-        fresh.speeds,
-        fresh.backgrounds,
-    ):
-        raise ConfigError(
-            f"{out} holds a different run ({old.experiment}, {old.settings}, "
-            f"backgrounds {list(old.backgrounds)}); choose another --json path"
-        )
-    # A file from before the record: only a run without models is known to match.
-    recorded = {} if old.models is None and not fresh.models else old.models
-    if old.trials and recorded != fresh.models:
-        raise ConfigError(
-            f"{out} holds trials run with other model weights ({old.models or 'not recorded'}, "
-            f"now {fresh.models}): their results would mix two models; choose another --json "
-            "path, or move the file away to start over"
-        )
-    old.settings = fresh.settings
-    old.models = fresh.models
-    return old
+def count_steps(counts: dict[str, dict[str, int]], times: StepTimes) -> None:
+    """Add ``times`` to ``counts``: per stage, steps by their time to 0.1 ms."""
+    for stage, seconds in times.stages().items():
+        bucket = counts.setdefault(stage, {})
+        for s in seconds:
+            key = f"{1000 * s:.1f}"
+            bucket[key] = bucket.get(key, 0) + 1
 
 
-def run_models(settings: RunSettings | RealRunSettings) -> dict[str, str]:
-    """The sha256 of the weights a run's trials use, from each model folder's manifest.
-
-    Raises:
-        CheckpointError: a model folder with no valid manifest.
-    """
-    from decograsp.perception.checkpoint import SEGMENTER  # torchvision: only when run
-    from decograsp.policy.checkpoint import POLICY
-
-    models = {}
-    if settings.controller == ControllerKind.policy:
-        models["policy"] = POLICY.read_manifest(model_folder(settings.policy_model))["sha256"]
-    if settings.perception == PerceptionKind.maskrcnn:
-        folder = model_folder(settings.perception_model)
-        models["segmenter"] = SEGMENTER.read_manifest(folder)["sha256"]
-    return models
-
-
-def percentiles(seconds: list[float]) -> Percentiles:
-    """p50 / p90 / p99 of per-step compute times, in milliseconds."""
-    if not seconds:
-        return {}
-    ms = 1000 * np.asarray(seconds)
-    return {f"p{q}": round(float(np.percentile(ms, q)), 1) for q in (50, 90, 99)}
-
-
-def latency_report(times: StepTimes) -> Latency:
+def latency_of(counts: dict[str, dict[str, int]]) -> Latency:
     """``loop_ms`` (perception + policy, the latency target) and ``stage_ms`` percentiles."""
-    return Latency(
-        loop_ms=percentiles(times.loop),
-        stage_ms={
-            "frame": percentiles(times.frame),
-            "perception": percentiles(times.perception),
-            "policy": percentiles(times.policy),
-        },
-    )
+    stages = {}
+    for stage, bucket in counts.items():
+        if bucket:
+            ms = np.repeat(np.array([float(k) for k in bucket]), list(bucket.values()))
+            stages[stage] = {f"p{q}": round(float(np.percentile(ms, q)), 1) for q in (50, 90, 99)}
+    loop = stages.pop("loop", {})
+    return Latency(loop_ms=loop, stage_ms=stages)

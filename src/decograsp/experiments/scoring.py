@@ -43,9 +43,15 @@ DEFINITIONS: tuple[tuple[str, str], ...] = (
         "the camera's view is not removed) / trials",
     ),
     (
+        "strict_completion",
+        "trials in which every object was removed by a grasp that targeted it (none "
+        "carried off beside another) / trials",
+    ),
+    (
         "success_rate",
         "trials that reached their goal / trials: the target lifted (single, moving), "
-        "every object removed (clearing), every named target grasped (semantic)",
+        "every object removed (clearing), every named target grasped (semantic); a "
+        "trial that ended in a fault (a safety stop, a physics fault, an error) failed",
     ),
     ("named_success", "named targets grasped (right class) / named targets asked for"),
     (
@@ -154,6 +160,11 @@ def cleared(trial: TrialRecord) -> bool:
     return all(f in REMOVED for f in trial.fates.values())
 
 
+def strictly_cleared(trial: TrialRecord) -> bool:
+    """Every object was removed by a grasp that targeted it (simulation only)."""
+    return trial.fates is not None and all(f == "grasped" for f in trial.fates.values())
+
+
 def trial_goal(spec: ExperimentSpec, trial: TrialRecord) -> bool:
     """Whether a trial reached its goal (:data:`DEFINITIONS`, ``success_rate``)."""
     attempts = trial.attempts
@@ -176,6 +187,9 @@ def rates(rows: Sequence[TrialRecord], spec: ExperimentSpec) -> Rates:
     closed = grasps(attempts)
     hits = sum(target_lifted(a) for a in closed)
     done = sum(cleared(r) for r in rows) if spec.task == Task.clear else None
+    known = spec.task == Task.clear and all(r.fates is not None or r.fault for r in rows)
+    strict = sum(strictly_cleared(r) for r in rows) if known else None
+    faults = [r.fault.split(":")[0] for r in rows if r.fault]
     # The paper's 60/60 counts named targets, found or not: a class perception never
     # finds ("nothing to grasp") is no grasp attempt, but it is a target missed.
     named = sum(a.success for a in attempts) if spec.task == Task.semantic else None
@@ -193,6 +207,8 @@ def rates(rows: Sequence[TrialRecord], spec: ExperimentSpec) -> Rates:
         no_grasps=(len(attempts) - len(closed), len(attempts)),
         remove_completion=None if done is None else _rate(done, len(rows)),
         cleared=None if done is None else (done, len(rows)),
+        strict_completion=None if strict is None else _rate(strict, len(rows)),
+        strictly_cleared=None if strict is None else (strict, len(rows)),
         named_success=None if named is None else _rate(named, len(attempts)),
         named_targets=None if named is None else (named, len(attempts)),
         sim_seconds=round(sum(seconds), 1) if timed else None,
@@ -200,6 +216,7 @@ def rates(rows: Sequence[TrialRecord], spec: ExperimentSpec) -> Rates:
         if timed
         else None,
         fates={f: fates.count(f) for f in FATES} if fates else None,
+        faults={c: faults.count(c) for c in sorted(set(faults))} if faults else None,
     )
 
 

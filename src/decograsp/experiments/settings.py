@@ -54,6 +54,8 @@ class RunSettings:
         tray: A rim around the camera's view keeps objects in it (the cell's bound).
         tracker: A detection pass on every frame, or passes at their own rate with the
             target followed by a template between them (:mod:`decograsp.loop.passes`).
+        inline_passes: With passes at their own rate, charge each pass to the loop's own
+            cores (its time added to its step); False: a device of its own.
     """
 
     trials: int
@@ -74,6 +76,7 @@ class RunSettings:
     memory: bool = CLEARING.memory
     tray: bool = CLEARING.tray
     tracker: TrackerKind = TrackerKind.detections
+    inline_passes: bool = False
 
     def __post_init__(self) -> None:
         """Raises ConfigError on trials, seed, split or latency no run can use."""
@@ -148,6 +151,7 @@ BEFORE_THEY_EXISTED: dict[str, object] = {
     "memory": False,
     "tray": False,
     "tracker": "detections",
+    "inline_passes": False,
 }
 
 

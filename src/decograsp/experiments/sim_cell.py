@@ -21,7 +21,8 @@ from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError, UnreachableError
 from decograsp.experiments.parallel import check_sharing, run_parallel
 from decograsp.experiments.records import RunReport
-from decograsp.experiments.runner import TrialEnd, TrialStart, resume_report, run_trials
+from decograsp.experiments.resume import resume_report
+from decograsp.experiments.runner import TrialEnd, TrialStart, run_trials
 from decograsp.experiments.scoring import ON_TABLE, in_image, instance_of, object_fates
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.specs import ExperimentSpec, Task
@@ -109,6 +110,7 @@ class SimCell:
         self.spec, self.settings, self.view = spec, settings, view
         self.video_dir, self.video_name = video_dir, video_name or spec.name
         self.backgrounds = spec.backgrounds
+        self.stops_on_fault = False  # each trial resets its world: the run goes on
         self.controller = load_controller(settings.controller, settings.policy_model)
         self.segmenter = load_perception(settings.perception, settings.perception_model)
         self._worlds: dict[str, SimWorld] = {}
@@ -173,7 +175,7 @@ class SimCell:
             self.controller,
             self.robot,
             clock=clock,
-            settings=loop_settings(s, moving and s.descend, s.aim, stream),
+            settings=loop_settings(s, moving and s.descend, s.aim, stream, s.inline_passes),
             on_step=on_step,
             identify=ground_truth_identity(self.camera),
             passes=simulated_passes(s.tracker, detector),
@@ -219,27 +221,31 @@ def run_sim(
     settings: RunSettings,
     out: Path | None = None,
     video_dir: Path | None = None,
-    progress: bool = True,
     backend: Backend | None = None,
     share_cores: bool = False,
     view: LoopView | None = None,
+    rescore: bool = False,
+    *,
+    progress: bool = True,
 ) -> RunReport:
     """Run (or resume, from ``out``) an experiment on the simulated cell.
 
     GIFs are named after ``out`` (variants of one spec keep their own) or the spec. With
     a parallel ``backend`` the trials run as jobs (:mod:`decograsp.experiments.parallel`);
     a trial that fails there is in the report's ``failures``. ``view`` watches the loop
-    (:mod:`decograsp.loop.view`; one loop, so serial runs only).
+    (:mod:`decograsp.loop.view`; one loop, so serial runs only). ``rescore``: test scenes
+    scored before with other code may be scored again (the run is marked seen).
 
     Raises:
         ConfigError: ``out`` holds a different run, a timing-sensitive run would share
-            its cores without ``share_cores``, or a view of a parallel run.
+            its cores without ``share_cores``, a view of a parallel run, or test scenes
+            the ledger refuses (:mod:`decograsp.experiments.ledger`).
     """
     backend = backend or Backend()
     if view is not None and not backend.serial:
         raise ConfigError("a view watches one loop: run with --workers 1")
     check_sharing(spec, settings, backend, share_cores)
-    report = resume_report(out, spec, settings, spec.backgrounds)
+    report = resume_report(out, spec, settings, spec.backgrounds, rescore)
     if not backend.serial:
         return run_parallel(spec, settings, report, backend, out, video_dir, progress)
     cell = SimCell(spec, settings, video_dir, out.stem if out is not None else None, view)

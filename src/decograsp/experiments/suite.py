@@ -1,12 +1,13 @@
 """The experiment runs a command asks for: one spec with its variants, or the whole report.
 
-``experiments run --all`` runs :data:`ALL_RUNS` on the test split: every spec with the
-shipped models, and multi-object and clutter with oracle masks too (perception errors
-apart from control errors): the runs the targets are set on. Then the paper's grasp rule
-(no aim) beside the aimed grasp, and the variants that measure what a choice buys: moving
-with the z descent and at camera rate (the template tracker), clutter without the
-mask-ratio ordering and the scripted controller in the vision loop; then the end-to-end
-baseline and the report.
+``experiments run --all`` runs :data:`ALL_RUNS` on one test seed: every spec with the
+shipped models, and multi-object and clutter in the paper's own loop (:data:`PAPER_LOOP`)
+and with oracle masks (perception errors apart from control errors): the runs the
+targets are set on. Then the paper's grasp rule (no aim) beside the aimed grasp, and the
+variants that measure what a choice buys: moving with the z descent and at camera rate
+(the template tracker, its passes on a device of their own or on the loop's cores),
+clutter without the mask-ratio ordering and the scripted controller in the vision loop;
+then the end-to-end baseline and the report.
 """
 
 from __future__ import annotations
@@ -18,18 +19,27 @@ from pathlib import Path
 
 from decograsp.errors import ConfigError, JobsFailed
 from decograsp.experiments import specs
+from decograsp.experiments.baseline_report import PAIRS
 from decograsp.experiments.end_to_end import EndToEndConfig, compare
 from decograsp.experiments.parallel import timing_sensitive
-from decograsp.experiments.runner import resume_report
+from decograsp.experiments.resume import resume_report
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.sim_cell import run_sim
 from decograsp.experiments.specs import ExperimentSpec, Ordering, Task
-from decograsp.jobs.executor import Backend
+from decograsp.jobs.executor import Backend, JobFailure, run_jobs
 from decograsp.loop.build import ControllerKind, PerceptionKind, TrackerKind
 from decograsp.sim.layouts import MAX_SLIDE_SPEED
 from decograsp.sim.scene import parse_colour
 from decograsp.splits import JOBS_PER_SEED, Split, job_seed
 
+# The paper's loop: its grasp rule and stopping rule, none of the clearing options.
+PAPER_LOOP: dict[str, object] = {
+    "aim": False,
+    "grasp_height": False,
+    "landing": False,
+    "memory": False,
+    "tray": False,
+}
 # (run file stem, spec, settings that differ from the shipped defaults)
 ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("transfer", "transfer", {}),
@@ -37,6 +47,8 @@ ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("multi-object", "multi-object", {}),
     ("clutter", "clutter", {}),
     ("semantic", "semantic", {}),
+    ("multi-object_paper", "multi-object", PAPER_LOOP),
+    ("clutter_paper", "clutter", PAPER_LOOP),
     ("multi-object_oracle", "multi-object", {"perception": PerceptionKind.oracle}),
     ("clutter_oracle", "clutter", {"perception": PerceptionKind.oracle}),
     ("transfer_no_aim", "transfer", {"aim": False}),
@@ -46,6 +58,11 @@ ALL_RUNS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("moving_descend", "moving", {"descend": True}),
     ("moving_no_aim", "moving", {"aim": False}),
     ("moving_template", "moving", {"tracker": TrackerKind.template}),
+    (
+        "moving_template_inline",
+        "moving",
+        {"tracker": TrackerKind.template, "inline_passes": True},
+    ),
     ("clutter_no_order", "clutter", {"ordering": Ordering.none}),
     ("transfer_scripted", "transfer", {"controller": ControllerKind.scripted}),
 )
@@ -104,6 +121,63 @@ def check_run(spec: ExperimentSpec, settings: RunSettings) -> None:
     job_seed(settings.split, settings.seed, n - 1)
 
 
+E2E_PAIRS = 3  # seed pairs of the end-to-end baseline per test seed
+E2E_RATIO = 10.0  # the pixel agent's budget: this many times the pose agent's episodes to 80 %
+
+
+def baseline_configs(seed: int) -> list[EndToEndConfig]:
+    """The report's end-to-end pairs for test seed ``seed``: training seeds 3s .. 3s + 2.
+
+    Both agents as the committed comparison ran them (the pixel agent's settings chosen
+    on dev, docs/experiments.md), evaluated on test-split episodes.
+    """
+    return [
+        EndToEndConfig(
+            timesteps=40_960,  # the shipped policy's
+            seed=E2E_PAIRS * seed + k,
+            eval_split=Split.test,
+            kinematic=True,
+            pixel_episodes_ratio=E2E_RATIO,
+            image_size=96,
+        )
+        for k in range(E2E_PAIRS)
+    ]
+
+
+def _baseline_job(job: tuple[EndToEndConfig, str]) -> dict[str, object]:
+    cfg, folder = job
+    return compare(cfg, Path(folder))
+
+
+def run_baselines(
+    out: Path,
+    seed: int,
+    backend: Backend,
+    on_evaluation: Callable[[str, dict[str, object]], None],
+) -> None:
+    """The end-to-end pairs as jobs on ``backend`` (each resumable in its own folder).
+
+    Raises:
+        JobsFailed: a pair failed on its worker (rerun to resume it).
+    """
+    configs = baseline_configs(seed)
+    folders = [out / PAIRS / f"seed-{cfg.seed}" for cfg in configs]
+    if backend.serial:  # progress shown evaluation by evaluation
+        for cfg, folder in zip(configs, folders, strict=True):
+            compare(cfg, folder, on_evaluation)
+        return
+    failed = []
+
+    def done(index: int, result: object) -> None:
+        if isinstance(result, JobFailure):
+            failed.append(f"seed {configs[index].seed}: {result.error}")
+
+    jobs = [(cfg, str(folder)) for cfg, folder in zip(configs, folders, strict=True)]
+    run_jobs(_baseline_job, jobs, backend, done)
+    if failed:
+        raise JobsFailed(f"end-to-end pairs failed ({'; '.join(failed)}); rerun to resume them")
+
+
 def run_suite(
     out: Path,
     trials: int | None,
@@ -111,8 +185,9 @@ def run_suite(
     echo: Callable[[str], None],
     on_evaluation: Callable[[str, dict[str, object]], None],
     backend: Backend | None = None,
+    rescore: bool = False,
 ) -> Path:
-    """Every run of :data:`ALL_RUNS` on the test split, the baseline, figures and report.
+    """Every run of :data:`ALL_RUNS` on test seed ``seed``, the baseline, figures and report.
 
     Each run resumes from its file in ``out``; the end-to-end baseline from its own. With
     a parallel ``backend`` the static runs' trials run as its jobs; the runs that time
@@ -138,17 +213,19 @@ def run_suite(
         base = RunSettings(spec.trials if trials is None else trials, seed, split=Split.test)
         settings = replace(base, **extra)
         check_run(spec, settings)
-        resume_report(out / f"{stem}.json", spec, settings, spec.backgrounds)
+        resume_report(out / f"{stem}.json", spec, settings, spec.backgrounds, rescore)
         runs.append((stem, spec, settings))
     failed = 0
     for stem, spec, settings in runs:
         alone = timing_sensitive(spec, settings)
         run_on = Backend() if alone else backend
         echo(f"== {stem}" + (" (times its loop: alone, one trial at a time)" if alone else ""))
-        ran = run_sim(spec, settings, out / f"{stem}.json", out / "videos", backend=run_on)
+        ran = run_sim(
+            spec, settings, out / f"{stem}.json", out / "videos", backend=run_on, rescore=rescore
+        )
         failed += len(ran.failures)
-    echo("== end-to-end (PPO from pixels vs from poses, the shipped policy's budget)")
-    compare(EndToEndConfig(seed=seed), out, on_evaluation)
+    echo(f"== end-to-end: {E2E_PAIRS} seed pairs, PPO from pixels vs from poses")
+    run_baselines(out, seed, backend or Backend(), on_evaluation)
     write_figures(out, SHIPPED_PERCEPTION, SHIPPED_POLICY, job_seed(Split.test, seed, 0))
     report = build_report(out)
     if failed:

@@ -118,6 +118,9 @@ class LoopSettings:
             aimed grasp's descent then follows the target frame by frame and the jaws
             close carried along with it (:func:`~decograsp.loop.aiming.track_down`). The
             world must run while the loop computes (a real cell, or a simulated clock).
+        inline_passes: Detection passes at their own rate run on the loop's own cores:
+            each pass's time is the loop's compute (the world waits for it in
+            simulation); False: on a device of their own, beside the loop.
     """
 
     max_steps: int = 60
@@ -130,6 +133,7 @@ class LoopSettings:
     landing: bool = CLEARING.landing
     memory: bool = CLEARING.memory
     stream: bool = False
+    inline_passes: bool = False
 
 
 class LoopOptions(Protocol):
@@ -152,7 +156,11 @@ def needs_depth(segmenter: Segmenter | None, options: LoopOptions) -> bool:
 
 
 def loop_settings(
-    options: LoopOptions, descend: bool = False, aim: bool = True, stream: bool = False
+    options: LoopOptions,
+    descend: bool = False,
+    aim: bool = True,
+    stream: bool = False,
+    inline_passes: bool = False,
 ) -> LoopSettings:
     """The loop's settings for ``options`` (the grasp planner and the failure memory)."""
     return LoopSettings(
@@ -162,6 +170,7 @@ def loop_settings(
         landing=options.landing,
         memory=options.memory,
         stream=stream,
+        inline_passes=inline_passes,
     )
 
 

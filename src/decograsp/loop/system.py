@@ -25,8 +25,7 @@ world's time passes while the loop computes, :mod:`decograsp.loop.clock`. With
 is followed in every frame between its passes, by a template and a motion filter.
 
 The same loop runs on the simulated cell and on a real one: only the camera, robot,
-detector and clock passed in differ (and, in simulation, ``identify``: which ground-truth
-instance a chosen detection is, for scoring).
+detector and clock differ (and ``identify``, in simulation: which true instance it chose).
 """
 
 from __future__ import annotations
@@ -109,7 +108,8 @@ class GraspingSystem:
         self.view = view or LoopView()
         self.times = StepTimes()
         self.compute_s = 0.0  # every look and policy call, measured (seconds)
-        self._look: Look = (0.0, 0.0)  # the last look of _look_once
+        self._look: Look = (0.0, 0.0)  # the last look of _look_once; and the seconds
+        self._look_elapsed = 0.0  # the world moved on during it (charged when made)
         self._step_s = 0.0  # how long the last control step's motion took
         self.memory: FailureMemory | None = None  # the failures of the table being cleared
         self._planner: LandingPlanner | None = None
@@ -137,15 +137,15 @@ class GraspingSystem:
         step, started = 0, frame.timestamp
         while not self._spent(step, started):
             step += 1
-            pose, look = self._perceive(target, fresh=step > 1 or stale)
+            pose, look, elapsed = self._perceive(target, fresh=step > 1 or stale)
             if pose is None and target.redetections > 0:
-                target, pose, look = self._look_again(target, choose)
+                target, pose, look, elapsed = self._look_again(target, choose)
             if pose is None:
                 self.robot.home()
                 return self._no_grasp(target, "lost", step)
             velocity = followed(target.tracker.velocity, self.settings.aim)
-            pose = moved(pose, velocity, self.clock.elapse(sum(look), 1.0))  # where it is now
-            action, age = self._decide(pose, look, target)
+            pose = moved(pose, velocity, elapsed)  # where it is now
+            action, age = self._decide(pose, look, elapsed, target)
             fire = target.trigger.update(action)
             self.view.stepped(pose, self.robot.state(), action, fire)
             if fire and self.settings.aim:
@@ -210,10 +210,12 @@ class GraspingSystem:
         instance = None if self.identify is None else self.identify(chosen, frame)
         return AttemptTarget(chosen, tracker, instance, redetections, frame.depth)
 
-    def _perceive(self, target: AttemptTarget, fresh: bool) -> tuple[ObjectPose | None, Look]:
-        """The target's pose in a new frame (or, on the first step, in the choosing one)."""
+    def _perceive(
+        self, target: AttemptTarget, fresh: bool
+    ) -> tuple[ObjectPose | None, Look, float]:
+        """Pose in a new frame (or the choosing one), the look's compute, seconds since it."""
         if not fresh:
-            return target.chosen.pose, self._look
+            return target.chosen.pose, self._look, self._look_elapsed
         t0 = time.perf_counter()
         frame, arm = self._read()
         t1 = time.perf_counter()
@@ -225,14 +227,15 @@ class GraspingSystem:
             seen = self.detector.detect(frame)
             self.view.looked(frame, seen)
             pose = tracker.update(seen, frame.timestamp, arm.tcp)
-        look = (t1 - t0, time.perf_counter() - t1 - offloaded)
+        # A pass on the loop's own cores is the loop's compute; on a device of its own not.
+        kept = 0.0 if self.settings.inline_passes else offloaded
+        look = (t1 - t0, time.perf_counter() - t1 - kept)
         self.compute_s += sum(look)
-        return pose, look
+        return pose, look, self.clock.elapse(sum(look), 1.0)
 
     def _where(self, target: AttemptTarget) -> tuple[ObjectPose, tuple[float, float]] | None:
         """The target now, in a new frame, and its motion (None: not in this frame)."""
-        pose, look = self._perceive(target, fresh=True)
-        elapsed = self.clock.elapse(sum(look), 1.0)
+        pose, _, elapsed = self._perceive(target, fresh=True)
         if pose is None:
             return None
         velocity = followed(target.tracker.velocity, self.settings.aim)
@@ -240,7 +243,7 @@ class GraspingSystem:
 
     def _look_again(
         self, target: AttemptTarget, choose: Chooser
-    ) -> tuple[AttemptTarget, ObjectPose | None, Look]:
+    ) -> tuple[AttemptTarget, ObjectPose | None, Look, float]:
         """Lost: look again from home and re-choose.
 
         Not from the clear view: its extra motion lets a moving target get away; that is
@@ -252,27 +255,30 @@ class GraspingSystem:
         left = target.redetections - 1
         if again is None:
             target.redetections = left
-            return target, None, self._look
+            return target, None, self._look, self._look_elapsed
         self.view.chose(again)
         old = target.tracker
         same = again.class_name == old.class_name and old.measured
         new = self._track(again, frame, left, old.velocity if same else None)
         new.compute = target.compute
         go_to_hover(self.robot)
-        return new, again.pose, self._look
+        return new, again.pose, self._look, self._look_elapsed
 
     def _decide(
-        self, pose: ObjectPose, look: Look, target: AttemptTarget
+        self, pose: ObjectPose, look: Look, elapsed: float, target: AttemptTarget
     ) -> tuple[np.ndarray, float]:
-        """The policy's action on ``pose``; and how old the frame is once it is decided."""
+        """The action on ``pose``, ``elapsed`` s after its frame; the frame's age then."""
         t2 = time.perf_counter()
         obs = build_observation(pose, self.robot.state().tcp)
         action = clip_action(self.policy.predict(obs, deterministic=True)[0])
         policy_s = time.perf_counter() - t2
         self.compute_s += policy_s
-        self.times.add(*look, policy_s)
+        age = self.clock.elapse(policy_s, 0.0)
+        # The detection the action rests on: this frame's, or an earlier pass's.
+        detection_age = self._frame_time - target.tracker.last_time + elapsed + age
+        self.times.add(*look, policy_s, detection_age)
         target.compute.append(look[1] + policy_s)
-        return action, self.clock.elapse(policy_s, 0.0)
+        return action, age
 
     def _step(self, action: np.ndarray, velocity: tuple[float, float]) -> None:
         """Move by the scaled action, carried along with the target's motion."""
@@ -389,4 +395,5 @@ class GraspingSystem:
         self.view.looked(frame, seen)
         self._depth = frame.depth
         self.compute_s += sum(self._look)
+        self._look_elapsed = self.clock.elapse(sum(self._look), 1.0)  # the world moves on
         return seen, frame

@@ -112,6 +112,7 @@ class FollowedTarget(ViewCount):
         self._renew(rgb, first)
         self.missed = 0
         self.view = View.SEEN
+        self.last_time = timestamp  # capture time of the last detection fused
 
     # ------------------------------------------------------------------------ queries
     @property
@@ -199,6 +200,7 @@ class FollowedTarget(ViewCount):
         if self.view is View.SEEN and match is not None:
             p = match.pose
             if self.filter.update(Measurement(timestamp, p.x, p.y, s.detection_sigma)):
+                self.last_time = max(self.last_time, timestamp)
                 if not match.ambiguous:  # a round object's angle is arbitrary: keep the course
                     self.theta = continuous_theta(p.theta, self.theta, s.views.wrap_hold)
                 clean = match.n_pixels >= s.views.clean_view * self.best_pixels

@@ -50,8 +50,8 @@ configuration (TCP anywhere over the workspace at the hover height, any jaw yaw)
 
 **Moving targets** (``moving`` > 0, beyond the paper): the object slides on a straight
 path that bounces off the region's edges, at a speed drawn in [0, ``moving``] m/s, until
-the gripper touches it. Each step is carried along with its privileged velocity over the
-last step's duration, and the grasp is the camera-rate loop's
+it is lifted (a touch pushes it aside; it drives on). Each step is carried along with its
+privileged velocity over the last step's duration, and the grasp is the camera-rate loop's
 (:func:`~decograsp.loop.aiming.track_down`: the jaws stream down following the object,
 a command every ``FRAME_PERIOD``, and close carried along at its velocity). The state is
 the same six numbers: the policy learns when to fire on a target moving in its frame.

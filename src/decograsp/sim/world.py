@@ -243,7 +243,11 @@ class SimWorld:
         return drive.path.velocity(self.time - drive.t0, np.array([p.x, p.y]))
 
     def drive(self, name: str, path: MotionPath | None) -> None:
-        """Make ``name`` slide along ``path`` until the gripper touches it (None: stop)."""
+        """Make ``name`` slide along ``path`` until it is lifted off the table (None: stop).
+
+        The drive is a motor's (a toy's wheels, a belt): a finger that touches the object
+        pushes it aside through contact physics, and it drives on from where it was pushed.
+        """
         if path is not None and name not in self.object_qpos:
             raise ConfigError(f"no object instance {name!r} in this world's roster")
         self._drive = None if path is None else _Drive(name, path, self.time)
@@ -306,13 +310,14 @@ class SimWorld:
         assert drive is not None
         name = drive.name
         state = self.object_state(name)
-        if state.z > 0.01 or self.touching_gripper(name):
-            self._drive = None  # caught or lifted: physics takes over
+        if state.z > 0.01:
+            self._drive = None  # lifted: its wheels (or the belt) no longer reach it
             return
         vx, vy = drive.path.velocity(self.time - drive.t0, np.array([state.pose.x, state.pose.y]))
         # Kinematic drive: advance the pose directly (friction would eat a velocity set on
         # the free joint within one step) and keep the planar velocity zero, so the table's
-        # friction holds the object in place between steps - like a hidden conveyor.
+        # friction holds the object in place between steps - like a hidden conveyor. A
+        # contact's push within a step moves the object before the next step zeroes it.
         dt = self.model.opt.timestep
         adr, dof = self.object_qpos[name], self.object_dof[name]
         self.data.qpos[adr] += vx * dt
