@@ -34,6 +34,11 @@ def test_scenes_scored_with_other_code_are_refused_unless_rescored(tmp_path) -> 
         admit(tmp_path, scoring(0, "code-b"), rescore=False)
     again = admit(tmp_path, scoring(0, "code-b"), rescore=True)
     assert again.rescore  # the report marks its rows seen
+    oracle = replace(scoring(0), run="oracle.json", models={})  # no segmenter, no policy
+    assert not admit(tmp_path, oracle, rescore=False).rescore  # a variant beside it
+    reshipped = replace(scoring(0), run="new.json", models={"policy": "q"})
+    with pytest.raises(ConfigError, match="other code or models"):
+        admit(tmp_path, reshipped, rescore=False)
     record(tmp_path, replace(scoring(1, None), run="old.json"))  # before the ledger's record
     with pytest.raises(ConfigError, match="scored at commit"):  # of code: never the same
         admit(tmp_path, scoring(1), rescore=False)

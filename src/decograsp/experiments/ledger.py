@@ -69,11 +69,14 @@ class Scoring:
     rescore: bool = False
 
     def same_code(self, other: Scoring) -> bool:
-        """Whether both ran the same measured code with the same weights."""
-        return self.source is not None and (self.source, self.models) == (
-            other.source,
-            other.models,
-        )
+        """Whether both ran the same measured code, and the same weights of every kind both use.
+
+        A variant without a model (true masks, the scripted controller) beside a run with
+        it is the same code on the same scenes.
+        """
+        shared = self.models.keys() & other.models.keys()
+        same_weights = all(self.models[k] == other.models[k] for k in shared)
+        return self.source is not None and self.source == other.source and same_weights
 
 
 def measured_source(package: Path = PACKAGE) -> str:
