@@ -164,7 +164,8 @@ def record(folder: Path, scoring: Scoring) -> None:
     if any((s.seed, s.run, s.source, s.models) == key for s in entries):
         return
     entries.append(scoring)
-    atomic_write_json(folder / LEDGER, {"scorings": [asdict(s) for s in entries]})
+    # Every entry is a scoring of the test split: the file says so at its top.
+    atomic_write_json(folder / LEDGER, {"split": "test", "scorings": [asdict(s) for s in entries]})
 
 
 def scoring_now(seed: int, experiment: str, run: str, models: dict[str, str]) -> Scoring:
