@@ -44,15 +44,17 @@ def verdict(result: dict[str, Any]) -> str:
     )
 
 
-def _pixel_agent(result: dict[str, Any]) -> str:
-    """The pixel agent's settings and budget, in words."""
-    cfg = result["config"]
+def _pixel_agent(results: list[dict[str, Any]]) -> str:
+    """The pixel agents' settings (the first pair's) and budgets, in words."""
+    cfg = results[0]["config"]
     network = "a small CNN" if cfg.get("pixel_network") == "small" else "SB3's NatureCNN"
     size, stack = cfg.get("image_size", 64), cfg.get("frame_stack", 1)
     frames = f", {stack} frames stacked" if stack > 1 else ""
     if cfg.get("pixel_episodes_ratio") is not None:
+        budgets = sorted({r.get("pixel_episode_budget") or 0 for r in results})
+        spread = f"{budgets[0]}" if len(budgets) == 1 else f"{budgets[0]}-{budgets[-1]}"
         budget = (
-            f"{result.get('pixel_episode_budget')} episodes "
+            f"{spread} episodes "
             f"({cfg['pixel_episodes_ratio']:g}x the pose agent's to {100 * cfg['level']:.0f} %)"
         )
     else:
@@ -83,7 +85,7 @@ def baseline_lines(results: list[dict[str, Any]], figure: str | None) -> list[st
         f"(`{first.get('env_id', 'decograsp/Grasp-v0')}`"
         f"{', kinematic approach steps' if cfg.get('kinematic') else ''}) and PPO settings "
         f"(the `fast` preset); poses: the paper's MLP, {cfg['timesteps']} steps; pixels: "
-        f"{_pixel_agent(first)}. Evaluation every {cfg['eval_every']} steps on the same "
+        f"{_pixel_agent(results)}. Evaluation every {cfg['eval_every']} steps on the same "
         f"{cfg['eval_episodes']} fixed episodes of the {cfg.get('eval_split', 'dev')} split. "
         "Trigger rate: the share of evaluation episodes in which the agent fired the grasp.",
         "",
