@@ -118,15 +118,16 @@ def baseline_plot(results: list[dict[str, Any]], path: Path) -> str | None:
     import matplotlib.pyplot as plt
 
     fig, (success, trigger) = plt.subplots(1, 2, figsize=(9, 3.5))
-    for r in results:
-        seed = r["config"]["seed"]
+    for i, r in enumerate(results):
+        seed, colour = r["config"]["seed"], f"C{i}"  # one colour per pair, in both panels
         for obs, style in (("poses", "o-"), ("pixels", ".--")):
             c = r["curves"][obs]
             episodes = [e["episodes"] for e in c]
-            success.plot(episodes, [e["success_rate"] for e in c], style, label=f"{obs} {seed}")
+            rates = [e["success_rate"] for e in c]
+            success.plot(episodes, rates, style, color=colour, label=f"{obs} {seed}")
             if obs == "pixels":
                 rates = [e.get("grasp_attempt_rate", float("nan")) for e in c]
-                trigger.plot(episodes, rates, ".--", label=f"pixels {seed}")
+                trigger.plot(episodes, rates, ".--", color=colour, label=f"pixels {seed}")
     success.set(xlabel="training episodes", ylabel="evaluation success", ylim=(0, 1.05))
     trigger.set(xlabel="training episodes", ylabel="trigger rate (pixels)", ylim=(0, 1.05))
     success.legend(fontsize=7)
