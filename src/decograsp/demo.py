@@ -24,7 +24,7 @@ from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError
 from decograsp.experiments import specs
 from decograsp.experiments.records import TrialRecord
-from decograsp.experiments.scoring import REMOVED, in_image, object_fates, rates
+from decograsp.experiments.scoring import in_image, object_fates, rates
 from decograsp.experiments.sim_cell import ground_truth_identity
 from decograsp.experiments.specs import MAX_FAILURES
 from decograsp.loop.build import (
@@ -168,7 +168,7 @@ def run_demo(
     if viewer is not None:
         viewer.close()
     fates = object_fates(names, attempts, world.object_state, in_image(camera.model))
-    left = sum(f not in REMOVED for f in fates.values())
+    left = sum(not f.removed for f in fates.values())
     trial = TrialRecord(
         0, settings.background, None, len(names), left, False, tuple(attempts), fates=fates
     )

@@ -12,6 +12,7 @@ and are wrapped to [-pi/2, pi/2] with :func:`wrap_half_turn`.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -265,7 +266,75 @@ class StepTimes:
         }
 
 
-@dataclass(frozen=True)
+class Outcome(StrEnum):
+    """How a grasp attempt ended, as the loop saw it: what a real cell knows too.
+
+    Whether the held object was the target is the simulator's ground truth, scored apart
+    (:class:`Fate`, :mod:`decograsp.experiments.scoring`).
+    """
+
+    GRASPED = "grasped"
+    MISSED = "missed"
+    LOST = "lost"
+    STEP_LIMIT = "step limit"
+    NOTHING = "nothing to grasp"
+
+    @property
+    def meaning(self) -> str:
+        """The report's legend for this outcome."""
+        return _OUTCOME_MEANINGS[self]
+
+    @property
+    def closed(self) -> bool:
+        """The gripper closed in this attempt (a grasp was tried)."""
+        return self in (Outcome.GRASPED, Outcome.MISSED)
+
+
+_OUTCOME_MEANINGS = {
+    Outcome.GRASPED: "the gripper held something (the target or a neighbour: grasp success "
+    "tells them apart)",
+    Outcome.MISSED: "it closed on nothing (or, in semantic grasping, held the wrong class)",
+    Outcome.LOST: "the target left perception for too many frames",
+    Outcome.STEP_LIMIT: "no grasp within the step budget",
+    Outcome.NOTHING: "no target found although objects were left",
+}
+
+
+class Fate(StrEnum):
+    """Where one object of a trial ended, from the simulator's ground truth."""
+
+    GRASPED = "grasped"
+    LIFTED_WITH_OTHER = "lifted_with_other"
+    FELL_OFF = "fell_off"
+    OUT_OF_VIEW = "out_of_view"
+    LEFT = "left"
+
+    @property
+    def meaning(self) -> str:
+        """The report's legend for this fate."""
+        return _FATE_MEANINGS[self]
+
+    @property
+    def removed(self) -> bool:
+        """The object reached the drop zone."""
+        return self in (Fate.GRASPED, Fate.LIFTED_WITH_OTHER)
+
+    @property
+    def on_table(self) -> bool:
+        """The object is still on the table (in view or not)."""
+        return self in (Fate.OUT_OF_VIEW, Fate.LEFT)
+
+
+_FATE_MEANINGS = {
+    Fate.GRASPED: "reached the drop zone, lifted by an attempt that targeted it",
+    Fate.LIFTED_WITH_OTHER: "reached the drop zone, lifted while another object was the target",
+    Fate.FELL_OFF: "off the table (on the floor)",
+    Fate.OUT_OF_VIEW: "on the table, its centre outside the camera's image",
+    Fate.LEFT: "on the table, in view",
+}
+
+
+@dataclass(frozen=True, kw_only=True)
 class Attempt:
     """The outcome of one grasp attempt.
 
@@ -278,9 +347,7 @@ class Attempt:
     Attributes:
         target_class: Class of the chosen target; if nothing was found, the class asked
             for (semantic grasping) or "".
-        outcome: ``"grasped"`` (the gripper held something), ``"missed"`` (it closed on
-            nothing, or on the wrong class in semantic grasping), ``"nothing to grasp"``,
-            ``"lost"``, ``"step limit"``.
+        outcome: How the attempt ended (:class:`Outcome`).
         success: The loop's view: something was held (of the class asked for, in semantic
             grasping) and placed outside.
         steps: Control steps taken.
@@ -297,7 +364,7 @@ class Attempt:
     """
 
     target_class: str
-    outcome: str
+    outcome: Outcome
     success: bool
     steps: int
     compute_ms: float
@@ -307,6 +374,9 @@ class Attempt:
     removed: tuple[str, ...] | None = None
     grasp: tuple[float, float, float, float] | None = None
     variant: int | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "outcome", Outcome(self.outcome))  # a run file's string
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready fields."""

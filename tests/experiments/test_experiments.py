@@ -12,12 +12,12 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from builders import attempt
 from decograsp.cli import app
 from decograsp.experiments.records import TrialRecord
 from decograsp.experiments.scoring import FATES, REMOVED, summarise
 from decograsp.experiments.specs import SPECS
 from decograsp.splits import job_seed
-from decograsp.types import Attempt
 
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[2]
@@ -163,7 +163,7 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
 def test_summary_rates_print_like_the_counts_they_come_from() -> None:
     from decograsp.experiments.breakdown import pct as _pct
 
-    hit = Attempt("a", "grasped", True, 3, 1.0, "a", "a", ("a",), ("a",))
+    hit = attempt("a", held="a", target_instance="a", lifted=("a",), removed=("a",))
     miss = replace(hit, outcome="missed", success=False, lifted=(), removed=())
     trial = TrialRecord(0, "brown", None, 121, 1, False, (hit,) * 119 + (miss,) * 2)
     summary = summarise([trial], SPECS["clutter"])
@@ -219,11 +219,8 @@ def test_bad_speeds_are_refused_before_anything_runs(name, speeds, message, tmp_
 
 
 def test_semantic_success_counts_named_targets_never_found_as_missed() -> None:
-    def attempt(outcome: str) -> Attempt:  # a real cell's record: no ground truth
-        return Attempt("lemon", outcome, outcome == "grasped", 3, 1.0)
-
     outcomes = ["grasped"] * 9 + ["missed", "nothing to grasp", "nothing to grasp"]
-    attempts = tuple(attempt(o) for o in outcomes)
+    attempts = tuple(attempt("lemon", o) for o in outcomes)  # no ground truth
     summary = summarise([TrialRecord(0, "white", None, 12, 3, False, attempts)], SPECS["semantic"])
     assert summary.grasp_success == 0.9  # 9 of the 10 grasps made
     assert summary.named_targets == (9, 12) and summary.named_success == 0.75

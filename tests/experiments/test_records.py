@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from builders import attempt
 from decograsp.errors import ConfigError
 from decograsp.experiments.records import (
     Execution,
@@ -17,12 +18,20 @@ from decograsp.experiments.records import (
 )
 from decograsp.experiments.scoring import summarise
 from decograsp.experiments.specs import SPECS
-from decograsp.types import Attempt
 
 
 def a_run() -> RunReport:
-    hit = Attempt("corn", "grasped", True, 7, 95.0, "corn", "corn", ("corn",), ("corn",))
-    lost = Attempt("lemon", "lost", False, 12, 101.5, None, "lemon", (), ())
+    hit = attempt(
+        steps=7,
+        compute_ms=95.0,
+        held="corn",
+        target_instance="corn",
+        lifted=("corn",),
+        removed=("corn",),
+    )
+    lost = attempt(
+        "lemon", "lost", steps=12, compute_ms=101.5, target_instance="lemon", lifted=(), removed=()
+    )
     trials = [
         TrialRecord(0, "white", None, 2, 1, False, (hit, lost), fates={"corn": "grasped"}),
         TrialRecord(1, "brown", None, 1, 0, True, (hit,), success=True, sim_seconds=20.5),

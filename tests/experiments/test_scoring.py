@@ -6,6 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from builders import attempt
 from decograsp.experiments.records import TrialRecord
 from decograsp.experiments.scoring import instance_of, object_fates, rates, summarise
 from decograsp.experiments.specs import SPECS
@@ -51,7 +52,7 @@ def test_only_what_the_robot_released_in_the_drop_zone_is_removed(stacked) -> No
     assert sponge.pose.x > DROP_ZONE_X and sponge.z < -0.05 and not sponge.on_table
     fates = object_fates(
         ["potato", "soap_bar", "sponge"],
-        [Attempt("potato", "grasped", True, 3, 1.0, target_instance="potato", removed=removed)],
+        [attempt("potato", target_instance="potato", removed=removed)],
         world.object_state,
         lambda s: True,
     )
@@ -65,9 +66,7 @@ def test_a_double_lift_lists_both_objects_and_both_are_removed(stacked) -> None:
     assert result.object_name == "milk_carton"  # the one the jaws held
     for name in removed:
         assert not world.object_state(name).on_table
-    record = Attempt(
-        "milk", "grasped", True, 3, 1.0, target_instance="milk_carton", removed=removed
-    )
+    record = attempt("milk", target_instance="milk_carton", removed=removed)
     fates = object_fates(["milk_carton", "soap_bar"], [record], world.object_state, bool)
     assert fates == {"milk_carton": "grasped", "soap_bar": "lifted_with_other"}
 
@@ -75,7 +74,7 @@ def test_a_double_lift_lists_both_objects_and_both_are_removed(stacked) -> None:
 def grasp(target: str | None, lifted: tuple[str, ...]) -> Attempt:
     held = bool(lifted)
     outcome = "grasped" if held else "missed"
-    return Attempt("x", outcome, held, 3, 1.0, None, target, lifted, lifted)
+    return attempt("x", outcome, target_instance=target, lifted=lifted, removed=lifted)
 
 
 def trial(attempts=(), **fields) -> TrialRecord:
@@ -88,7 +87,7 @@ def test_a_lifted_neighbour_is_a_miss_of_its_attempt_but_counts_as_lifted_any() 
         grasp("apple_1", ("banana",)),  # the neighbour came up instead
         grasp(None, ("lemon",)),  # a phantom target; something else was lifted
         grasp("carrot", ()),
-        Attempt("corn", "lost", False, 9, 1.0, None, "corn", (), ()),
+        attempt("corn", "lost", steps=9, target_instance="corn", lifted=(), removed=()),
     ]
     r = rates([trial(tuple(attempts), fates={})], SPECS["multi-object"])
     assert r.grasps == (1, 4) and r.grasp_success == 0.25

@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from decograsp.experiments.records import Count, Rates, RunReport
-from decograsp.experiments.scoring import FATES
 from decograsp.storage import atomic_write_bytes
+from decograsp.types import Fate, Outcome
 
 
 def pct(value: float | None) -> str:
@@ -113,17 +113,14 @@ def fates_table(runs: dict[str, RunReport]) -> list[str]:
         "",
         "Every object of every trial, where it ended (definitions above).",
         "",
-        "| run | objects | " + " | ".join(FATES) + " |",
-        "|---|---|" + "---|" * len(FATES),
+        "| run | objects | " + " | ".join(Fate) + " |",
+        "|---|---|" + "---|" * len(Fate),
     ]
     for stem, fates in rows:
         lines.append(
-            f"| {stem} | {sum(fates.values())} | " + " | ".join(str(fates[f]) for f in FATES) + " |"
+            f"| {stem} | {sum(fates.values())} | " + " | ".join(str(fates[f]) for f in Fate) + " |"
         )
     return lines
-
-
-OUTCOMES = ("grasped", "missed", "lost", "step limit", "nothing to grasp")
 
 
 def outcomes_table(runs: dict[str, RunReport]) -> list[str]:
@@ -132,21 +129,17 @@ def outcomes_table(runs: dict[str, RunReport]) -> list[str]:
         "",
         "## Attempt outcomes",
         "",
-        "What the loop saw: `grasped`: the gripper held something (the target or a neighbour: "
-        "grasp success tells them apart); `missed`: it closed on nothing (or, in semantic "
-        "grasping, held the wrong class); `lost`: the target left perception for too many "
-        "frames; `step limit`: no grasp within the step budget; `nothing to grasp`: no target "
-        "found although objects were left.",
+        "What the loop saw: " + "; ".join(f"`{o}`: {o.meaning}" for o in Outcome) + ".",
         "",
-        "| run | " + " | ".join(OUTCOMES) + " |",
-        "|---|" + "---|" * len(OUTCOMES),
+        "| run | " + " | ".join(Outcome) + " |",
+        "|---|" + "---|" * len(Outcome),
     ]
     for stem, r in runs.items():
-        counts = dict.fromkeys(OUTCOMES, 0)
+        counts = dict.fromkeys(Outcome, 0)
         for t in r.trials:
             for a in t.attempts:
                 counts[a.outcome] = counts.get(a.outcome, 0) + 1
-        lines.append(f"| {stem} | " + " | ".join(str(counts[o]) for o in OUTCOMES) + " |")
+        lines.append(f"| {stem} | " + " | ".join(str(counts[o]) for o in Outcome) + " |")
     return lines
 
 

@@ -20,7 +20,7 @@ from typing import Any, TypeVar
 from decograsp.errors import ConfigError
 from decograsp.inputs import read_json
 from decograsp.storage import atomic_write_json
-from decograsp.types import Attempt
+from decograsp.types import Attempt, Fate
 
 # What JSON can hold: settings and the paper's figures are kept as such.
 JSON = str | int | float | bool | None | list["JSON"] | dict[str, "JSON"]
@@ -47,7 +47,7 @@ class TrialRecord:
         split: The seed split the scene was drawn from (None on a real cell).
         layout_seed: The scene's seed (None on a real cell).
         left_classes: Classes of the objects left (simulation).
-        fates: Instance -> fate (:data:`~decograsp.experiments.scoring.FATES`; simulation).
+        fates: Instance -> fate (:class:`~decograsp.types.Fate`; simulation).
         sim_seconds: Simulated duration: arm motion plus the loop's compute (simulation).
         planned_motions: Every motion sent or, in a dry run, planned (a real cell).
         fault: Why the trial ended early, when it raised (``SafetyViolation: ...``, a
@@ -67,10 +67,14 @@ class TrialRecord:
     split: str | None = None
     layout_seed: int | None = None
     left_classes: tuple[str, ...] | None = None
-    fates: dict[str, str] | None = None
+    fates: dict[str, Fate] | None = None
     sim_seconds: float | None = None
     planned_motions: tuple[str, ...] | None = None
     fault: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.fates is not None:  # a run file's strings
+            object.__setattr__(self, "fates", {n: Fate(f) for n, f in self.fates.items()})
 
 
 @dataclass(frozen=True)

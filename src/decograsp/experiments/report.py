@@ -33,7 +33,6 @@ from decograsp.experiments.labels import SHARED_NOTE, primary, seed_label, share
 from decograsp.experiments.records import Rates, RunReport, Summary, parse_run
 from decograsp.experiments.scoring import (
     DEFINITIONS,
-    FATE_MEANINGS,
     summarise,
 )
 from decograsp.experiments.seed_table import write_seed_table
@@ -41,6 +40,7 @@ from decograsp.experiments.specs import LATENCY_TARGET_MS, SPECS
 from decograsp.experiments.table_i import table_i
 from decograsp.inputs import read_json
 from decograsp.storage import atomic_write_bytes
+from decograsp.types import Fate
 
 REPORT = "REPORT.md"
 DAMAGED = "rerun the command that wrote it (it resumes), or move it out of the folder"
@@ -163,7 +163,7 @@ def _definitions() -> list[str]:
     lines += [f"- `{key}`: {text}" for key, text in DEFINITIONS]
     lines += [
         "- object fates (every object of every trial has one): "
-        + "; ".join(f"`{f}` {m}" for f, m in FATE_MEANINGS.items()),
+        + "; ".join(f"`{f}` {f.meaning}" for f in Fate),
         "- grasp rule: *aimed* (ours, the default) descends to the tracked target when the "
         "policy's trigger fires; *paper's* (`--no-aim`) closes straight below where the "
         "trigger left the jaws. The paper's figures were measured with its own rule.",

@@ -3,9 +3,9 @@
 The definitions live here, once; ``docs/experiments.md`` and the report's legend quote
 :data:`DEFINITIONS`. A grasp is scored on its *target*: the ground-truth instance the
 chosen detection was (:func:`instance_of`). Every object of a trial ends with one fate
-(:data:`FATES`, :func:`object_fates`). Records of a real cell carry what the hardware knows
-(the gripper held something) and no ground truth; their rates fall back to that, and the
-report says so.
+(:class:`~decograsp.types.Fate`, :func:`object_fates`). Records of a real cell carry what
+the hardware knows (the gripper held something) and no ground truth; their rates fall back
+to that, and the report says so.
 """
 
 from __future__ import annotations
@@ -18,12 +18,7 @@ from numpy.typing import NDArray
 from decograsp.cameras.model import PinholeCamera
 from decograsp.experiments.records import Rates, Summary, TrialRecord
 from decograsp.experiments.specs import ExperimentSpec, Task
-from decograsp.types import Attempt, Detection, ObjectState
-
-GRASPS = ("grasped", "missed")  # attempt outcomes in which the gripper closed
-FATES = ("grasped", "lifted_with_other", "fell_off", "out_of_view", "left")
-REMOVED = ("grasped", "lifted_with_other")  # fates of objects that reached the drop zone
-ON_TABLE = ("out_of_view", "left")  # fates of objects still on the table
+from decograsp.types import Attempt, Detection, Fate, ObjectState
 
 DEFINITIONS: tuple[tuple[str, str], ...] = (
     (
@@ -66,14 +61,6 @@ DEFINITIONS: tuple[tuple[str, str], ...] = (
     ),
 )
 
-FATE_MEANINGS = {
-    "grasped": "reached the drop zone, lifted by an attempt that targeted it",
-    "lifted_with_other": "reached the drop zone, lifted while another object was the target",
-    "fell_off": "off the table (on the floor)",
-    "out_of_view": "on the table, its centre outside the camera's image",
-    "left": "on the table, in view",
-}
-
 
 def instance_of(detection: Detection, ids: NDArray[np.int32], names: Sequence[str]) -> str | None:
     """The ground-truth instance a detection is: the one most of its mask lies on.
@@ -101,7 +88,7 @@ def object_fates(
     attempts: Sequence[Attempt],
     state: Callable[[str], ObjectState],
     in_view: Callable[[ObjectState], bool],
-) -> dict[str, str]:
+) -> dict[str, Fate]:
     """One fate per object of a trial, from its attempts and the world's state.
 
     Args:
@@ -111,14 +98,16 @@ def object_fates(
         in_view: Whether an object on the table is inside the camera's image.
     """
     remover = {n: a for a in attempts for n in a.removed or ()}
-    fates = {}
+    fates: dict[str, Fate] = {}
     for name in names:
         if name in remover:
             own = remover[name].target_instance == name
-            fates[name] = "grasped" if own else "lifted_with_other"
+            fates[name] = Fate.GRASPED if own else Fate.LIFTED_WITH_OTHER
             continue
         s = state(name)
-        fates[name] = "fell_off" if not s.on_table else "left" if in_view(s) else "out_of_view"
+        fates[name] = (
+            Fate.FELL_OFF if not s.on_table else Fate.LEFT if in_view(s) else Fate.OUT_OF_VIEW
+        )
     return fates
 
 
@@ -150,19 +139,19 @@ def _removed_any(attempt: Attempt) -> bool:
 
 def grasps(attempts: Sequence[Attempt]) -> list[Attempt]:
     """The attempts in which the gripper closed."""
-    return [a for a in attempts if a.outcome in GRASPS]
+    return [a for a in attempts if a.outcome.closed]
 
 
 def cleared(trial: TrialRecord) -> bool:
     """Every object reached the drop zone (a real cell: perception sees none left)."""
     if trial.fates is None:
         return trial.objects_left == 0
-    return all(f in REMOVED for f in trial.fates.values())
+    return all(f.removed for f in trial.fates.values())
 
 
 def strictly_cleared(trial: TrialRecord) -> bool:
     """Every object was removed by a grasp that targeted it (simulation only)."""
-    return trial.fates is not None and all(f == "grasped" for f in trial.fates.values())
+    return trial.fates is not None and all(f == Fate.GRASPED for f in trial.fates.values())
 
 
 def trial_goal(spec: ExperimentSpec, trial: TrialRecord) -> bool:
@@ -215,7 +204,7 @@ def rates(rows: Sequence[TrialRecord], spec: ExperimentSpec) -> Rates:
         picks_per_hour=(round(3600 * picks / sum(seconds), 1) if sum(seconds) else 0.0)
         if timed
         else None,
-        fates={f: fates.count(f) for f in FATES} if fates else None,
+        fates={f.value: fates.count(f) for f in Fate} if fates else None,
         faults={c: faults.count(c) for c in sorted(set(faults))} if faults else None,
     )
 

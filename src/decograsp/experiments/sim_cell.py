@@ -23,7 +23,7 @@ from decograsp.experiments.parallel import check_sharing, run_parallel
 from decograsp.experiments.records import RunReport
 from decograsp.experiments.resume import resume_report
 from decograsp.experiments.runner import TrialEnd, TrialStart, run_trials
-from decograsp.experiments.scoring import ON_TABLE, in_image, instance_of, object_fates
+from decograsp.experiments.scoring import in_image, instance_of, object_fates
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.specs import ExperimentSpec, Task
 from decograsp.jobs.executor import Backend
@@ -207,7 +207,7 @@ class SimCell:
         world = self.world
         sim_seconds = world.time - self.t_start - system.clock.waited_s + system.compute_s
         fates = object_fates(self.names, attempts, world.object_state, in_image(self.camera.model))
-        on_table = [n for n in self.names if fates[n] in ON_TABLE]
+        on_table = [n for n in self.names if fates[n].on_table]
         return TrialEnd(
             objects_left=len(on_table),
             left_classes=tuple(sorted(world.class_of(n) for n in on_table)),

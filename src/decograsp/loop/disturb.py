@@ -27,7 +27,7 @@ from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.world import Placement, SimWorld
-from decograsp.types import Detection
+from decograsp.types import Detection, Outcome
 
 KIND = "grasped"  # the snapshot layouts' kind
 SNAPSHOT_SETTLE = 0.5  # s: the snapshot was at rest; re-placed, its contacts re-form
@@ -85,7 +85,7 @@ def after_grasps(
             clock=SimulatedClock(world.settle, 0.0),
         )
         for _ in range(k):
-            if system.grasp(random_target(rng)).outcome == "nothing to grasp":
+            if system.grasp(random_target(rng)).outcome == Outcome.NOTHING:
                 break
     finally:
         camera.close()

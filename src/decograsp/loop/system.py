@@ -63,7 +63,15 @@ from decograsp.perception.tracking import MIN_VISIBLE, TargetTracker
 from decograsp.policy.action import Controller, clip_action
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, Robot
-from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState, StepTimes
+from decograsp.types import (
+    Attempt,
+    Detection,
+    Frame,
+    ObjectPose,
+    Outcome,
+    RobotState,
+    StepTimes,
+)
 
 
 class GraspingSystem:
@@ -130,7 +138,13 @@ class GraspingSystem:
     def _attempt(self, choose: Chooser, wanted: str | None) -> Attempt:
         first, frame = self._choose(choose)
         if first is None:  # named as the class asked for, if any
-            return Attempt(wanted or "", "nothing to grasp", False, 0, 0.0)
+            return Attempt(
+                target_class=wanted or "",
+                outcome=Outcome.NOTHING,
+                success=False,
+                steps=0,
+                compute_ms=0.0,
+            )
         self.view.chose(first)
         target = self._track(first, frame, self.settings.redetections)
         stale = go_to_hover(self.robot)  # the choosing frame shows the world before it
@@ -142,7 +156,7 @@ class GraspingSystem:
                 target, pose, look, elapsed = self._look_again(target, choose)
             if pose is None:
                 self.robot.home()
-                return self._no_grasp(target, "lost", step)
+                return self._no_grasp(target, Outcome.LOST, step)
             velocity = followed(target.tracker.velocity, self.settings.aim)
             pose = moved(pose, velocity, elapsed)  # where it is now
             action, age = self._decide(pose, look, elapsed, target)
@@ -158,7 +172,7 @@ class GraspingSystem:
             if self.on_step is not None:
                 self.on_step()
         self.robot.home()
-        return self._no_grasp(target, "step limit", step)
+        return self._no_grasp(target, Outcome.STEP_LIMIT, step)
 
     def clear(
         self,
@@ -179,7 +193,7 @@ class GraspingSystem:
         self.memory = FailureMemory(max_tries=max_failures) if memory else None
         while len(attempts) < max_attempts and (memory or failures < max_failures):
             attempt = self.grasp(choose)
-            if attempt.outcome == "nothing to grasp":
+            if attempt.outcome == Outcome.NOTHING:
                 break
             attempts.append(attempt)
             failures = 0 if attempt.success else failures + 1
@@ -316,33 +330,32 @@ class GraspingSystem:
             self.robot.open_gripper()
             self.robot.home()
         return Attempt(
-            target.chosen.class_name,
-            "grasped" if ok else "missed",
-            ok,
-            steps,
-            target.compute_ms,
-            result.object_name,
-            target.instance,
-            result.lifted,
-            removed,
-            grasp,
-            variant,
+            target_class=target.chosen.class_name,
+            outcome=Outcome.GRASPED if ok else Outcome.MISSED,
+            success=ok,
+            steps=steps,
+            compute_ms=target.compute_ms,
+            held=result.object_name,
+            target_instance=target.instance,
+            lifted=result.lifted,
+            removed=removed,
+            grasp=grasp,
+            variant=variant,
         )
 
-    def _no_grasp(self, target: AttemptTarget, outcome: str, steps: int) -> Attempt:
+    def _no_grasp(self, target: AttemptTarget, outcome: Outcome, steps: int) -> Attempt:
         if self.memory is not None:
             self.memory.record(target.chosen, None, False)
         lifted = None if self.identify is None else ()
         return Attempt(
-            target.chosen.class_name,
-            outcome,
-            False,
-            steps,
-            target.compute_ms,
-            None,
-            target.instance,
-            lifted,
-            lifted,
+            target_class=target.chosen.class_name,
+            outcome=outcome,
+            success=False,
+            steps=steps,
+            compute_ms=target.compute_ms,
+            target_instance=target.instance,
+            lifted=lifted,
+            removed=lifted,
         )
 
     # -------------------------------------------------------------- choosing a target
