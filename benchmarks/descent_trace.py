@@ -3,7 +3,7 @@
 A diagnostic, not a score. For chosen trials of the moving experiment (the scene plan of
 ``decograsp experiment moving --trials N --speeds ...``) the loop runs with
 ``--tracker template``; every frame of the tracked descent
-(:func:`~decograsp.loop.aiming.track_down`) prints the TCP height, the mouse's true
+(:func:`~decograsp.policy.action.track_down`) prints the TCP height, the mouse's true
 position in the jaws' frame (mm along the closing axis, across it), the estimate's error
 and velocity, and whether the mouse is still driven (a finger's touch stops its slide);
 then where the mouse was when the jaws began and ended closing. The world runs on by the
@@ -28,7 +28,8 @@ from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.sim_cell import SimCell
 from decograsp.experiments.specs import SPECS
 from decograsp.geometry import wrap_half_turn
-from decograsp.loop.build import ControllerKind, PerceptionKind, TrackerKind
+from decograsp.loop.config import PerceptionKind, TrackerKind
+from decograsp.policy.action import ControllerKind
 from decograsp.splits import Split
 from decograsp.types import ObjectPose
 

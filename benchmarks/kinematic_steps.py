@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from decograsp.loop.build import ControllerKind, load_controller
+from decograsp.policy.action import ControllerKind
+from decograsp.policy.checkpoint import load_controller
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.train import PolicyTrainConfig, train_policy

@@ -45,6 +45,7 @@ from decograsp.cameras.sim import SimCamera
 from decograsp.geometry import wrap_half_turn
 from decograsp.loop.landing import LandingPlanner
 from decograsp.perception.arm_filter import ArmFilter
+from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.choose import largest_mask_ratio, preferring
 from decograsp.perception.detect import detections_from_masks
@@ -55,7 +56,6 @@ from decograsp.policy.observation import build_observation
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.world import SimWorld
 from report import write_section
 

@@ -34,17 +34,18 @@ import torch
 
 import decograsp  # noqa: F401  (sets the GL backend before mujoco loads)
 from decograsp.cameras.sim import SimCamera
-from decograsp.loop.aiming import STREAM_HORIZON, go_to_hover
+from decograsp.loop.aiming import go_to_hover
 from decograsp.loop.passes import SimulatedPasses, follow
+from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.choose import largest_mask_ratio
 from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
 from decograsp.perception.following import FollowedTarget, FollowSettings
 from decograsp.perception.motion_filter import Measurement
+from decograsp.policy.action import STREAM_HORIZON
 from decograsp.robots.safety import TcpVelocity
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.world import SimWorld
 from decograsp.splits import Split, job_seed
 from decograsp.types import Detection, Frame

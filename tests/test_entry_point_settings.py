@@ -13,7 +13,7 @@ import pytest
 
 from decograsp.demo import DemoSettings
 from decograsp.errors import ConfigError
-from decograsp.jobs.executor import MAX_TIMEOUT_S, Backend, BackendKind
+from decograsp.jobs.base import MAX_TIMEOUT_S, Backend, BackendKind
 from decograsp.perception.training.scores import merge_scores
 from decograsp.policy.train import PolicyTrainConfig, train_policy
 

@@ -310,7 +310,8 @@ def test_a_planted_sb3_zip_in_the_run_folder_is_refused_not_loaded(tmp_path) -> 
     from typer.testing import CliRunner
 
     from decograsp.cli import app
-    from decograsp.experiments.end_to_end import EndToEndConfig, compare, train_and_track
+    from decograsp.experiments.end_to_end import compare, train_and_track
+    from decograsp.experiments.end_to_end_state import EndToEndConfig
 
     marker = tmp_path / "ran"
     out = tmp_path / "out"
@@ -334,8 +335,8 @@ def test_a_planted_sb3_zip_in_the_run_folder_is_refused_not_loaded(tmp_path) -> 
 
 
 def test_a_pickle_in_place_of_the_end_to_end_checkpoint_is_refused(tmp_path) -> None:
-    from decograsp.experiments.end_to_end import EndToEndConfig, train_and_track
-    from decograsp.experiments.end_to_end_state import checkpoint_path
+    from decograsp.experiments.end_to_end import train_and_track
+    from decograsp.experiments.end_to_end_state import EndToEndConfig, checkpoint_path
 
     marker = tmp_path / "ran"
     cfg = EndToEndConfig(timesteps=64, eval_every=64, eval_episodes=1)

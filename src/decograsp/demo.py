@@ -1,7 +1,10 @@
 """``decograsp demo``: the whole system clears a simulated table with the shipped models.
 
-Camera -> Mask R-CNN -> PCA -> calibration -> PPO policy -> UR5 + RG2, exactly the loop of
-:mod:`decograsp.loop.system`, with a live table of attempts, a GIF and a JSON summary.
+Camera -> Mask R-CNN -> PCA -> calibration -> PPO policy -> UR5 + RG2: one trial of the
+multi-object protocol on the simulated cell (:class:`~decograsp.experiments.sim_cell.
+SimCell`, run by :func:`~decograsp.experiments.runner.run_trial`, scored as the
+experiments score), watched by a live table of attempts and recorded as a GIF, with a JSON
+summary beside it.
 """
 
 from __future__ import annotations
@@ -9,7 +12,8 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,58 +23,44 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
-from decograsp.cameras.depth_noise import D435
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError
 from decograsp.experiments import specs
 from decograsp.experiments.records import TrialRecord
-from decograsp.experiments.scoring import in_image, object_fates, rates
-from decograsp.experiments.sim_cell import ground_truth_identity
-from decograsp.experiments.specs import MAX_FAILURES
-from decograsp.loop.build import (
-    CLEARING,
-    ControllerKind,
-    PerceptionKind,
-    load_controller,
-    load_perception,
-    loop_settings,
-    make_detector,
-    needs_depth,
-)
-from decograsp.loop.system import GraspingSystem
+from decograsp.experiments.runner import TrialStart, run_trial
+from decograsp.experiments.scoring import rates
+from decograsp.experiments.settings import RunSettings
+from decograsp.experiments.sim_cell import SimCell
+from decograsp.loop.config import CLEARING, LoopConfig
 from decograsp.loop.view import LoopView
-from decograsp.robots.sim_ur5 import SimUR5
-from decograsp.sim import layouts
-from decograsp.sim.scene import SceneConfig
-from decograsp.sim.world import SimWorld
-from decograsp.storage import (
-    SHIPPED_PERCEPTION,
-    SHIPPED_POLICY,
-    atomic_write_gif,
-    atomic_write_json,
-)
-from decograsp.types import Attempt
+from decograsp.splits import Split
+from decograsp.storage import atomic_write_gif, atomic_write_json
+from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState, StepTimes
+
+GIF_PERIOD = 0.2  # simulated seconds between the GIF's frames
 
 
 @dataclass(frozen=True)
 class DemoSettings:
-    """What the demo runs."""
+    """What the demo runs.
+
+    Attributes:
+        objects: Objects scattered on the table.
+        seed: The scene: the dev split's scene of this seed (:mod:`decograsp.splits`).
+        background: Table colour.
+        loop: The loop (:class:`~decograsp.loop.config.LoopConfig`).
+        tray: The simulated cell's rim around the camera's view.
+        gif_size: Side of the GIF's frames, px.
+        viewer: MuJoCo's passive viewer beside the run (needs a display).
+    """
 
     objects: int = 10
     seed: int = 0
     background: str = "white"
-    perception: PerceptionKind = PerceptionKind.maskrcnn
-    controller: ControllerKind = ControllerKind.policy
-    perception_model: str = SHIPPED_PERCEPTION
-    policy_model: str = SHIPPED_POLICY
+    loop: LoopConfig = field(default_factory=LoopConfig)
+    tray: bool = CLEARING.tray
     gif_size: int = 240
     viewer: bool = False
-    depth_filter: bool = False
-    arm_filter: bool = False
-    grasp_height: bool = CLEARING.grasp_height
-    landing: bool = CLEARING.landing
-    memory: bool = CLEARING.memory
-    tray: bool = CLEARING.tray
 
     def __post_init__(self) -> None:
         if self.objects < 1 or self.seed < 0 or not (32 <= self.gif_size <= 1024):
@@ -80,23 +70,105 @@ class DemoSettings:
             )
 
 
-def _table(attempts: list[Attempt], left: int) -> Table:
-    table = Table(
-        "attempt", "target", "result", "lifted", "steps", "loop ms", title=f"{left} objects left"
-    )
-    for k, a in enumerate(attempts, 1):
-        hit = a.target_instance is not None and a.target_instance in (a.lifted or ())
-        colour = "green" if hit else "yellow" if a.lifted else "red"
-        lifted = ", ".join(a.lifted or ()) or "-"
-        table.add_row(
-            str(k),
-            a.target_class,
-            a.outcome,
-            f"[{colour}]{lifted}",
-            str(a.steps),
-            f"{a.compute_ms}",
+class LiveTable(LoopView):
+    """The attempts as a live table, each event passed on to ``inner`` (e.g. Rerun).
+
+    The class perception saw and the classes the gripper lifted are separate columns: a
+    grasp that lifted a neighbour reads as such, not as a contradiction.
+    """
+
+    def __init__(self, live: Live, inner: LoopView | None = None) -> None:
+        self.live, self.inner = live, inner or LoopView()
+        self.attempts: list[Attempt] = []
+        self.class_of: Callable[[str], str] = lambda name: name
+        self.on_table: Callable[[], int] = lambda: 0
+
+    def looked(self, frame: Frame, detections: Sequence[Detection]) -> None:
+        """Passed on."""
+        self.inner.looked(frame, detections)
+
+    def chose(self, target: Detection) -> None:
+        """Passed on."""
+        self.inner.chose(target)
+
+    def stepped(
+        self, tracked: ObjectPose, arm: RobotState, action: np.ndarray, fired: bool
+    ) -> None:
+        """Passed on."""
+        self.inner.stepped(tracked, arm, action, fired)
+
+    def attempted(self, attempt: Attempt) -> None:
+        """Passed on, and a row added to the table."""
+        self.inner.attempted(attempt)
+        self.attempts.append(attempt)
+        self.live.update(self.table())
+
+    def table(self) -> Table:
+        """Every attempt so far: what perception saw, what was lifted, what that was."""
+        table = Table(
+            "attempt",
+            "perceived as",
+            "lifted",
+            "outcome",
+            "steps",
+            "loop ms",
+            title=f"{self.on_table()} objects left",
         )
-    return table
+        for k, a in enumerate(self.attempts, 1):
+            lifted = a.lifted or ()
+            hit = a.target_instance is not None and a.target_instance in lifted
+            colour = "green" if hit else "yellow" if lifted else "red"
+            verdict = "its target" if hit else "a neighbour" if lifted else str(a.outcome)
+            table.add_row(
+                str(k),
+                a.target_class,
+                ", ".join(self.class_of(n) for n in lifted) or "-",
+                f"[{colour}]{verdict}",
+                str(a.steps),
+                f"{a.compute_ms}",
+            )
+        return table
+
+
+class DemoCell(SimCell):
+    """The simulated cell with the demo's GIF camera and, with a display, MuJoCo's viewer."""
+
+    def __init__(
+        self,
+        spec: specs.ExperimentSpec,
+        settings: RunSettings,
+        demo: DemoSettings,
+        table: LiveTable,
+    ) -> None:
+        super().__init__(spec, settings, view=table)
+        self.demo, self.table = demo, table
+        self.gif_frames: list[Image.Image] = []
+
+    def start(self, trial: int, background: str, speed: float | None) -> TrialStart:
+        """Set the scene; the GIF and the viewer watch the world from now on."""
+        start = super().start(trial, background, speed)
+        size, world = self.demo.gif_size, self.world
+        self.table.class_of, self.table.on_table = world.class_of, self._left
+        self.gif = SimCamera(world, width=size, height=size, segmentation=False)
+        self.viewer = _open_viewer(world) if self.demo.viewer else None
+
+        def observe() -> None:
+            self.gif_frames.append(Image.fromarray(self.gif.read().rgb))
+            if self.viewer is not None:
+                self.viewer.sync()
+
+        world.observe(observe, period=GIF_PERIOD)
+        return start
+
+    def _left(self) -> int:
+        return len(self.world.objects_on_table())
+
+    def stop(self) -> None:
+        """Stop watching; close the cameras and the viewer."""
+        super().stop()
+        self.gif.close()
+        if self.viewer is not None:
+            self.viewer.close()
 
 
 def run_demo(
@@ -107,98 +179,64 @@ def run_demo(
 ) -> dict[str, Any]:
     """Clear a table of ``settings.objects`` objects; write ``demo.gif`` and ``summary.json``.
 
-    ``view`` watches the loop (:mod:`decograsp.loop.view`, e.g. Rerun).
+    ``view`` watches the loop too (:mod:`decograsp.loop.view`, e.g. Rerun).
     """
     console = console or Console()
-    world = SimWorld(SceneConfig(background=settings.background, tray=settings.tray))
-    layout = layouts.scattered(
-        world, np.random.default_rng(settings.seed), n_objects=settings.objects
+    n, background = settings.objects, settings.background
+    spec = replace(
+        specs.get("multi-object"),
+        name="demo",
+        trials=1,
+        backgrounds=(background,),
+        n_objects=(n, n),
     )
-    layouts.apply(world, layout)
-    robot = SimUR5(world)
-    segmenter = load_perception(settings.perception, settings.perception_model)
-    camera = SimCamera(
-        world,
-        segmentation=settings.perception == "oracle",
-        depth=needs_depth(segmenter, settings),
-        depth_noise=D435,  # what the real cell's RealSense gives the loop
-        noise_seed=[settings.seed, 1],
-    )
-    gif_camera = SimCamera(
-        world, width=settings.gif_size, height=settings.gif_size, segmentation=False
-    )
-    frames: list[Image.Image] = []
-    viewer = _open_viewer(world) if settings.viewer else None
-
-    def observe() -> None:
-        frames.append(Image.fromarray(gif_camera.read().rgb))
-        if viewer is not None:
-            viewer.sync()
-
-    world.observe(observe, period=0.2)
-    system = GraspingSystem(
-        camera,
-        make_detector(
-            segmenter,
-            world,
-            camera,
-            settings.depth_filter,
-            settings.arm_filter,
-        ),
-        load_controller(settings.controller, settings.policy_model),
-        robot,
-        settings=loop_settings(settings),
-        identify=ground_truth_identity(camera),
-        view=view,
-    )
-    names = [o.name for o in world.objects_on_table()]
-    attempts: list[Attempt] = []
+    run = RunSettings(1, settings.seed, Split.dev, settings.loop, tray=settings.tray)
+    times = StepTimes()
     t0 = time.perf_counter()
-    with Live(_table(attempts, len(names)), console=console, transient=False) as live:
-
-        def show(attempt: Attempt) -> None:
-            attempts.append(attempt)
-            live.update(_table(attempts, len(world.objects_on_table())))
-
-        system.clear(max_failures=MAX_FAILURES, max_attempts=2 * settings.objects, on_attempt=show)
+    with Live(console=console, transient=False) as live:
+        table = LiveTable(live, view)
+        cell = DemoCell(spec, run, settings, table)
+        live.update(table.table())
+        trial = run_trial(spec, cell, 0, background, run, times)
     wall = time.perf_counter() - t0
-    world.observe(None)
-    for c in (camera, gif_camera):
-        c.close()
-    if viewer is not None:
-        viewer.close()
-    fates = object_fates(names, attempts, world.object_state, in_image(camera.model))
-    left = sum(not f.removed for f in fates.values())
-    trial = TrialRecord(
-        0, settings.background, None, len(names), left, False, tuple(attempts), fates=fates
-    )
-    score = rates([trial], specs.get("multi-object"))
-    ok, grasps = score.grasps
-    ms = 1000 * np.asarray(system.times.loop) if system.times.loop else np.zeros(1)
-    summary = {
-        "settings": json.loads(json.dumps(asdict(settings))),
-        "grasp_attempts": grasps,
-        "grasp_success": score.grasp_success,
-        "lifted_any": score.lifted_any,
-        "objects_left": left,
-        "remove_completion": left == 0,
-        "fates": fates,
-        "loop_ms_median": round(float(np.median(ms)), 1),
-        "sim_seconds": round(world.time, 2),
-        "wall_seconds": round(wall, 2),
-        "attempts": [a.as_dict() for a in attempts],
-    }
-    atomic_write_gif(out / "demo.gif", frames, frame_seconds=0.1)
+    summary = _summary(settings, trial, times, cell.world.time, wall)
+    atomic_write_gif(out / "demo.gif", cell.gif_frames, frame_seconds=0.1)
     atomic_write_json(out / "summary.json", summary)
+    ok, grasps = summary["grasps"]
+    if trial.fault is not None:
+        console.print(f"[red]the trial stopped: {trial.fault}")
     console.print(
-        f"{ok}/{grasps} grasps lifted their target, {left} objects not removed; loop median "
-        f"{summary['loop_ms_median']} ms; {world.time:.0f} s simulated in {wall:.0f} s; "
-        f"wrote {out}/demo.gif and summary.json"
+        f"{ok}/{grasps} grasps lifted their target, {summary['objects_left']} objects not "
+        f"removed; loop median {summary['loop_ms_median']} ms; {cell.world.time:.0f} s "
+        f"simulated in {wall:.0f} s; wrote {out}/demo.gif and summary.json"
     )
     return summary
 
 
-def _open_viewer(world: SimWorld) -> Any:
+def _summary(
+    settings: DemoSettings, trial: TrialRecord, times: StepTimes, sim_s: float, wall_s: float
+) -> dict[str, Any]:
+    """The demo's ``summary.json``: its settings, rates, every object's fate and attempt."""
+    score = rates([trial], specs.get("multi-object"))
+    ms = 1000 * np.asarray(times.loop) if times.loop else np.zeros(1)
+    return {
+        "settings": json.loads(json.dumps(asdict(settings))),
+        "grasps": list(score.grasps),
+        "grasp_attempts": score.grasps[1],
+        "grasp_success": score.grasp_success,
+        "lifted_any": score.lifted_any,
+        "objects_left": trial.objects_left,
+        "remove_completion": trial.success,
+        "fates": trial.fates,
+        "fault": trial.fault,
+        "loop_ms_median": round(float(np.median(ms)), 1),
+        "sim_seconds": round(sim_s, 2),
+        "wall_seconds": round(wall_s, 2),
+        "attempts": [a.as_dict() for a in trial.attempts],
+    }
+
+
+def _open_viewer(world: Any) -> Any:
     """MuJoCo's passive viewer, when a display exists (else a clear message, no viewer)."""
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
         Console(stderr=True).print("[yellow]--viewer needs a display; running headless")

@@ -12,13 +12,13 @@ from decograsp.cli import app
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.experiments.baseline_report import END_TO_END
 from decograsp.experiments.end_to_end import (
-    EndToEndConfig,
     _build,
     compare,
     outcome,
     train_and_track,
 )
 from decograsp.experiments.end_to_end_state import (
+    EndToEndConfig,
     checkpoint_path,
     read_checkpoint,
     restore,

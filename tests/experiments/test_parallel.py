@@ -14,8 +14,8 @@ from decograsp.experiments import specs
 from decograsp.experiments.records import read_run, run_to_json
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.sim_cell import run_sim
-from decograsp.jobs.executor import Backend, BackendKind
-from decograsp.loop.build import PerceptionKind
+from decograsp.jobs.base import Backend, BackendKind
+from decograsp.loop.config import PerceptionKind
 
 # Transfer on one table with the true masks: a trial in seconds, perception numerics aside.
 SPEC = replace(specs.get("transfer"), backgrounds=("brown",))

@@ -2,11 +2,12 @@
 
 import pytest
 
-from decograsp.jobs.executor import Backend, BackendKind
-from decograsp.loop.build import ControllerKind, load_controller
+from decograsp.jobs.base import Backend, BackendKind
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.training import evaluate as perception_eval
 from decograsp.policy import evaluate as policy_eval
+from decograsp.policy.action import ControllerKind
+from decograsp.policy.checkpoint import load_controller
 from decograsp.policy.scripted import ScriptedController
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 

@@ -9,7 +9,8 @@ from typer.testing import CliRunner
 
 from decograsp.cli import app
 from decograsp.errors import ConfigError, MissingDependency
-from decograsp.jobs.executor import Backend, BackendKind, JobFailure, run_jobs, worker_cache
+from decograsp.jobs.base import Backend, BackendKind, JobFailure
+from decograsp.jobs.executor import run_jobs, worker_cache
 
 
 def square(x: int) -> tuple[int, int]:

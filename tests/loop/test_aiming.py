@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from decograsp.loop.aiming import aim_point, track_down
-from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW
+from decograsp.loop.aiming import aim_point
+from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW, track_down
 from decograsp.robots.base import GRASP_Z
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.types import ObjectPose, RobotState

@@ -52,7 +52,7 @@ def test_the_clearing_options_are_recorded_and_reach_the_loop_and_the_camera() -
 def test_every_entry_point_defaults_to_the_same_clearing_options() -> None:
     from decograsp.demo import DemoSettings
     from decograsp.experiments.settings import RealRunSettings
-    from decograsp.loop.build import CLEARING, LoopSettings
+    from decograsp.loop.config import CLEARING, LoopSettings
 
     chosen = (CLEARING.grasp_height, CLEARING.landing, CLEARING.memory)
     real = RealRunSettings(trials=1, seed=0, robot_ip="r", gripper_ip="g", calibration="c")
@@ -65,7 +65,7 @@ def test_the_command_line_defaults_to_the_same_clearing_options() -> None:
     import typer
 
     from decograsp.cli import app
-    from decograsp.loop.build import CLEARING
+    from decograsp.loop.config import CLEARING
 
     group = typer.main.get_command(app)
     chosen = asdict(CLEARING)

@@ -5,8 +5,8 @@ import math
 import numpy as np
 
 from decograsp.cameras.sim import SimCamera
-from decograsp.loop.build import LoopSettings
 from decograsp.loop.clock import SimulatedClock
+from decograsp.loop.config import LoopSettings
 from decograsp.loop.memory import FailureMemory
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.choose import largest_mask_ratio, preferring

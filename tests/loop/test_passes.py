@@ -5,16 +5,16 @@ import time
 import numpy as np
 
 from decograsp.cameras.sim import SimCamera
-from decograsp.loop.build import LoopSettings
 from decograsp.loop.clock import SimulatedClock
+from decograsp.loop.config import LoopSettings
 from decograsp.loop.passes import SimulatedPasses, ThreadedPasses
 from decograsp.loop.system import GraspingSystem
+from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.detect import OracleDetector
 from decograsp.perception.following import FollowedTarget
 from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.types import Frame
 
 PASS_S = 0.15  # a Mask R-CNN pass on 2 cores

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from decograsp.cameras.sim import SimCamera
-from decograsp.loop.build import LoopSettings
 from decograsp.loop.clock import SimulatedClock
+from decograsp.loop.config import LoopSettings
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.choose import named
 from decograsp.perception.detect import OracleDetector

@@ -5,11 +5,11 @@ import numpy as np
 from decograsp.cameras.sim import SimCamera
 from decograsp.loop.build import make_detector
 from decograsp.perception.arm_filter import ArmFilter, arm_fraction
+from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.detect import detections_from_masks
 from decograsp.perception.training.evaluate import evaluate
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.world import SimWorld
 from fakes.segmenters import DarkSegmenter
 

@@ -3,6 +3,7 @@ gripper hovering over a cluster."""
 
 import numpy as np
 
+from decograsp.loop.disturb import after_grasps
 from decograsp.perception.training.evaluate import evaluate
 from fakes.segmenters import PatchSegmenter
 
@@ -18,7 +19,9 @@ def test_depth_filter_removes_a_phantom_on_bare_table() -> None:
 
 def test_a_table_after_loop_grasps_is_scored_with_toppled_angle_keys() -> None:
     seg = PatchSegmenter()
-    report = evaluate(seg, scenes=1, seed=0, layout="grasped", progress=False)  # type: ignore[arg-type]
+    report = evaluate(
+        seg, scenes=1, seed=0, layout="grasped", progress=False, after_grasps=after_grasps
+    )  # type: ignore[arg-type]
     assert report["layout"] == "grasped" and report["n_instances"] >= 3
     assert report["n_angle_instances_toppled"] == 0  # nothing matched the patch
     assert report["angle_err_deg_median_toppled"] is None

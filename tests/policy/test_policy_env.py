@@ -256,7 +256,8 @@ def test_moving_speeds_outside_the_drive_s_range_are_refused() -> None:
 
 def test_kinematic_approach_steps_agree_with_physics_on_the_same_episodes() -> None:
     """The shortcut of training's approach: same steps, outcome and trigger offset."""
-    from decograsp.loop.build import ControllerKind, load_controller
+    from decograsp.policy.action import ControllerKind
+    from decograsp.policy.checkpoint import load_controller
     from decograsp.policy.evaluate import evaluate
     from decograsp.storage import SHIPPED_POLICY
 

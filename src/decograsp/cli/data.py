@@ -9,17 +9,13 @@ import typer
 
 from decograsp.cli.options import (
     THREADS,
-    Address,
-    BackendOption,
     Height,
-    JobTimeout,
     Threads,
     TrainingSeed,
     Width,
-    Workers,
-    backend_of,
+    with_scale_options,
 )
-from decograsp.jobs.executor import BackendKind
+from decograsp.jobs.base import Backend
 
 MAX_IMAGES = 1_000_000  # generator_settings.MAX_IMAGES, kept here so --help imports nothing
 DEFAULT_GENERATOR = 3  # generator_settings.DEFAULT_GENERATOR, likewise
@@ -30,17 +26,13 @@ app = typer.Typer(
 
 
 @app.command("generate")
+@with_scale_options
 def data_generate(
-    ctx: typer.Context,
     out: Annotated[Path, typer.Option(help="Dataset folder to write (or resume).")],
     images: Annotated[int, typer.Option(min=1, max=MAX_IMAGES, help="Number of images.")] = 1000,
     seed: TrainingSeed = 0,
     width: Width = 600,
     height: Height = 600,
-    workers: Workers = 1,
-    backend: BackendOption = BackendKind.local,
-    address: Address = None,
-    job_timeout: JobTimeout = None,
     threads: Threads = THREADS,
     generator: Annotated[
         int,
@@ -59,6 +51,8 @@ def data_generate(
             "for an RGB-D segmenter (perception train --config lite-rgbd).",
         ),
     ] = False,
+    *,
+    scale: Backend,
 ) -> None:
     """Render domain-randomised scenes of the 21 world classes with COCO instance masks.
 
@@ -70,7 +64,6 @@ def data_generate(
     from decograsp.perception.data.synthetic import generate
     from decograsp.splits import check_training_seed
 
-    scale = backend_of(ctx, workers, backend, address, job_timeout)
     seed = check_training_seed(seed)
     path = generate(out, images, seed, width, height, backend=scale, version=generator, depth=depth)
     typer.echo(f"wrote {path}")

@@ -9,49 +9,33 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
+from decograsp.cli.loop_options import TRAY, TrayOption, with_loop_options
 from decograsp.cli.options import (
     THREADS,
-    Address,
-    ArmFilterOption,
-    BackendOption,
-    DepthFilterOption,
-    GraspHeightOption,
-    JobTimeout,
     KinematicSteps,
-    LandingOption,
-    MemoryOption,
-    PolicyFolder,
-    RecordOption,
-    SegmenterFolder,
     SplitOption,
     SplitSeed,
     Threads,
-    TrackerOption,
     TrainingSeed,
-    TrayOption,
-    ViewKind,
-    ViewOption,
-    Workers,
-    backend_of,
+    ViewRequest,
     check_colour,
-    clearing,
     finite,
     job_count,
-    open_view,
     steps,
+    with_scale_options,
+    with_view_options,
 )
 from decograsp.errors import JobsFailed
 from decograsp.experiments.records import RunReport, headline
 from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
-from decograsp.jobs.executor import Backend, BackendKind
-from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind, TrackerKind
+from decograsp.jobs.base import Backend
+from decograsp.loop.config import LoopConfig
 from decograsp.splits import Split
-from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
 app = typer.Typer(
     help="All experiments at once, and the report beside the paper.", no_args_is_help=True
@@ -67,14 +51,6 @@ Rescore = Annotated[
         "report marks such rows seen.",
     ),
 ]
-InlinePasses = Annotated[
-    bool,
-    typer.Option(
-        "--inline-passes",
-        help="Template tracker: run each Mask R-CNN pass on the loop's own cores (its "
-        "time added to its step) instead of a device of its own.",
-    ),
-]
 ShareCores = Annotated[
     bool,
     typer.Option(
@@ -85,8 +61,10 @@ ShareCores = Annotated[
 ]
 
 
+@with_view_options
+@with_scale_options
+@with_loop_options()
 def experiment(
-    ctx: typer.Context,
     name: Annotated[
         str,
         typer.Argument(help="transfer, disturbance, multi-object, clutter, semantic or moving."),
@@ -108,31 +86,13 @@ def experiment(
         Path | None, typer.Option("--json", help="Results file (resumed if it exists).")
     ] = None,
     video: Annotated[Path | None, typer.Option(help="Folder for a GIF of the first trial.")] = None,
-    perception: Annotated[
-        PerceptionKind, typer.Option(help="maskrcnn (shipped model) or oracle (true masks).")
-    ] = PerceptionKind.maskrcnn,
-    controller: Annotated[
-        ControllerKind, typer.Option(help="policy (shipped PPO) or scripted.")
-    ] = ControllerKind.policy,
     ordering: Annotated[
         Ordering, typer.Option(help="Clearing order: mask_ratio (paper) or none (random).")
     ] = Ordering.mask_ratio,
-    tracker: TrackerOption = TrackerKind.detections,
     latency_ms: Annotated[
         float | None,
         finite(0.0, MAX_LATENCY_MS, "Moving: fixed loop latency, ms; default the measured one."),
     ] = None,
-    descend: Annotated[
-        bool,
-        typer.Option("--descend", help="Moving: descend while tracking (the paper's variant)."),
-    ] = False,
-    aim: Annotated[
-        bool,
-        typer.Option(
-            help="Aim the grasp at the tracked target (--no-aim: the paper's rule, straight "
-            "down from where the trigger left the gripper)."
-        ),
-    ] = True,
     speeds: Annotated[
         str | None,
         typer.Option(
@@ -140,24 +100,14 @@ def experiment(
             "protocol's 0-0.10); --trials is then per speed."
         ),
     ] = None,
-    perception_model: SegmenterFolder = Path(SHIPPED_PERCEPTION),
-    policy_model: PolicyFolder = Path(SHIPPED_POLICY),
-    depth_filter: DepthFilterOption = False,
-    arm_filter: ArmFilterOption = False,
-    grasp_height: GraspHeightOption = CLEARING.grasp_height,
-    landing: LandingOption = CLEARING.landing,
-    memory: MemoryOption = CLEARING.memory,
-    tray: TrayOption = CLEARING.tray,
+    tray: TrayOption = TRAY,
     threads: Threads = THREADS,
-    workers: Workers = 1,
-    backend: BackendOption = BackendKind.local,
-    address: Address = None,
-    job_timeout: JobTimeout = None,
     share_cores: ShareCores = False,
-    inline_passes: InlinePasses = False,
     rescore: Rescore = False,
-    view: ViewOption = ViewKind.none,
-    record: RecordOption = None,
+    *,
+    loop: LoopConfig,
+    scale: Backend,
+    watch: ViewRequest,
 ) -> None:
     """Run one of the paper's experiments in the simulator with the full vision loop.
 
@@ -173,39 +123,14 @@ def experiment(
     from decograsp.experiments.suite import check_run, variant
 
     spec = variant(name, speeds, background)
-    settings = RunSettings(
-        trials=spec.trials if trials is None else trials,
-        seed=seed,
-        split=split,
-        perception=perception,
-        controller=controller,
-        ordering=ordering,
-        tracker=tracker,
-        latency_ms=latency_ms,
-        descend=descend,
-        aim=aim,
-        perception_model=str(perception_model),
-        policy_model=str(policy_model),
-        depth_filter=depth_filter,
-        arm_filter=arm_filter,
-        inline_passes=inline_passes,
-        **clearing(grasp_height, landing, memory, tray=tray),
-    )
+    trials = spec.trials if trials is None else trials
+    settings = RunSettings(trials, seed, split, loop, ordering, latency_ms, tray)
     check_run(spec, settings)
-    scale = _checked_backend(ctx, (workers, backend, address, job_timeout), json_out, video)
-    with open_view(view, record, serial=scale.serial) as watch:
-        report = run_sim(spec, settings, json_out, video, scale, share_cores, watch, rescore)
+    _check_outputs(json_out, video)
+    with watch.open(serial=scale.serial) as view:
+        report = run_sim(spec, settings, json_out, video, scale, share_cores, view, rescore)
     typer.echo(json.dumps(headline(report), indent=2))
     _check_failures(report)
-
-
-def _checked_backend(
-    ctx: typer.Context, scale: tuple[Any, ...], json_out: Path | None, video: Path | None
-) -> Backend:
-    """The backend the options ask for, once the outputs are known writable."""
-    chosen = backend_of(ctx, *scale)
-    _check_outputs(json_out, video)
-    return chosen
 
 
 def _check_outputs(json_out: Path | None, video: Path | None) -> None:
@@ -228,8 +153,8 @@ def _check_failures(report: RunReport) -> None:
 
 
 @app.command("run")
+@with_scale_options
 def run_all(
-    ctx: typer.Context,
     out: Annotated[Path, typer.Option(help="Folder for the run JSONs, videos and REPORT.md.")],
     all_runs: Annotated[
         bool, typer.Option("--all", help="Run every experiment (required).")
@@ -240,10 +165,8 @@ def run_all(
     seed: SplitSeed = 0,
     rescore: Rescore = False,
     threads: Threads = THREADS,
-    workers: Workers = 1,
-    backend: BackendOption = BackendKind.local,
-    address: Address = None,
-    job_timeout: JobTimeout = None,
+    *,
+    scale: Backend,
 ) -> None:
     """Run every experiment with the shipped models and the baseline; write OUT/REPORT.md.
 
@@ -260,7 +183,6 @@ def run_all(
 
     if not all_runs:
         raise typer.BadParameter("pass --all (single experiments: `decograsp experiment NAME`)")
-    scale = backend_of(ctx, workers, backend, address, job_timeout)
     path = run_suite(out, trials, seed, typer.echo, _echo_evaluation, scale, rescore)
     typer.echo(f"wrote {path}")
 
@@ -323,7 +245,8 @@ def end_to_end(
     `--split dev`, then run the chosen ones once on `--split test` (docs/experiments.md).
     """
     from decograsp.experiments.baseline_report import END_TO_END
-    from decograsp.experiments.end_to_end import EndToEndConfig, compare
+    from decograsp.experiments.end_to_end import compare
+    from decograsp.experiments.end_to_end_state import EndToEndConfig
     from decograsp.inputs import check_writable_folder
 
     given = {

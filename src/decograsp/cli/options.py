@@ -16,15 +16,17 @@ from __future__ import annotations
 import math
 import os
 from contextlib import AbstractContextManager, nullcontext
+from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
+from decograsp.cli.groups import option_group
 from decograsp.errors import CheckpointError, ConfigError
-from decograsp.jobs.executor import MAX_TIMEOUT_S, Backend, BackendKind
-from decograsp.loop.build import TrackerKind
+from decograsp.jobs.base import MAX_TIMEOUT_S, Backend, BackendKind
+from decograsp.jobs.executor import check_backend
 from decograsp.sim.layouts import LayoutKind
 from decograsp.sim.scene import parse_colour
 from decograsp.splits import JOBS_PER_SEED, SEEDS_PER_SPLIT, TRAINING_SEEDS, Split
@@ -134,7 +136,7 @@ def backend_of(
     asked = source is not None and source.name == "COMMANDLINE"
     threads = ctx.params.get("threads") if asked else None
     chosen = Backend(backend, workers, threads or None, address, job_timeout)
-    chosen.check()
+    check_backend(chosen)
     cores = os.cpu_count() or 1
     if not chosen.serial and chosen.address is None and workers * chosen.worker_threads() > cores:
         typer.secho(
@@ -143,6 +145,20 @@ def backend_of(
             fg=typer.colors.YELLOW,
         )
     return chosen
+
+
+# The scale-out options as one group: a command takes ``scale: Backend`` (docs/scaling.md).
+with_scale_options = option_group(
+    "scale",
+    {
+        "workers": (Workers, 1),
+        "backend": (BackendOption, BackendKind.local),
+        "address": (Address, None),
+        "job_timeout": (JobTimeout, None),
+    },
+    backend_of,
+    context=True,
+)
 
 
 # ------------------------------------------------------------------ seeds and splits
@@ -237,33 +253,6 @@ PerceptionModel = Annotated[
     Path, typer.Option("--model", help="Segmenter folder (weights + config.json).")
 ]
 PolicyModel = Annotated[Path, typer.Option("--model", help="Policy folder.")]
-SegmenterFolder = Annotated[Path, typer.Option(help="Segmenter folder.")]
-PolicyFolder = Annotated[Path, typer.Option(help="Policy folder.")]
-DepthFilterOption = Annotated[
-    bool,
-    typer.Option(
-        "--depth-filter",
-        help="The camera gives depth too, and a detection with no height above the table "
-        "is dropped as a phantom (docs/perception.md, depth).",
-    ),
-]
-ArmFilterOption = Annotated[
-    bool,
-    typer.Option(
-        "--arm-filter",
-        help="A detection lying on the robot's own silhouette (the arm posed at its joint "
-        "angles, seen from the calibrated camera) is dropped (docs/perception.md, the arm).",
-    ),
-]
-TrackerOption = Annotated[
-    TrackerKind,
-    typer.Option(
-        help="detections (a Mask R-CNN pass on every frame, the paper's loop) or template "
-        "(passes at their own rate, a template and a motion filter in every frame between "
-        "them, each step's motion streamed and the grasp's descent following the target; "
-        "docs/experiments.md, moving targets)."
-    ),
-]
 ShipTo = Annotated[Path, typer.Option("--out", help="Model folder to write.")]
 Score = Annotated[float, finite(0.0, 1.0, "Detection score threshold (as deployed).")]
 MaxOverlap = Annotated[
@@ -298,47 +287,6 @@ def ship_path(path: Path) -> Path:
         return path
 
 
-GraspHeightOption = Annotated[
-    bool,
-    typer.Option(
-        "--grasp-height/--no-grasp-height",
-        help="Close the jaws at a height read from depth under the target (the camera "
-        "gives depth); --no-grasp-height: the paper's fixed height (docs/experiments.md).",
-    ),
-]
-LandingOption = Annotated[
-    bool,
-    typer.Option(
-        "--landing/--no-landing",
-        help="Open the jaws only as wide as the target needs, check in depth that both "
-        "fingers land free, try small yaw and offset changes if not, and take targets "
-        "with a free landing first.",
-    ),
-]
-MemoryOption = Annotated[
-    bool,
-    typer.Option(
-        "--memory/--no-memory",
-        help="Remember failed grasps by object: a retry changes the grasp, a twice-failed "
-        "object goes last, three failures and it is left (--no-memory: three failures in "
-        "a row end the table).",
-    ),
-]
-TrayOption = Annotated[
-    bool,
-    typer.Option(
-        "--tray/--no-tray",
-        help="A rim around the camera's view of the table keeps pushed objects in view "
-        "(outside the image; docs/simulator.md).",
-    ),
-]
-
-
-def clearing(grasp_height: bool, landing: bool, memory: bool, **cell: bool) -> dict[str, bool]:
-    """The clearing options as settings keywords (``cell``: the simulated cell's ``tray``)."""
-    return {"grasp_height": grasp_height, "landing": landing, "memory": memory, **cell}
-
-
 # ------------------------------------------------------------------ the live view
 class ViewKind(StrEnum):
     """How to watch the loop live."""
@@ -364,18 +312,29 @@ RecordOption = Annotated[
 ]
 
 
-def open_view(
-    view: ViewKind, record: Path | None, serial: bool = True
-) -> AbstractContextManager[Any]:
-    """The view the options ask for, as a context (None inside it when none is asked).
+@dataclass(frozen=True)
+class ViewRequest:
+    """How the command line asks to watch the loop: live, recorded to a file, or not."""
 
-    Raises:
-        ConfigError: a view of a parallel run (``serial`` False): it watches one loop.
-    """
-    if view == ViewKind.none and record is None:
-        return nullcontext(None)
-    if not serial:
-        raise ConfigError("--view and --record watch one loop: run with --workers 1")
-    from decograsp.view.rerun_view import RerunView
+    view: ViewKind = ViewKind.none
+    record: Path | None = None
 
-    return RerunView(live=view == ViewKind.rerun, record=record)
+    def open(self, serial: bool = True) -> AbstractContextManager[Any]:
+        """The view asked for, as a context (None inside it when none is asked).
+
+        Raises:
+            ConfigError: a view of a parallel run (``serial`` False): it watches one loop.
+        """
+        if self.view == ViewKind.none and self.record is None:
+            return nullcontext(None)
+        if not serial:
+            raise ConfigError("--view and --record watch one loop: run with --workers 1")
+        from decograsp.view.rerun_view import RerunView
+
+        return RerunView(live=self.view == ViewKind.rerun, record=self.record)
+
+
+# The live view's options as one group: a command takes ``watch: ViewRequest``.
+with_view_options = option_group(
+    "watch", {"view": (ViewOption, ViewKind.none), "record": (RecordOption, None)}, ViewRequest
+)

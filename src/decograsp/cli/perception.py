@@ -13,13 +13,10 @@ import typer
 
 from decograsp.cli.options import (
     THREADS,
-    Address,
-    BackendOption,
     Background,
     EvalLayout,
     EvalLayoutKind,
     Evals,
-    JobTimeout,
     JsonOut,
     Machine,
     MaxOverlap,
@@ -32,16 +29,15 @@ from decograsp.cli.options import (
     SplitSeed,
     Threads,
     TrainingSeed,
-    Workers,
-    backend_of,
     finite,
     job_count,
     ship_path,
     steps,
+    with_scale_options,
 )
 from decograsp.errors import ConfigError
 from decograsp.inputs import check_writable, check_writable_folder
-from decograsp.jobs.executor import BackendKind
+from decograsp.jobs.base import Backend
 from decograsp.perception.segmenter_config import MAX_OVERLAP
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_PERCEPTION
@@ -118,6 +114,7 @@ def perception_train(
 
 
 @app.command("eval")
+@with_scale_options
 def perception_eval(
     ctx: typer.Context,
     model: PerceptionModel = Path(SHIPPED_PERCEPTION),
@@ -159,10 +156,8 @@ def perception_eval(
     threads: Threads = THREADS,
     score: Score = 0.5,
     max_overlap: MaxOverlap = MAX_OVERLAP,
-    workers: Workers = 1,
-    backend: BackendOption = BackendKind.local,
-    address: Address = None,
-    job_timeout: JobTimeout = None,
+    *,
+    scale: Backend,
 ) -> None:
     """Score a segmenter: COCO mask AP, AP50 per class, class accuracy, pose error, time.
 
@@ -172,19 +167,19 @@ def perception_eval(
     """
     import json
 
+    from decograsp.loop.disturb import after_grasps
     from decograsp.perception.checkpoint import load_segmenter
     from decograsp.perception.training.evaluate import evaluate, evaluate_on, write_report
     from decograsp.splits import job_seed
 
     _check_data_options(ctx, data, calibration)
     job_seed(split, seed, scenes - 1)  # bad --seed or --scenes: no work
-    scale = backend_of(ctx, workers, backend, address, job_timeout)
     if json_out is not None:
         check_writable(json_out)
     segmenter = load_segmenter(model)
     segmenter.score_threshold, segmenter.max_overlap = score, max_overlap
     scored = (scenes, seed, background, layout)
-    filters = {"split": split, "depth": depth, "arm": arm}
+    filters = {"split": split, "depth": depth, "arm": arm, "after_grasps": after_grasps}
     if data is not None:
         report = _evaluate_folder(segmenter, data, calibration)
     elif scale.serial:

@@ -13,10 +13,7 @@ import typer
 
 from decograsp.cli.options import (
     POLICY_THREADS,
-    Address,
-    BackendOption,
     Evals,
-    JobTimeout,
     JsonOut,
     KinematicSteps,
     Machine,
@@ -28,15 +25,14 @@ from decograsp.cli.options import (
     SplitSeed,
     Threads,
     TrainingSeed,
-    Workers,
-    backend_of,
     finite,
     job_count,
     ship_path,
     steps,
+    with_scale_options,
 )
 from decograsp.inputs import check_writable, check_writable_folder
-from decograsp.jobs.executor import BackendKind
+from decograsp.jobs.base import Backend
 from decograsp.objects.catalog import ObjectSet
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_POLICY
@@ -122,8 +118,8 @@ def policy_train(
 
 
 @app.command("eval")
+@with_scale_options
 def policy_eval(
-    ctx: typer.Context,
     model: Annotated[str, typer.Option(help="Policy folder, or 'scripted'.")] = SHIPPED_POLICY,
     episodes: Annotated[int, job_count("Episodes.")] = 200,
     seed: SplitSeed = 0,
@@ -134,10 +130,8 @@ def policy_eval(
     moving: Moving = 0.0,
     json_out: JsonOut = None,
     threads: Threads = POLICY_THREADS,
-    workers: Workers = 1,
-    backend: BackendOption = BackendKind.local,
-    address: Address = None,
-    job_timeout: JobTimeout = None,
+    *,
+    scale: Backend,
 ) -> None:
     """Evaluate a policy (or the scripted controller) on seeded episodes.
 
@@ -145,7 +139,8 @@ def policy_eval(
     """
     import json
 
-    from decograsp.loop.build import ControllerKind, load_controller
+    from decograsp.policy.action import ControllerKind
+    from decograsp.policy.checkpoint import load_controller
     from decograsp.policy.evaluate import check_episodes, evaluate, evaluate_on
     from decograsp.storage import atomic_write_json
 
@@ -153,7 +148,6 @@ def policy_eval(
     if json_out is not None:
         check_writable(json_out)
     kind = ControllerKind.scripted if model == ControllerKind.scripted else ControllerKind.policy
-    scale = backend_of(ctx, workers, backend, address, job_timeout)
     if scale.serial:
         controller = load_controller(kind, model)
         report = evaluate(controller, episodes, seed, objects, split=split, moving=moving)

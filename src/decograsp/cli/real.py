@@ -9,31 +9,16 @@ from typing import Annotated
 
 import typer
 
-from decograsp.cli.options import (
-    THREADS,
-    ArmFilterOption,
-    DepthFilterOption,
-    GraspHeightOption,
-    LandingOption,
-    MemoryOption,
-    PolicyFolder,
-    RecordOption,
-    SegmenterFolder,
-    Threads,
-    TrackerOption,
-    ViewKind,
-    ViewOption,
-    clearing,
-    job_count,
-    open_view,
-)
+from decograsp.cli.loop_options import with_loop_options
+from decograsp.cli.options import THREADS, Threads, ViewRequest, job_count, with_view_options
 from decograsp.experiments.records import headline
 from decograsp.inputs import check_writable
-from decograsp.loop.build import CLEARING, TrackerKind
+from decograsp.loop.config import LoopConfig
 from decograsp.splits import SEEDS_PER_SPLIT
-from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
 
+@with_view_options
+@with_loop_options(leave_out=("perception", "inline_passes"))
 def run_real(
     task: Annotated[
         str,
@@ -67,17 +52,10 @@ def run_real(
     yes: Annotated[
         bool, typer.Option("--yes", help="Do not wait for Enter before each trial.")
     ] = False,
-    perception_model: SegmenterFolder = Path(SHIPPED_PERCEPTION),
-    policy_model: PolicyFolder = Path(SHIPPED_POLICY),
-    depth_filter: DepthFilterOption = False,
-    arm_filter: ArmFilterOption = False,
-    grasp_height: GraspHeightOption = CLEARING.grasp_height,
-    landing: LandingOption = CLEARING.landing,
-    memory: MemoryOption = CLEARING.memory,
-    tracker: TrackerOption = TrackerKind.detections,
-    view: ViewOption = ViewKind.none,
-    record: RecordOption = None,
     threads: Threads = THREADS,
+    *,
+    loop: LoopConfig,
+    watch: ViewRequest,
 ) -> None:
     """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
 
@@ -94,27 +72,15 @@ def run_real(
     from decograsp.experiments.settings import RealRunSettings
 
     protocol = specs.get(task)
-    settings = RealRunSettings(
-        trials=protocol.trials if trials is None else trials,
-        seed=seed,
-        robot_ip=robot_ip,
-        gripper_ip=gripper_ip,
-        calibration=str(calibration),
-        execute=execute,
-        perception_model=str(perception_model),
-        policy_model=str(policy_model),
-        depth_filter=depth_filter,
-        arm_filter=arm_filter,
-        tracker=tracker,
-        **clearing(grasp_height, landing, memory),
-    )
+    trials = protocol.trials if trials is None else trials
+    settings = RealRunSettings(trials, seed, robot_ip, gripper_ip, str(calibration), execute, loop)
     cell_config = CellConfig.load(cell)
     check_writable(json_out)  # before the log, the camera and the arm
     log_to(check_writable(json_out.with_suffix(".log")))
     mode = "EXECUTING: the robot will move" if execute else "dry run: nothing will move"
     typer.secho(f"{task} on {robot_ip} ({mode})", fg="red" if execute else "green")
-    with open_view(view, record) as watch:
-        report = run(protocol, settings, cell_config, json_out, _prompt(wait=not yes), view=watch)
+    with watch.open() as view:
+        report = run(protocol, settings, cell_config, json_out, _prompt(wait=not yes), view=view)
     typer.echo(json.dumps(headline(report), indent=2))
 
 

@@ -12,32 +12,25 @@ from typing import Annotated
 
 import typer
 
+from decograsp.cli.loop_options import TRAY, TrayOption, with_loop_options
 from decograsp.cli.options import (
     THREADS,
-    ArmFilterOption,
     Background,
-    DepthFilterOption,
-    GraspHeightOption,
     Height,
-    LandingOption,
     Layout,
-    MemoryOption,
-    RecordOption,
     SceneSeed,
     Threads,
-    TrayOption,
     Viewer,
-    ViewKind,
-    ViewOption,
+    ViewRequest,
     Width,
-    clearing,
     finite,
-    open_view,
+    with_view_options,
 )
 from decograsp.inputs import check_writable, check_writable_folder
-from decograsp.loop.build import CLEARING, ControllerKind, PerceptionKind
+from decograsp.loop.config import LoopConfig
 from decograsp.objects.catalog import CATALOG_COLUMNS, ObjectSet, catalog_rows
 from decograsp.sim.layouts import MAX_SLIDE_SPEED, LayoutKind, PathKind
+from decograsp.splits import SEEDS_PER_SPLIT
 
 MAX_OBJECTS = 100  # far above what a table holds: the layout says how many fit
 
@@ -70,7 +63,7 @@ def scene(
         check_writable(out)
     import numpy as np
 
-    from decograsp.cameras.snapshot import render_scene_png
+    from decograsp.cli.snapshot import render_scene_png
     from decograsp.sim import layouts
     from decograsp.sim.scene import SceneConfig
     from decograsp.sim.world import SimWorld
@@ -128,53 +121,40 @@ def catalog(
     Console().print(table)
 
 
+@with_view_options
+@with_loop_options()
 def demo(
     objects: Annotated[
         int, typer.Option(min=1, max=MAX_OBJECTS, help="Objects to scatter on the table.")
     ] = 10,
-    seed: SceneSeed = 0,
+    seed: Annotated[
+        int,
+        typer.Option(
+            min=0, max=SEEDS_PER_SPLIT - 1, help="The scene: the dev split's scene of this seed."
+        ),
+    ] = 0,
     background: Background = "white",
     out: Annotated[Path, typer.Option(help="Folder for demo.gif and summary.json.")] = Path(
         "demo_out"
     ),
-    perception: Annotated[
-        PerceptionKind, typer.Option(help="maskrcnn (shipped segmenter) or oracle (true masks).")
-    ] = PerceptionKind.maskrcnn,
-    controller: Annotated[
-        ControllerKind, typer.Option(help="policy (shipped PPO) or scripted.")
-    ] = ControllerKind.policy,
     gif_size: Annotated[int, typer.Option(min=32, max=1024, help="GIF frame size, px.")] = 240,
     viewer: Viewer = False,
-    view: ViewOption = ViewKind.none,
-    record: RecordOption = None,
-    depth_filter: DepthFilterOption = False,
-    arm_filter: ArmFilterOption = False,
-    grasp_height: GraspHeightOption = CLEARING.grasp_height,
-    landing: LandingOption = CLEARING.landing,
-    memory: MemoryOption = CLEARING.memory,
-    tray: TrayOption = CLEARING.tray,
+    tray: TrayOption = TRAY,
     threads: Threads = THREADS,
+    *,
+    loop: LoopConfig,
+    watch: ViewRequest,
 ) -> None:
     """Clear a simulated table with the whole system and the shipped models.
 
     Camera -> Mask R-CNN -> PCA pose -> PPO policy -> UR5 + RG2, re-perceiving every
-    control step (the paper's Algorithm 1); prints each attempt live and writes a GIF.
+    control step (the paper's Algorithm 1): one trial of the multi-object protocol on a
+    table of --objects scattered objects; prints each attempt live and writes a GIF.
     --view rerun / --record FILE.rrd show or record every look, choice and step.
     """
     from decograsp.demo import DemoSettings, run_demo
 
     check_writable_folder(out)
-    settings = DemoSettings(
-        objects=objects,
-        seed=seed,
-        background=background,
-        perception=perception,
-        controller=controller,
-        gif_size=gif_size,
-        viewer=viewer,
-        depth_filter=depth_filter,
-        arm_filter=arm_filter,
-        **clearing(grasp_height, landing, memory, tray=tray),
-    )
-    with open_view(view, record) as watch:
-        run_demo(settings, out, view=watch)
+    settings = DemoSettings(objects, seed, background, loop, tray, gif_size, viewer)
+    with watch.open() as view:
+        run_demo(settings, out, view=view)

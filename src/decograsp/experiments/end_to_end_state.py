@@ -1,4 +1,4 @@
-"""An end-to-end agent's resumable state in its run folder: the state JSON and checkpoint.
+"""An end-to-end comparison's settings and each agent's resumable state in its run folder.
 
 The checkpoint is one safetensors file (policy and Adam state, with the counters and curve
 as JSON in its metadata: :func:`decograsp.runs.save_torch`), never SB3's pickled zip
@@ -8,20 +8,103 @@ an agent never resumes under other settings.
 
 from __future__ import annotations
 
-from dataclasses import asdict
+import math
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from stable_baselines3 import PPO
 
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.inputs import read_json
+from decograsp.policy.env import MAX_STEPS, GraspEnv
+from decograsp.policy.pixels import PIXELS, PixelGraspEnv
+from decograsp.policy.train import PRESETS, first_reaching
 from decograsp.runs import fit_state, load_torch
-
-if TYPE_CHECKING:
-    from decograsp.experiments.end_to_end import EndToEndConfig
+from decograsp.splits import Split
 
 OBSERVATIONS = ("poses", "pixels")
+NETWORKS = ("nature", "small")
+
+
+@dataclass(frozen=True)
+class EndToEndConfig:
+    """Settings of one comparison (recorded in its JSON; a resume must match them)."""
+
+    timesteps: int = 40_000  # the shipped policy's budget (models/policy/MODEL_CARD.md)
+    seed: int = 0
+    eval_every: int = 4096
+    eval_episodes: int = 30
+    level: float = 0.8
+    eval_split: Split = "dev"  # dev to tune the pixel agent on, test for the reported run
+    kinematic: bool = False  # both agents on kinematic approach steps (GraspEnv)
+    # The pixel agent's own settings, tuned on dev (docs/experiments.md):
+    pixel_timesteps: int | None = None  # its budget (None: ``timesteps``)
+    # or its budget in episodes, this many times the pose agent's episodes to ``level``:
+    pixel_episodes_ratio: float | None = None
+    pixel_lr: float = PRESETS["fast"]["learning_rate"]  # base of the fast preset's decay
+    pixel_network: str = "nature"  # "nature" (SB3's NatureCNN) or "small" (SmallCNN)
+    frame_stack: int = 1
+    image_size: int = PIXELS
+
+    def check(self) -> None:
+        """Raises ConfigError on a setting no run can use."""
+        counts = ("timesteps", "eval_every", "eval_episodes", "frame_stack")
+        for name in counts:
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.pixel_timesteps is not None and self.pixel_timesteps < 1:
+            raise ConfigError(f"pixel_timesteps must be at least 1, got {self.pixel_timesteps}")
+        ratio = self.pixel_episodes_ratio
+        if ratio is not None:
+            if not (math.isfinite(ratio) and ratio > 0):
+                raise ConfigError(f"pixel_episodes_ratio must be positive, got {ratio}")
+            if self.pixel_timesteps is not None:
+                raise ConfigError("give pixel_timesteps or pixel_episodes_ratio, not both")
+        if not 0.0 < self.level <= 1.0:
+            raise ConfigError(f"level must be in (0, 1], got {self.level}")
+        if self.eval_split not in ("dev", "test"):
+            raise ConfigError(f"eval_split must be dev or test, got {self.eval_split!r}")
+        if not (math.isfinite(self.pixel_lr) and self.pixel_lr > 0):
+            raise ConfigError(f"pixel_lr must be a positive number, got {self.pixel_lr}")
+        if self.pixel_network not in NETWORKS:
+            raise ConfigError(
+                f"pixel_network must be one of {', '.join(NETWORKS)}, got {self.pixel_network!r}"
+            )
+        if self.image_size < 36:
+            raise ConfigError(f"image_size must be at least 36 pixels, got {self.image_size}")
+
+    def budget(self, observation: str, episodes: int | None = None) -> int:
+        """Training steps of the ``observation`` agent (at most, with an episode budget)."""
+        if episodes is not None:
+            return episodes * MAX_STEPS  # no episode is longer
+        if observation == "pixels" and self.pixel_timesteps is not None:
+            return self.pixel_timesteps
+        return self.timesteps
+
+    def pixel_episodes(self, poses: list[dict[str, Any]]) -> int | None:
+        """The pixel agent's episode budget given the pose agent's curve (None: in steps).
+
+        Raises:
+            ConfigError: the budget is a ratio and the pose agent never reached ``level``.
+        """
+        if self.pixel_episodes_ratio is None:
+            return None
+        reached = first_reaching(poses, self.level, "episodes")
+        if reached is None:
+            raise ConfigError(
+                f"the pose agent never reached {self.level:.0%} in {self.timesteps} steps, so "
+                "there is no episode count to scale; give it more --timesteps, or the pixel "
+                "agent --pixel-timesteps"
+            )
+        return math.ceil(self.pixel_episodes_ratio * reached)
+
+    def make_env(self, observation: str) -> GraspEnv | PixelGraspEnv:
+        """A fresh environment of the ``observation`` agent."""
+        env = GraspEnv(kinematic=self.kinematic)
+        if observation == "pixels":
+            return PixelGraspEnv(env, self.image_size, self.frame_stack)
+        return env
 
 
 def checkpoint_path(folder: Path, observation: str) -> Path:

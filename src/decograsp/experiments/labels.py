@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from decograsp.experiments.records import RunReport
 from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
-from decograsp.loop.build import TrackerKind
+from decograsp.loop.config import TrackerKind
 from decograsp.splits import JOBS_PER_SEED, split_seeds
 
 
@@ -19,16 +19,17 @@ def settings_of(r: RunReport) -> RunSettings | RealRunSettings:
 def options(r: RunReport) -> str:
     """The clearing options a run had on, or that it ran the paper's loop."""
     s = settings_of(r)
+    loop = s.loop
     added = (
-        ("depth height", s.grasp_height),
-        ("landing check", s.landing),
-        ("failure memory", s.memory),
+        ("depth height", loop.grasp_height),
+        ("landing check", loop.landing),
+        ("failure memory", loop.memory),
         ("tray", getattr(s, "tray", False)),  # a real cell's bound is not a setting
     )
     on = [name for name, value in added if value]
     if on:
         return " + ".join(on)
-    return "the paper's loop" if not s.aim else "no clearing options"
+    return "the paper's loop" if not loop.aim else "no clearing options"
 
 
 def seed_label(r: RunReport) -> str:
@@ -47,21 +48,21 @@ def seed_label(r: RunReport) -> str:
 
 def rule(r: RunReport) -> str:
     """Which grasp rule a run used: aimed (ours) or the paper's (straight down)."""
-    return "aimed" if settings_of(r).aim else "paper's"
+    return "aimed" if settings_of(r).loop.aim else "paper's"
 
 
 def variant(r: RunReport) -> str:
     """Perception, controller, grasp rule, tracker, options and weights of a run."""
     s = settings_of(r)
-    text = f"{s.perception} + {s.controller}, {rule(r)} grasp"
+    loop = s.loop
+    text = f"{loop.perception} + {loop.controller}, {rule(r)} grasp"
     if r.experiment == "clutter":
         text += f", order {s.ordering}"
-    if r.experiment == "moving" and s.descend:
+    if r.experiment == "moving" and loop.descend:
         text += ", descend"
-    if s.tracker != TrackerKind.detections:
-        inline = getattr(s, "inline_passes", False)  # a real run's passes are its threads
-        where = "on the loop's cores" if inline else "on a device of their own"
-        text += f", {s.tracker} tracker (Mask R-CNN passes {where})"
+    if loop.tracker != TrackerKind.detections:
+        where = "on the loop's cores" if loop.inline_passes else "on a device of their own"
+        text += f", {loop.tracker} tracker (Mask R-CNN passes {where})"
     text += ", " + options(r)
     if r.models is not None:  # which weights, so that runs of two models are told apart
         text += "".join(f"; {kind} {sha[:7]}" for kind, sha in sorted(r.models.items()))
@@ -79,9 +80,12 @@ def shared(r: RunReport) -> str:
 def shipped(r: RunReport) -> bool:
     """Mask R-CNN + PPO in the paper's order: the system the paper's figures describe."""
     s = settings_of(r)
-    return s.perception == "maskrcnn" and s.controller == "policy" and s.ordering == "mask_ratio"
+    loop = s.loop
+    return (
+        loop.perception == "maskrcnn" and loop.controller == "policy" and s.ordering == "mask_ratio"
+    )
 
 
 def primary(r: RunReport) -> bool:
     """The runs our targets refer to: the shipped system with the aimed grasp."""
-    return shipped(r) and settings_of(r).aim
+    return shipped(r) and settings_of(r).loop.aim

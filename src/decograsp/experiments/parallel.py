@@ -2,8 +2,9 @@
 
 Trial ``i`` draws its scene from its seed alone and each trial resets its world, so a
 trial's record does not depend on the worker that runs it or on the trials before it. A
-worker builds one :class:`~decograsp.experiments.sim_cell.SimCell` (the models loaded
-once, one world per background) and runs the trials it is handed; the parent merges the
+worker builds one cell with the run's cell factory (a
+:class:`~decograsp.experiments.sim_cell.SimCell`: the models loaded once, one world per
+background) and runs the trials it is handed; the parent merges the
 records in seed order and writes the run file after each, as a serial run does. A trial
 whose worker fails is recorded in the run's ``failures`` and retried by the next run of
 the same command.
@@ -15,6 +16,7 @@ distance the object moves per step, would be those of a shared machine.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,10 +24,11 @@ from tqdm import tqdm
 
 from decograsp.errors import ConfigError
 from decograsp.experiments.records import Execution, RunReport, TrialFailure, TrialRecord
-from decograsp.experiments.runner import add_trial, pending, run_trial
+from decograsp.experiments.runner import Cell, add_trial, pending, run_trial
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.specs import ExperimentSpec, Task
-from decograsp.jobs.executor import Backend, JobFailure, run_jobs, worker_cache
+from decograsp.jobs.base import Backend, JobFailure
+from decograsp.jobs.executor import run_jobs, worker_cache
 from decograsp.types import StepTimes
 
 
@@ -49,10 +52,16 @@ def check_sharing(
         )
 
 
+# A run's cells: (spec, settings, video folder, video name) -> a cell; picklable (a class
+# or a module-level function), since each worker makes its own.
+CellFactory = Callable[[ExperimentSpec, RunSettings, Path | None, str | None], Cell]
+
+
 @dataclass(frozen=True)
 class TrialJob:
     """One trial of a run: everything a worker needs to run it."""
 
+    make_cell: CellFactory
     spec: ExperimentSpec
     settings: RunSettings
     video_dir: str | None
@@ -63,13 +72,11 @@ class TrialJob:
 
 def run_trial_job(job: TrialJob) -> tuple[TrialRecord, StepTimes]:
     """Run one trial on this worker's cell for the run (made at its first trial)."""
-    from decograsp.experiments.sim_cell import SimCell
-
     video_dir = None if job.video_dir is None else Path(job.video_dir)
     cell = worker_cache(
         "sim-cell",
         repr((job.spec, job.settings, job.video_dir, job.video_name)),
-        lambda: SimCell(job.spec, job.settings, video_dir, job.video_name),
+        lambda: job.make_cell(job.spec, job.settings, video_dir, job.video_name),
     )
     times = StepTimes()
     return run_trial(job.spec, cell, job.trial, job.background, job.settings, times), times
@@ -80,17 +87,21 @@ def run_parallel(
     settings: RunSettings,
     report: RunReport,
     backend: Backend,
+    make_cell: CellFactory,
     out: Path | None = None,
     video_dir: Path | None = None,
     progress: bool = True,
 ) -> RunReport:
-    """The trials ``report`` does not hold yet, as jobs on ``backend``; merged in seed order."""
+    """The trials ``report`` does not hold yet, as jobs on ``backend``; merged in seed order.
+
+    Each worker runs its trials on one cell from ``make_cell``.
+    """
     todo = pending(spec, settings, report)
     if not todo:
         return report
     name = out.stem if out is not None else None
     folder = None if video_dir is None else str(video_dir)
-    jobs = [TrialJob(spec, settings, folder, name, bg, t) for bg, t in todo]
+    jobs = [TrialJob(make_cell, spec, settings, folder, name, bg, t) for bg, t in todo]
     report.executions.append(
         Execution(str(backend.kind), backend.workers, backend.worker_threads(), 0)
     )

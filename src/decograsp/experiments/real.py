@@ -33,28 +33,21 @@ from decograsp.experiments.records import RunReport
 from decograsp.experiments.resume import resume_report
 from decograsp.experiments.runner import TrialEnd, TrialStart, run_trials
 from decograsp.experiments.settings import RealRunSettings
-from decograsp.experiments.specs import ExperimentSpec
-from decograsp.loop.build import (
-    ControllerKind,
-    PerceptionKind,
-    TrackerKind,
-    load_controller,
-    load_perception,
-    loop_settings,
-    needs_depth,
-)
+from decograsp.experiments.specs import ExperimentSpec, Task
+from decograsp.loop.build import load_perception, needs_depth
 from decograsp.loop.passes import ThreadedPasses
 from decograsp.loop.system import GraspingSystem
 from decograsp.loop.view import LoopView
 from decograsp.perception.areas import FullMaskAreas, areas_for, areas_path, load_areas
 from decograsp.perception.arm_filter import ArmFilter
+from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.calibration import load_calibration
 from decograsp.perception.depth import DepthFilter
 from decograsp.perception.detect import SegmenterDetector
+from decograsp.policy.checkpoint import load_controller
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable
 from decograsp.robots.ur5_rtde import UR5Robot
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.splits import trial_seed
 from decograsp.types import Attempt, Detection
 
@@ -232,17 +225,19 @@ class RealCell:
         self.spec, self.settings, self.cell = spec, settings, cell
         self.prompt, self.drivers, self.view = prompt, drivers, view
         self.n_trials = settings.trials * max(1, len(spec.speeds))
-        self.segmenter = load_perception(PerceptionKind.maskrcnn, settings.perception_model)
-        self.controller = load_controller(ControllerKind.policy, settings.policy_model)
+        loop = settings.loop
+        self.segmenter = load_perception(loop.perception, loop.perception_model)
+        self.controller = load_controller(loop.controller, loop.policy_model)
         self.passes: ThreadedPasses | None = None
 
     def __enter__(self) -> RealCell:
-        depth = needs_depth(self.segmenter, self.settings)
+        depth = needs_depth(self.segmenter, self.settings.loop)
         self.camera, self.robot = open_cell(self.settings, self.cell, self.drivers, depth)
         assert self.segmenter is not None  # Mask R-CNN perception always has one
-        phantoms = DepthFilter(self.camera.model) if self.settings.depth_filter else None
+        loop = self.settings.loop
+        phantoms = DepthFilter(self.camera.model) if loop.depth_filter else None
         on_arm = None
-        if self.settings.arm_filter:
+        if loop.arm_filter:
             base_pos, base_yaw = self.cell.base_in_table
             on_arm = ArmFilter(ArmSilhouette(self.camera.model, base_pos, base_yaw))
         self.detector = SegmenterDetector(
@@ -276,14 +271,14 @@ class RealCell:
         With the template tracker, Mask R-CNN runs on a worker thread beside the loop and
         each step's motion is streamed (``speedL``).
         """
-        stream = self.settings.tracker == TrackerKind.template
-        self.passes = ThreadedPasses(self.detector) if stream else None
+        loop = self.settings.loop
+        self.passes = ThreadedPasses(self.detector) if loop.stream else None
         return GraspingSystem(
             self.camera,
             self.detector,
             self.controller,
             self.robot,
-            settings=loop_settings(self.settings, stream=stream),
+            config=loop.for_scene(self.spec.task == Task.moving),
             on_step=on_step,
             passes=self.passes,
             view=self.view,

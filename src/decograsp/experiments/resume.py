@@ -18,7 +18,8 @@ from decograsp.experiments.records import RunReport, read_run
 from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
 from decograsp.experiments.specs import ExperimentSpec
 from decograsp.inputs import check_writable
-from decograsp.loop.build import ControllerKind, PerceptionKind
+from decograsp.loop.config import PerceptionKind
+from decograsp.policy.action import ControllerKind
 from decograsp.splits import Split, job_seed
 from decograsp.storage import model_folder
 
@@ -115,11 +116,11 @@ def run_models(settings: RunSettings | RealRunSettings) -> dict[str, str]:
     from decograsp.perception.checkpoint import SEGMENTER  # torchvision: only when run
     from decograsp.policy.checkpoint import POLICY
 
-    models = {}
-    if settings.controller == ControllerKind.policy:
-        models["policy"] = POLICY.read_manifest(model_folder(settings.policy_model))["sha256"]
-    if settings.perception == PerceptionKind.maskrcnn:
-        folder = model_folder(settings.perception_model)
+    models, loop = {}, settings.loop
+    if loop.controller == ControllerKind.policy:
+        models["policy"] = POLICY.read_manifest(model_folder(loop.policy_model))["sha256"]
+    if loop.perception == PerceptionKind.maskrcnn:
+        folder = model_folder(loop.perception_model)
         models["segmenter"] = SEGMENTER.read_manifest(folder)["sha256"]
     return models
 

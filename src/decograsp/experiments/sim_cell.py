@@ -26,20 +26,18 @@ from decograsp.experiments.runner import TrialEnd, TrialStart, run_trials
 from decograsp.experiments.scoring import in_image, instance_of, object_fates
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.specs import ExperimentSpec, Task
-from decograsp.jobs.executor import Backend
+from decograsp.jobs.base import Backend
 from decograsp.loop.build import (
-    PerceptionKind,
-    TrackerKind,
-    load_controller,
     load_perception,
-    loop_settings,
     make_detector,
     needs_depth,
     simulated_passes,
 )
 from decograsp.loop.clock import Clock, SimulatedClock, WallClock
+from decograsp.loop.config import PerceptionKind
 from decograsp.loop.system import GraspingSystem
 from decograsp.loop.view import LoopView
+from decograsp.policy.checkpoint import load_controller
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
 from decograsp.sim import layouts
@@ -111,8 +109,9 @@ class SimCell:
         self.video_dir, self.video_name = video_dir, video_name or spec.name
         self.backgrounds = spec.backgrounds
         self.stops_on_fault = False  # each trial resets its world: the run goes on
-        self.controller = load_controller(settings.controller, settings.policy_model)
-        self.segmenter = load_perception(settings.perception, settings.perception_model)
+        loop = settings.loop
+        self.controller = load_controller(loop.controller, loop.policy_model)
+        self.segmenter = load_perception(loop.perception, loop.perception_model)
         self._worlds: dict[str, SimWorld] = {}
 
     def start(self, trial: int, background: str, speed: float | None) -> TrialStart:
@@ -137,8 +136,8 @@ class SimCell:
             )
         self.camera = SimCamera(
             world,
-            segmentation=s.perception == PerceptionKind.oracle,
-            depth=needs_depth(self.segmenter, s),
+            segmentation=s.loop.perception == PerceptionKind.oracle,
+            depth=needs_depth(self.segmenter, s.loop),
             depth_noise=D435,  # what the real cell's RealSense gives the loop
             noise_seed=[layout_seed, 1],
         )
@@ -160,25 +159,22 @@ class SimCell:
     def system(self, on_step: Callable[[], None]) -> GraspingSystem:
         """The loop on this trial's world; a moving scene runs on for the compute time."""
         s, moving = self.settings, self.spec.task == Task.moving
-        # At camera rate the arm's motion is streamed: the world runs while the loop computes.
-        stream = s.tracker == TrackerKind.template
+        # Streamed at camera rate, the world runs while the loop computes.
         latency = None if s.latency_ms is None else s.latency_ms / 1000
         clock: Clock = (
-            SimulatedClock(self.world.settle, latency) if moving or stream else WallClock()
+            SimulatedClock(self.world.settle, latency) if moving or s.loop.stream else WallClock()
         )
-        detector = make_detector(
-            self.segmenter, self.world, self.camera, s.depth_filter, s.arm_filter
-        )
+        detector = make_detector(self.segmenter, self.world, self.camera, s.loop)
         return GraspingSystem(
             self.camera,
             detector,
             self.controller,
             self.robot,
             clock=clock,
-            settings=loop_settings(s, moving and s.descend, s.aim, stream, s.inline_passes),
+            config=s.loop.for_scene(moving),
             on_step=on_step,
             identify=ground_truth_identity(self.camera),
-            passes=simulated_passes(s.tracker, detector),
+            passes=simulated_passes(s.loop.tracker, detector),
             view=self.view,
         )
 
@@ -247,6 +243,6 @@ def run_sim(
     check_sharing(spec, settings, backend, share_cores)
     report = resume_report(out, spec, settings, spec.backgrounds, rescore)
     if not backend.serial:
-        return run_parallel(spec, settings, report, backend, out, video_dir, progress)
+        return run_parallel(spec, settings, report, backend, SimCell, out, video_dir, progress)
     cell = SimCell(spec, settings, video_dir, out.stem if out is not None else None, view)
     return run_trials(spec, settings, cell, report, out, progress)

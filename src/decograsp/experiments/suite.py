@@ -20,14 +20,17 @@ from pathlib import Path
 from decograsp.errors import ConfigError, JobsFailed
 from decograsp.experiments import specs
 from decograsp.experiments.baseline_report import PAIRS
-from decograsp.experiments.end_to_end import EndToEndConfig, compare
+from decograsp.experiments.end_to_end import compare
+from decograsp.experiments.end_to_end_state import EndToEndConfig
 from decograsp.experiments.parallel import timing_sensitive
 from decograsp.experiments.resume import resume_report
-from decograsp.experiments.settings import RunSettings
+from decograsp.experiments.settings import RunSettings, varied
 from decograsp.experiments.sim_cell import run_sim
 from decograsp.experiments.specs import ExperimentSpec, Ordering, Task
-from decograsp.jobs.executor import Backend, JobFailure, run_jobs
-from decograsp.loop.build import ControllerKind, PerceptionKind, TrackerKind
+from decograsp.jobs.base import Backend, JobFailure
+from decograsp.jobs.executor import run_jobs
+from decograsp.loop.config import PerceptionKind, TrackerKind
+from decograsp.policy.action import ControllerKind
 from decograsp.sim.layouts import MAX_SLIDE_SPEED
 from decograsp.sim.scene import parse_colour
 from decograsp.splits import JOBS_PER_SEED, Split, job_seed
@@ -211,7 +214,7 @@ def run_suite(
     for stem, name, extra in ALL_RUNS:
         spec = specs.get(name)
         base = RunSettings(spec.trials if trials is None else trials, seed, split=Split.test)
-        settings = replace(base, **extra)
+        settings = varied(base, **extra)
         check_run(spec, settings)
         resume_report(out / f"{stem}.json", spec, settings, spec.backgrounds, rescore)
         runs.append((stem, spec, settings))

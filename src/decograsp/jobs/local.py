@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-from decograsp.jobs.executor import Backend, J, JobFailure, R, attempt, pin_threads
+from decograsp.jobs.base import Backend, J, JobFailure, R, attempt, pin_threads
 
 
 def _serve(conn: Connection, threads: int) -> None:

@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from decograsp.errors import ConfigError, MissingDependency
-from decograsp.jobs.executor import Backend, J, JobFailure, R, attempt, pin_threads
+from decograsp.jobs.base import Backend, J, JobFailure, R, attempt, pin_threads
 
 
 def _import_ray() -> Any:

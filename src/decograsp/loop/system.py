@@ -39,17 +39,9 @@ import numpy as np
 
 from decograsp.cameras.base import Camera
 from decograsp.errors import UnreachableError
-from decograsp.loop.aiming import (
-    aim_point,
-    followed,
-    go_to_hover,
-    moved,
-    step_motion,
-    stream_velocity,
-    track_down,
-)
-from decograsp.loop.build import LoopSettings
+from decograsp.loop.aiming import aim_point, followed, go_to_hover, moved
 from decograsp.loop.clock import Clock, WallClock
+from decograsp.loop.config import AttemptLimits, LoopConfig
 from decograsp.loop.landing import LandingPlanner
 from decograsp.loop.memory import FailureMemory
 from decograsp.loop.passes import DetectionPasses, follow
@@ -60,7 +52,13 @@ from decograsp.perception.choose import Chooser, confirmed, largest_mask_ratio, 
 from decograsp.perception.detect import Detector
 from decograsp.perception.following import FollowedTarget
 from decograsp.perception.tracking import MIN_VISIBLE, TargetTracker
-from decograsp.policy.action import Controller, clip_action
+from decograsp.policy.action import (
+    Controller,
+    clip_action,
+    step_motion,
+    stream_velocity,
+    track_down,
+)
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, Robot
 from decograsp.types import (
@@ -83,7 +81,8 @@ class GraspingSystem:
         policy: Anything with SB3's ``predict`` (the PPO policy or the scripted controller).
         robot: The arm and gripper (simulated or UR5 + RG2).
         clock: How the world's time passes while the loop computes (default: real time).
-        settings: Limits of an attempt.
+        config: The loop's options (aim, descend, streaming, grasp planning, memory).
+        limits: Limits of an attempt.
         on_step: Called after every control step (videos, logs).
         identify: Which ground-truth instance a detection in a frame is (simulation);
             None on a real cell.
@@ -100,7 +99,8 @@ class GraspingSystem:
         policy: Controller,
         robot: Robot,
         clock: Clock | None = None,
-        settings: LoopSettings | None = None,
+        config: LoopConfig | None = None,
+        limits: AttemptLimits | None = None,
         on_step: Callable[[], None] | None = None,
         identify: Callable[[Detection, Frame], str | None] | None = None,
         passes: DetectionPasses | None = None,
@@ -109,7 +109,7 @@ class GraspingSystem:
     ) -> None:
         self.camera, self.detector, self.policy, self.robot = camera, detector, policy, robot
         self.clock = clock or WallClock()
-        self.settings = settings or LoopSettings()
+        self.config, self.limits = config or LoopConfig(), limits or AttemptLimits()
         self.on_step = on_step
         self.identify = identify
         self.passes, self.silhouette = passes, silhouette
@@ -146,7 +146,7 @@ class GraspingSystem:
                 compute_ms=0.0,
             )
         self.view.chose(first)
-        target = self._track(first, frame, self.settings.redetections)
+        target = self._track(first, frame, self.limits.redetections)
         stale = go_to_hover(self.robot)  # the choosing frame shows the world before it
         step, started = 0, frame.timestamp
         while not self._spent(step, started):
@@ -157,12 +157,12 @@ class GraspingSystem:
             if pose is None:
                 self.robot.home()
                 return self._no_grasp(target, Outcome.LOST, step)
-            velocity = followed(target.tracker.velocity, self.settings.aim)
+            velocity = followed(target.tracker.velocity, self.config.aim)
             pose = moved(pose, velocity, elapsed)  # where it is now
             action, age = self._decide(pose, look, elapsed, target)
             fire = target.trigger.update(action)
             self.view.stepped(pose, self.robot.state(), action, fire)
-            if fire and self.settings.aim:
+            if fire and self.config.aim:
                 state = self.robot.state()
                 at = aim_point(pose, velocity, age, state, self.robot.grasp_speed)
                 return self._grasp_now(target, wanted, step, at)
@@ -189,7 +189,7 @@ class GraspingSystem:
         """
         attempts: list[Attempt] = []
         failures = 0
-        memory = self.settings.memory
+        memory = self.config.memory
         self.memory = FailureMemory(max_tries=max_failures) if memory else None
         while len(attempts) < max_attempts and (memory or failures < max_failures):
             attempt = self.grasp(choose)
@@ -203,8 +203,8 @@ class GraspingSystem:
 
     def _spent(self, steps: int, started: float) -> bool:
         """The attempt's budget is used up: its steps, or streamed, its seconds of frames."""
-        s = self.settings
-        return self._frame_time - started >= s.max_track_s if s.stream else steps >= s.max_steps
+        streamed, s = self.config.stream, self.limits
+        return self._frame_time - started >= s.max_track_s if streamed else steps >= s.max_steps
 
     # ------------------------------------------------------------------ the stages
     def _track(
@@ -215,7 +215,7 @@ class GraspingSystem:
         velocity: tuple[float, float] | None = None,
     ) -> AttemptTarget:
         """Start following ``chosen`` (seen in ``frame``)."""
-        lost, t = self.settings.lost_frames, frame.timestamp
+        lost, t = self.limits.lost_frames, frame.timestamp
         tracker = (
             TargetTracker(chosen, t, lost, velocity)
             if self.passes is None
@@ -242,7 +242,7 @@ class GraspingSystem:
             self.view.looked(frame, seen)
             pose = tracker.update(seen, frame.timestamp, arm.tcp)
         # A pass on the loop's own cores is the loop's compute; on a device of its own not.
-        kept = 0.0 if self.settings.inline_passes else offloaded
+        kept = 0.0 if self.config.inline_passes else offloaded
         look = (t1 - t0, time.perf_counter() - t1 - kept)
         self.compute_s += sum(look)
         return pose, look, self.clock.elapse(sum(look), 1.0)
@@ -252,7 +252,7 @@ class GraspingSystem:
         pose, _, elapsed = self._perceive(target, fresh=True)
         if pose is None:
             return None
-        velocity = followed(target.tracker.velocity, self.settings.aim)
+        velocity = followed(target.tracker.velocity, self.config.aim)
         return moved(pose, velocity, elapsed), velocity
 
     def _look_again(
@@ -297,10 +297,10 @@ class GraspingSystem:
     def _step(self, action: np.ndarray, velocity: tuple[float, float]) -> None:
         """Move by the scaled action, carried along with the target's motion."""
         z = self.robot.state().z
-        if self.settings.stream:
-            self.robot.stream(stream_velocity(action, velocity, z, self.settings.descend))
+        if self.config.stream:
+            self.robot.stream(stream_velocity(action, velocity, z, self.config.descend))
             return
-        motion = step_motion(action, velocity, self._step_s, z, self.settings.descend)
+        motion = step_motion(action, velocity, self._step_s, z, self.config.descend)
         with contextlib.suppress(UnreachableError):  # refused before moving: decide anew
             self._step_s = self.robot.move_by(*motion).duration
 
@@ -314,7 +314,7 @@ class GraspingSystem:
             plan = self.planner.plan(at, target.chosen, target.depth, tried)
             where, z, variant, opening = plan.pose, plan.z, plan.variant, plan.opening
         carry = None
-        if at is not None and self.settings.stream:  # down with the target, in its frame
+        if at is not None and self.config.stream:  # down with the target, in its frame
             carry = track_down(self.robot, lambda: self._where(target), z)
             where = self.robot.state().tcp
         result = self.robot.grasp(None if at is None else where, z, opening, carry)
@@ -363,7 +363,7 @@ class GraspingSystem:
     def planner(self) -> LandingPlanner:
         """The grasp planner on the camera's model (built at first use: after connect)."""
         if self._planner is None:
-            s = self.settings
+            s = self.config
             self._planner = LandingPlanner(
                 self.camera.model, self.robot.jaws, s.grasp_height, s.landing
             )
@@ -371,7 +371,7 @@ class GraspingSystem:
 
     def _preferred(self, choose: Chooser) -> Chooser:
         """``choose``, after the memory's order and preferring a free landing."""
-        if self.settings.landing:  # on the depth of the look that ``choose`` is given
+        if self.config.landing:  # on the depth of the look that ``choose`` is given
             choose = preferring(choose, lambda d: self.planner.is_free(d, self._depth))
         return choose if self.memory is None else self.memory.prefer(choose)
 

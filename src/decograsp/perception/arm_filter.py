@@ -1,6 +1,6 @@
 """The arm is not an object: detections that lie on the robot's own silhouette are dropped.
 
-A detection whose mask falls on the arm's silhouette (:class:`~decograsp.sim.silhouette.
+A detection whose mask falls on the arm's silhouette (:class:`~decograsp.perception.arm_silhouette.
 ArmSilhouette`, the robot posed at the joint angles the loop stamped on the frame) for more
 than ``MAX_ARM_FRACTION`` of its pixels is the gripper or a link, not something on the
 table. Half, because the two cases are far apart: on the dev split's empty tables every

@@ -31,6 +31,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 
 from decograsp.errors import CheckpointError
 from decograsp.policy import ENV_ID
+from decograsp.policy.action import Controller, ControllerKind
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW
 from decograsp.runs import non_finite
@@ -134,3 +135,12 @@ def load_policy(folder: str | Path) -> LoadedPolicy:
             "retrain or ship the policy again"
         )
     return LoadedPolicy(policy, config)
+
+
+def load_controller(kind: ControllerKind, folder: str) -> Controller:
+    """The PPO policy in ``folder`` (see :func:`~decograsp.storage.model_folder`), or scripted."""
+    from decograsp.policy.scripted import ScriptedController
+
+    if kind == ControllerKind.scripted:
+        return ScriptedController()
+    return load_policy(folder)

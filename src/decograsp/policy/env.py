@@ -52,7 +52,7 @@ configuration (TCP anywhere over the workspace at the hover height, any jaw yaw)
 path that bounces off the region's edges, at a speed drawn in [0, ``moving``] m/s, until
 it is lifted (a touch pushes it aside; it drives on). Each step is carried along with its
 privileged velocity over the last step's duration, and the grasp is the camera-rate loop's
-(:func:`~decograsp.loop.aiming.track_down`: the jaws stream down following the object,
+(:func:`~decograsp.policy.action.track_down`: the jaws stream down following the object,
 a command every ``FRAME_PERIOD``, and close carried along at its velocity). The state is
 the same six numbers: the policy learns when to fire on a target moving in its frame.
 
@@ -83,9 +83,8 @@ from numpy.typing import NDArray
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import SimulationError, UnreachableError
 from decograsp.geometry import wrap_half_turn
-from decograsp.loop.aiming import step_motion, track_down
 from decograsp.objects.catalog import ObjectSet, classes_in
-from decograsp.policy.action import GraspTrigger
+from decograsp.policy.action import GraspTrigger, step_motion, track_down
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW, build_observation
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import GRASP_Z, HOVER_Z, SimUR5

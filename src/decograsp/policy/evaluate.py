@@ -32,7 +32,8 @@ import numpy as np
 from tqdm import tqdm
 
 from decograsp.errors import ConfigError
-from decograsp.jobs.executor import Backend, gather, worker_cache
+from decograsp.jobs.base import Backend
+from decograsp.jobs.executor import gather, worker_cache
 from decograsp.objects.catalog import ObjectSet
 from decograsp.policy.action import TRIGGER_STEPS, Controller
 from decograsp.policy.env import GraspEnv
@@ -40,7 +41,7 @@ from decograsp.policy.scripted import optimal_steps
 from decograsp.splits import Split, job_seed
 
 if TYPE_CHECKING:
-    from decograsp.loop.build import ControllerKind
+    from decograsp.policy.action import ControllerKind
 
 
 def check_episodes(episodes: int, seed: int, split: Split) -> None:
@@ -124,7 +125,7 @@ class EpisodeJob:
 
 def run_episode_job(job: EpisodeJob) -> dict[str, Any]:
     """One episode on this worker's controller and environment (made at its first job)."""
-    from decograsp.loop.build import load_controller
+    from decograsp.policy.checkpoint import load_controller
 
     controller, env = worker_cache(
         "policy-eval",

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from decograsp.cli import app
 from decograsp.errors import ConfigError, JobsFailed
 from decograsp.inputs import open_image
-from decograsp.jobs.executor import Backend, BackendKind
+from decograsp.jobs.base import Backend, BackendKind
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.data.coco import decode_mask, load_dataset
 from decograsp.perception.data.generator_settings import GeneratorSettings

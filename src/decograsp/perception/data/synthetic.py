@@ -31,7 +31,8 @@ from tqdm import tqdm
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError, JobsFailed, LayoutError, UnreachableError
 from decograsp.inputs import check_writable_folder, read_json
-from decograsp.jobs.executor import Backend, JobFailure, drop_cached, run_jobs, worker_cache
+from decograsp.jobs.base import Backend, JobFailure
+from decograsp.jobs.executor import drop_cached, run_jobs, worker_cache
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.objects.mask_area import full_mask_area
 from decograsp.perception.data import mix

@@ -23,10 +23,11 @@ from tqdm import tqdm
 
 from decograsp.cameras.depth_noise import D435
 from decograsp.cameras.sim import SimCamera
-from decograsp.errors import LayoutError
-from decograsp.jobs.executor import Backend, gather, worker_cache
-from decograsp.loop import disturb
+from decograsp.errors import ConfigError, LayoutError
+from decograsp.jobs.base import Backend
+from decograsp.jobs.executor import gather, worker_cache
 from decograsp.perception.arm_filter import MAX_ARM_FRACTION, arm_fraction
+from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.data.synthetic import labelled
 from decograsp.perception.depth import DepthFilter
 from decograsp.perception.segmenter import Segmenter
@@ -34,30 +35,42 @@ from decograsp.perception.training.scores import SceneScore, Truth, merge_scores
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import REGION, SceneConfig
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.truth import top_view
 from decograsp.sim.world import SimWorld
 from decograsp.splits import Split, job_seed
 from decograsp.storage import atomic_write_json
 from decograsp.types import Frame, Instance, ObjectPose
 
-GRASPED = disturb.KIND  # a cluster after 1-3 loop grasps at random targets (loop/disturb.py)
+GRASPED = "grasped"  # a cluster after 1-3 loop grasps at random targets (made by the loop)
 HOVERED = "hovered"  # a cluster with the gripper at hover height over one of its objects
 LAYOUTS = (*layouts.LayoutKind, GRASPED, HOVERED)  # what a segmenter can be scored on
+# Lays out a table as the loop leaves it: decograsp.loop.disturb.after_grasps, handed in
+# by the caller (the loop sits above perception), a module-level function so jobs pickle it.
+TableMaker = Callable[[SimWorld, np.random.Generator], layouts.Layout]
 
 
-def _sample_layout(world: SimWorld, kind: str, split: Split, seed: int, i: int) -> layouts.Layout:
+def _check_maker(layout: str, after_grasps: TableMaker | None) -> None:
+    if layout == GRASPED and after_grasps is None:
+        raise ConfigError(
+            "the grasped tables are made by running the loop: pass after_grasps "
+            "(decograsp.loop.disturb.after_grasps)"
+        )
+
+
+def _sample_layout(
+    world: SimWorld, kind: str, split: Split, seed: int, i: int, after_grasps: TableMaker | None
+) -> layouts.Layout:
     """Scene ``i``, seeded by its job seed on ``split`` (:mod:`decograsp.splits`).
 
-    ``kind`` is one of :data:`LAYOUTS`; :data:`GRASPED` runs the grasping loop on a
-    cluster to make the table. An unlucky draw that cannot be laid out (rare for 13
+    ``kind`` is one of :data:`LAYOUTS`; :data:`GRASPED` runs ``after_grasps`` (the grasping
+    loop on a cluster) to make the table. An unlucky draw that cannot be laid out (rare for 13
     scattered objects) is redrawn from ``(job seed, attempt)``.
     """
     scene = job_seed(split, seed, i)
 
     def make(rng: np.random.Generator) -> layouts.Layout:
-        if kind == GRASPED:
-            return disturb.after_grasps(world, rng)
+        if kind == GRASPED and after_grasps is not None:
+            return after_grasps(world, rng)
         return layouts.make_layout("cluster" if kind == HOVERED else kind, world, rng)
 
     try:
@@ -79,8 +92,9 @@ class Bench:
     ``model_depth`` the segmenter reads depth itself (an RGB-D model). Either way the camera
     renders depth, degraded as a RealSense shows it (:data:`~decograsp.cameras.depth_noise.
     D435`, seeded by the scene), and that is the depth both see. With ``arm`` detections on
-    the robot's silhouette (:class:`~decograsp.sim.silhouette.ArmSilhouette` at the arm's
-    joint angles) are dropped, as the loop's arm filter does.
+    the robot's silhouette (:class:`~decograsp.perception.arm_silhouette.ArmSilhouette` at the arm's
+    joint angles) are dropped, as the loop's arm filter does. ``after_grasps`` makes the
+    :data:`GRASPED` tables.
     """
 
     def __init__(
@@ -90,7 +104,9 @@ class Bench:
         depth: bool = False,
         model_depth: bool = False,
         arm: bool = False,
+        after_grasps: TableMaker | None = None,
     ) -> None:
+        self.after_grasps = after_grasps
         self.world = SimWorld(SceneConfig(background=background, roster=classes))
         self.camera = SimCamera(self.world, depth=depth or model_depth)
         self.depth_filter = DepthFilter(self.camera.model) if depth else None
@@ -99,7 +115,8 @@ class Bench:
     def render(self, layout: str, split: Split, seed: int, i: int) -> Frame:
         """Lay out scene ``i`` of ``layout`` on ``split`` and take its frame."""
         world = self.world
-        layouts.apply(world, _sample_layout(world, layout, split, seed, i))
+        _check_maker(layout, self.after_grasps)
+        layouts.apply(world, _sample_layout(world, layout, split, seed, i, self.after_grasps))
         if layout == layouts.LayoutKind.empty:
             _pose_arm(world, i, np.random.default_rng(job_seed(split, seed, i)))
         elif layout == HOVERED:
@@ -187,17 +204,20 @@ def evaluate(
     split: Split = "dev",
     depth: bool = False,
     arm: bool = False,
+    after_grasps: TableMaker | None = None,
 ) -> dict[str, Any]:
     """Render ``scenes`` held-out scenes, run ``segmenter`` and score it (JSON-ready dict).
 
     The scenes are ``split``'s (dev to choose between models, test for a model card);
-    ``depth``, ``arm``: with the depth and arm filters as the loop runs them (:class:`Bench`).
+    ``depth``, ``arm``: with the depth and arm filters as the loop runs them;
+    ``after_grasps``: what makes the :data:`GRASPED` tables (:class:`Bench`).
 
     The segmenter runs exactly as deployed (its own score threshold), so AP, accuracy and
     timing describe what the grasping loop gets.
     """
+    _check_maker(layout, after_grasps)
     config = segmenter.config
-    bench = Bench(config.classes, background, depth, config.uses_depth, arm)
+    bench = Bench(config.classes, background, depth, config.uses_depth, arm, after_grasps)
     try:
         scores = [
             score_scene(segmenter, bench, layout, split, seed, i, on_scene)
@@ -237,6 +257,7 @@ def evaluate_on(
     progress: bool = True,
     depth: bool = False,
     arm: bool = False,
+    after_grasps: TableMaker | None = None,
 ) -> dict[str, Any]:
     """:func:`evaluate` with the scenes as jobs on ``backend``; ``segmenter`` is ``model``'s.
 
@@ -245,6 +266,7 @@ def evaluate_on(
     Raises:
         JobsFailed: scenes failed on their workers.
     """
+    _check_maker(layout, after_grasps)
     jobs = [
         SceneJob(
             model,
@@ -257,6 +279,7 @@ def evaluate_on(
             i,
             depth,
             arm,
+            after_grasps,
         )
         for i in range(scenes)
     ]
@@ -280,6 +303,7 @@ class SceneJob:
     scene: int
     depth: bool = False
     arm: bool = False
+    after_grasps: TableMaker | None = None
 
 
 def score_scene_job(job: SceneJob) -> SceneScore:
@@ -291,12 +315,19 @@ def score_scene_job(job: SceneJob) -> SceneScore:
         segmenter.score_threshold = job.score_threshold
         segmenter.max_overlap = job.max_overlap
         config = segmenter.config
-        bench = Bench(config.classes, job.background, job.depth, config.uses_depth, job.arm)
+        bench = Bench(
+            config.classes,
+            job.background,
+            job.depth,
+            config.uses_depth,
+            job.arm,
+            job.after_grasps,
+        )
         return segmenter, bench
 
     key = repr(
         (job.model, job.score_threshold, job.max_overlap, job.background, job.depth, job.arm)
-    )
+    )  # after_grasps is the same function in every job
     segmenter, bench = worker_cache("perception-eval", key, make)
     return score_scene(segmenter, bench, job.layout, job.split, job.seed, job.scene)
 

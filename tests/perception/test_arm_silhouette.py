@@ -9,8 +9,8 @@ import pytest
 from decograsp.cameras.model import PinholeCamera
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import ConfigError
+from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.robots.sim_ur5 import SimUR5
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.world import SimWorld
 from decograsp.types import ObjectPose
 

@@ -1,10 +1,9 @@
 """Which pixels of a calibrated camera's image show the arm: a robot-only kinematic twin.
 
-A colour segmenter fires on the gripper and forearm when they hang over a bare table (issue
-21: every false detection of the shipped model on the dev split's empty tables covers the
-arm at hover height for 96-100 % of its pixels). A robot knows where its own links are:
-pose a model of the UR5 and RG2 at the measured joint angles and finger opening, render it
-from the camera's calibrated pose and intrinsics, and every pixel it covers is the robot.
+A colour segmenter fires on the gripper and forearm when they hang over a bare table. A
+robot knows where its own links are: pose a model of the UR5 and RG2 at the measured joint
+angles and finger opening, render it from the camera's calibrated pose and intrinsics, and
+every pixel it covers is the robot.
 Real cells filter their own body out of point clouds this way (MoveIt's robot self-filter).
 
 The twin is the simulated cell's arm (:func:`~decograsp.sim.ur5.add_ur5`,

@@ -1,4 +1,4 @@
-"""A picture of the simulated scene: the overhead render beside its ground-truth labels."""
+"""`scene`'s picture: the overhead render of a simulated scene beside its ground-truth labels."""
 
 from __future__ import annotations
 
