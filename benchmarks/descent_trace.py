@@ -28,7 +28,7 @@ from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.sim_cell import SimCell
 from decograsp.experiments.specs import SPECS
 from decograsp.geometry import wrap_half_turn
-from decograsp.loop.config import PerceptionKind, TrackerKind
+from decograsp.loop.config import LoopConfig, PerceptionKind, TrackerKind
 from decograsp.policy.action import ControllerKind
 from decograsp.splits import Split
 from decograsp.types import ObjectPose
@@ -104,9 +104,9 @@ def main() -> None:
         trials=args.trials_per_speed,
         seed=args.seed,
         split=args.split,
-        perception=args.perception,
-        controller=args.controller,
-        tracker=TrackerKind.template,
+        loop=LoopConfig(
+            perception=args.perception, controller=args.controller, tracker=TrackerKind.template
+        ),
     )
     cell = SimCell(spec, settings)
     for trial in args.trials:

@@ -20,6 +20,7 @@ from decograsp.experiments.seed_table import SEED_TABLE, write_seed_table
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.specs import SPECS
 from decograsp.types import StepTimes
+from decograsp.loop.config import LoopConfig
 
 runner = CliRunner()
 
@@ -187,7 +188,9 @@ def test_a_resumed_runs_latency_covers_all_its_invocations(tmp_path) -> None:
 def test_a_test_split_run_records_its_seed_and_code(tmp_path) -> None:
     from decograsp.experiments.resume import resume_report
 
-    settings = RunSettings(1, 0, split="test", perception="oracle", controller="scripted")
+    settings = RunSettings(
+        1, 0, split="test", loop=LoopConfig(perception="oracle", controller="scripted")
+    )
     report = resume_report(tmp_path / "t.json", SPECS["transfer"], settings, ("white",))
     assert report.test_seed == 0 and report.source == ledger.measured_source()
     assert not report.seen and report.scored_at

@@ -15,11 +15,11 @@ from decograsp.experiments.records import read_run, run_to_json
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.sim_cell import run_sim
 from decograsp.jobs.base import Backend, BackendKind
-from decograsp.loop.config import PerceptionKind
+from decograsp.loop.config import LoopConfig, PerceptionKind
 
 # Transfer on one table with the true masks: a trial in seconds, perception numerics aside.
 SPEC = replace(specs.get("transfer"), backgrounds=("brown",))
-SETTINGS = RunSettings(trials=4, seed=3, perception=PerceptionKind.oracle)
+SETTINGS = RunSettings(trials=4, seed=3, loop=LoopConfig(perception=PerceptionKind.oracle))
 TIMING = ("compute_ms", "sim_seconds")
 
 

@@ -1,12 +1,13 @@
 """Building the loop's detector: each filter is one setting, for either perception."""
 
-from dataclasses import asdict
+from dataclasses import asdict, replace
 
 import numpy as np
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.experiments.settings import RunSettings, settings_from_json
-from decograsp.loop.build import loop_settings, make_detector, needs_depth
+from decograsp.loop.build import make_detector, needs_depth
+from decograsp.loop.config import LoopConfig
 from decograsp.perception.depth import DepthFilter
 from decograsp.sim import layouts
 from decograsp.sim.world import SimWorld
@@ -19,8 +20,8 @@ def test_depth_filter_setting_reaches_the_detector_and_drops_nothing_real(
         clean_world, layouts.make_layout("scattered", clean_world, np.random.default_rng(1))
     )
     with SimCamera(clean_world, depth=True) as camera:
-        plain = make_detector(None, clean_world, camera)
-        filtered = make_detector(None, clean_world, camera, depth_filter=True)
+        plain = make_detector(None, clean_world, camera, LoopConfig())
+        filtered = make_detector(None, clean_world, camera, LoopConfig(depth_filter=True))
         assert plain.depth_filter is None
         assert isinstance(filtered.depth_filter, DepthFilter)
         frame = camera.read()
@@ -32,32 +33,34 @@ def test_depth_filter_setting_reaches_the_detector_and_drops_nothing_real(
 
 
 def test_run_files_record_the_depth_and_arm_filters() -> None:
-    settings = RunSettings(trials=1, seed=0, depth_filter=True, arm_filter=True)
+    settings = RunSettings(trials=1, seed=0, loop=LoopConfig(depth_filter=True, arm_filter=True))
     assert settings_from_json(asdict(settings)) == settings
-    assert settings_from_json({"trials": 1, "seed": 0}).arm_filter is False
+    assert settings_from_json({"trials": 1, "seed": 0}).loop.arm_filter is False
 
 
-def test_the_clearing_options_are_recorded_and_reach_the_loop_and_the_camera() -> None:
-    on = {"trials": 1, "seed": 0, "grasp_height": True, "landing": True, "memory": True}
-    settings = settings_from_json({**on, "tray": True})
-    assert settings == RunSettings(**on, tray=True)  # type: ignore[arg-type]
+def test_the_clearing_options_are_recorded_and_reach_the_camera() -> None:
+    on = {"grasp_height": True, "landing": True, "memory": True}
+    flat = settings_from_json({"trials": 1, "seed": 0, **on, "tray": True})  # a flat file
+    settings = RunSettings(trials=1, seed=0, loop=LoopConfig(**on), tray=True)
+    assert flat == settings == settings_from_json(asdict(settings))
     old = settings_from_json({"trials": 1, "seed": 0})  # a run file from before them
-    assert not (old.grasp_height or old.landing or old.memory or old.tray)
-    loop = loop_settings(settings, aim=False)
-    assert (loop.grasp_height, loop.landing, loop.memory, loop.aim) == (True, True, True, False)
-    assert needs_depth(None, settings) and not needs_depth(None, old)
-    assert needs_depth(None, RunSettings(trials=1, seed=0, landing=True))
+    assert not (old.loop.grasp_height or old.loop.landing or old.loop.memory or old.tray)
+    assert needs_depth(None, settings.loop) and not needs_depth(None, old.loop)
+    paper = LoopConfig(grasp_height=False, landing=False, memory=False)
+    assert needs_depth(None, replace(paper, landing=True)) and not needs_depth(None, paper)
 
 
-def test_every_entry_point_defaults_to_the_same_clearing_options() -> None:
+def test_every_entry_point_defaults_to_the_same_loop() -> None:
     from decograsp.demo import DemoSettings
     from decograsp.experiments.settings import RealRunSettings
-    from decograsp.loop.config import CLEARING, LoopSettings
+    from decograsp.loop.config import CLEARING
 
     chosen = (CLEARING.grasp_height, CLEARING.landing, CLEARING.memory)
     real = RealRunSettings(trials=1, seed=0, robot_ip="r", gripper_ip="g", calibration="c")
-    for s in (RunSettings(trials=1, seed=0), DemoSettings(), real, LoopSettings()):
-        assert (s.grasp_height, s.landing, s.memory) == chosen, type(s).__name__
+    for s in (RunSettings(trials=1, seed=0), DemoSettings(), real):
+        assert s.loop == LoopConfig(), type(s).__name__
+    loop = LoopConfig()
+    assert (loop.grasp_height, loop.landing, loop.memory) == chosen
     assert RunSettings(trials=1, seed=0).tray == DemoSettings().tray == CLEARING.tray
 
 

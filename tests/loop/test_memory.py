@@ -6,7 +6,7 @@ import numpy as np
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.loop.clock import SimulatedClock
-from decograsp.loop.config import LoopSettings
+from decograsp.loop.config import LoopConfig
 from decograsp.loop.memory import FailureMemory
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.choose import largest_mask_ratio, preferring
@@ -99,7 +99,7 @@ def test_a_failed_grasp_is_not_repeated_unchanged_and_the_other_object_goes_firs
         ScriptedController(),
         robot,
         clock=SimulatedClock(clean_world.settle, 0.0),
-        settings=LoopSettings(memory=True),
+        config=LoopConfig(memory=True),
     )
     with camera:
         attempts = system.clear(max_failures=3)

@@ -6,7 +6,7 @@ import numpy as np
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.loop.clock import SimulatedClock
-from decograsp.loop.config import LoopSettings
+from decograsp.loop.config import AttemptLimits, LoopConfig, TrackerKind
 from decograsp.loop.passes import SimulatedPasses, ThreadedPasses
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.arm_silhouette import ArmSilhouette
@@ -52,7 +52,8 @@ def streamed(
         SimUR5(world),
         # 80 ms of compute a step, whatever this machine's speed: outcomes do not vary
         clock=SimulatedClock(world.settle, latency=0.08),
-        settings=LoopSettings(stream=True, **settings),  # steps as short as the compute
+        # streamed: steps as short as the compute
+        config=LoopConfig(tracker=TrackerKind.template, **settings),
         passes=passes,
         silhouette=ArmSilhouette(camera.model) if beside_arm else None,
     )
@@ -191,7 +192,7 @@ def test_the_choosing_look_advances_the_simulated_clock_before_the_arm_moves(cle
         ScriptedController(),
         SimUR5(clean_world),
         clock=SimulatedClock(wait),
-        settings=LoopSettings(max_steps=2),
+        limits=AttemptLimits(max_steps=2),
     )
     with camera:
         system.grasp()

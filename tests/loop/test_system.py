@@ -7,7 +7,7 @@ import pytest
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.loop.clock import SimulatedClock
-from decograsp.loop.config import LoopSettings
+from decograsp.loop.config import AttemptLimits, LoopConfig
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.choose import named
 from decograsp.perception.detect import OracleDetector
@@ -21,6 +21,8 @@ from decograsp.types import Detection, ObjectPose
 
 
 def make_system(world, latency: float = 0.0, **settings) -> tuple[GraspingSystem, SimCamera]:
+    """``settings``: the loop's options and an attempt's limits, by name."""
+    limits = {k: settings.pop(k) for k in list(settings) if k in AttemptLimits.__annotations__}
     camera = SimCamera(world)
     robot = SimUR5(world)
     system = GraspingSystem(
@@ -29,7 +31,8 @@ def make_system(world, latency: float = 0.0, **settings) -> tuple[GraspingSystem
         ScriptedController(),
         robot,
         clock=SimulatedClock(world.settle, latency),
-        settings=LoopSettings(**settings),
+        config=LoopConfig(**settings),
+        limits=AttemptLimits(**limits),
     )
     return system, camera
 

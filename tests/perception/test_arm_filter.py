@@ -4,6 +4,7 @@ import numpy as np
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.loop.build import make_detector
+from decograsp.loop.config import LoopConfig
 from decograsp.perception.arm_filter import ArmFilter, arm_fraction
 from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.detect import detections_from_masks
@@ -55,8 +56,8 @@ def test_the_setting_reaches_the_detector_and_the_loop_stamps_the_arm(
         clean_world, layouts.make_layout("scattered", clean_world, np.random.default_rng(1))
     )
     with SimCamera(clean_world) as camera:
-        plain = make_detector(None, clean_world, camera)
-        filtered = make_detector(None, clean_world, camera, arm_filter=True)
+        plain = make_detector(None, clean_world, camera, LoopConfig())
+        filtered = make_detector(None, clean_world, camera, LoopConfig(arm_filter=True))
         assert plain.arm_filter is None and isinstance(filtered.arm_filter, ArmFilter)
         frame = camera.read()
         assert frame.arm is None  # cameras do not know the robot

@@ -116,14 +116,7 @@ def areas(
     classes keep the areas computed from the catalog's geometry.
     """
     from decograsp.inputs import read_rgb
-    from decograsp.perception.areas import (
-        FullMaskAreas,
-        areas_for,
-        areas_path,
-        load_areas,
-        measure_areas,
-        save_areas,
-    )
+    from decograsp.perception.areas import update_areas
     from decograsp.perception.calibration import load_calibration
     from decograsp.perception.checkpoint import load_segmenter
 
@@ -133,15 +126,11 @@ def areas(
         raise ConfigError(f"--views {views}: no CLASS.png or CLASS.jpg in it")
     segmenter = load_segmenter(model)
     segmenter.score_threshold = score
-    measured = measure_areas(segmenter, camera, {p.stem: read_rgb(p) for p in files})
-    path = areas_path(calibration)
-    known = load_areas(path, camera) if path.exists() else areas_for(camera)
-    k = camera.intrinsics
-    save_areas(path, FullMaskAreas(k.width, k.height, {**known.pixels, **measured}))
+    frames = {p.stem: read_rgb(p) for p in files}
+    path, measured, known = update_areas(calibration, camera, segmenter, frames)
     for name, m in measured.items():
         was = known.pixels.get(name)
-        before = "new" if was is None else f"was {was:.0f}"
-        typer.echo(f"{name}: M = {m:.0f} px ({before})")
+        typer.echo(f"{name}: M = {m:.0f} px ({'new' if was is None else f'was {was:.0f}'})")
     typer.echo(f"wrote {path}")
 
 

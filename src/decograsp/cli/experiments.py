@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
+from decograsp.cli.groups import option_group
 from decograsp.cli.loop_options import TRAY, TrayOption, with_loop_options
 from decograsp.cli.options import (
     THREADS,
@@ -61,45 +62,52 @@ ShareCores = Annotated[
 ]
 
 
+ExperimentName = Annotated[
+    str, typer.Argument(help="transfer, disturbance, multi-object, clutter, semantic or moving.")
+]
+Trials = Annotated[int | None, job_count("Trials per condition (default: the protocol's).")]
+TableColour = Annotated[
+    str | None,
+    typer.Option(
+        callback=check_colour,
+        help="Table colour for every trial: white, brown, green or 'r,g,b' in [0, 1] "
+        "(default: the protocol's tables).",
+    ),
+]
+ResultsFile = Annotated[
+    Path | None, typer.Option("--json", help="Results file (resumed if it exists).")
+]
+VideoFolder = Annotated[Path | None, typer.Option(help="Folder for a GIF of the first trial.")]
+OrderingOption = Annotated[
+    Ordering, typer.Option(help="Clearing order: mask_ratio (paper) or none (random).")
+]
+LatencyMs = Annotated[
+    float | None,
+    finite(0.0, MAX_LATENCY_MS, "Moving: fixed loop latency, ms; default the measured one."),
+]
+Speeds = Annotated[
+    str | None,
+    typer.Option(
+        help="Moving: comma-separated belt speeds in m/s, e.g. 0.04,0.05 (default: the "
+        "protocol's 0-0.10); --trials is then per speed."
+    ),
+]
+
+
 @with_view_options
 @with_scale_options
 @with_loop_options()
 def experiment(
-    name: Annotated[
-        str,
-        typer.Argument(help="transfer, disturbance, multi-object, clutter, semantic or moving."),
-    ],
-    trials: Annotated[int | None, job_count("Trials per condition (default: the protocol's).")] = (
-        None
-    ),
+    name: ExperimentName,
+    trials: Trials = None,
     seed: SplitSeed = 0,
     split: SplitOption = Split.dev,
-    background: Annotated[
-        str | None,
-        typer.Option(
-            callback=check_colour,
-            help="Table colour for every trial: white, brown, green or 'r,g,b' in [0, 1] "
-            "(default: the protocol's tables).",
-        ),
-    ] = None,
-    json_out: Annotated[
-        Path | None, typer.Option("--json", help="Results file (resumed if it exists).")
-    ] = None,
-    video: Annotated[Path | None, typer.Option(help="Folder for a GIF of the first trial.")] = None,
-    ordering: Annotated[
-        Ordering, typer.Option(help="Clearing order: mask_ratio (paper) or none (random).")
-    ] = Ordering.mask_ratio,
-    latency_ms: Annotated[
-        float | None,
-        finite(0.0, MAX_LATENCY_MS, "Moving: fixed loop latency, ms; default the measured one."),
-    ] = None,
-    speeds: Annotated[
-        str | None,
-        typer.Option(
-            help="Moving: comma-separated belt speeds in m/s, e.g. 0.04,0.05 (default: the "
-            "protocol's 0-0.10); --trials is then per speed."
-        ),
-    ] = None,
+    background: TableColour = None,
+    json_out: ResultsFile = None,
+    video: VideoFolder = None,
+    ordering: OrderingOption = Ordering.mask_ratio,
+    latency_ms: LatencyMs = None,
+    speeds: Speeds = None,
     tray: TrayOption = TRAY,
     threads: Threads = THREADS,
     share_cores: ShareCores = False,
@@ -112,11 +120,10 @@ def experiment(
     """Run one of the paper's experiments in the simulator with the full vision loop.
 
     Grasps are scored on their targets from the simulator's ground truth, and every
-    object's fate is recorded. Tune and replay on the dev split (the default); the report
-    uses the test split, once. Every trial is recorded in --json as soon as it ends;
-    rerunning the same command resumes an interrupted run (and retries failed trials).
-    --workers N runs N trials at once with the serial run's records (docs/scaling.md);
-    --view rerun / --record FILE.rrd watch a serial run. Definitions: docs/experiments.md.
+    object's fate is recorded. Tune on the dev split (the default); the report uses the
+    test split, once. Every trial is kept in --json as it ends: rerun to resume (failed
+    trials are retried). --workers N runs N trials at once with the serial run's records
+    (docs/scaling.md). Definitions: docs/experiments.md.
     """
     from decograsp.experiments.settings import RunSettings
     from decograsp.experiments.sim_cell import run_sim
@@ -129,8 +136,7 @@ def experiment(
     _check_outputs(json_out, video)
     with watch.open(serial=scale.serial) as view:
         report = run_sim(spec, settings, json_out, video, scale, share_cores, view, rescore)
-    typer.echo(json.dumps(headline(report), indent=2))
-    _check_failures(report)
+    _finish(report)
 
 
 def _check_outputs(json_out: Path | None, video: Path | None) -> None:
@@ -143,7 +149,9 @@ def _check_outputs(json_out: Path | None, video: Path | None) -> None:
         check_writable_folder(video)
 
 
-def _check_failures(report: RunReport) -> None:
+def _finish(report: RunReport) -> None:
+    """Print the run's headline; failed trials then fail the command (rerun to retry)."""
+    typer.echo(json.dumps(headline(report), indent=2))
     if report.failures:
         first = report.failures[0]
         raise JobsFailed(
@@ -187,53 +195,112 @@ def run_all(
     typer.echo(f"wrote {path}")
 
 
+def _baseline_config(**given: Any) -> Any:
+    """The comparison's :class:`EndToEndConfig` (options not given keep its defaults)."""
+    from decograsp.experiments.end_to_end_state import EndToEndConfig
+
+    fixed = {"seed", "split", "kinematic_steps"}
+    cfg = EndToEndConfig(
+        seed=given["seed"],
+        eval_split=given["split"].value,
+        kinematic=given["kinematic_steps"],
+        **{k: v for k, v in given.items() if k not in fixed and v is not None},
+    )
+    cfg.check()
+    return cfg
+
+
+# The comparison's settings, one option each: the command takes ``cfg: EndToEndConfig``.
+with_baseline_options = option_group(
+    "cfg",
+    {
+        "timesteps": (
+            Annotated[
+                int | None,
+                steps("Training steps of each agent [default: 40000, the shipped policy's]."),
+            ],
+            None,
+        ),
+        "seed": (TrainingSeed, 0),
+        "eval_every": (
+            Annotated[int | None, steps("Steps between evaluations [default: 4096].")],
+            None,
+        ),
+        "eval_episodes": (
+            Annotated[
+                int | None,
+                job_count("Fixed episodes per evaluation, the same for both [default: 30]."),
+            ],
+            None,
+        ),
+        "split": (
+            Annotated[
+                Split,
+                typer.Option(
+                    help="The evaluations' episodes: dev to tune the pixel agent, test to report."
+                ),
+            ],
+            Split.dev,
+        ),
+        "kinematic_steps": (KinematicSteps, False),
+        "pixel_timesteps": (
+            Annotated[int | None, steps("The pixel agent's own budget (default: --timesteps).")],
+            None,
+        ),
+        "pixel_episodes_ratio": (
+            Annotated[
+                float | None,
+                typer.Option(
+                    min=0.1,
+                    max=1000.0,
+                    help="The pixel agent's budget in episodes instead: this many times the "
+                    "pose agent's episodes to 80 % (e.g. 20).",
+                ),
+            ],
+            None,
+        ),
+        "pixel_lr": (
+            Annotated[
+                float | None,
+                typer.Option(
+                    min=1e-7, max=1e-2, help="The pixel agent's base learning rate (default 5e-4)."
+                ),
+            ],
+            None,
+        ),
+        "pixel_network": (
+            Annotated[
+                str | None,
+                typer.Option(help="The pixel agent's CNN: nature (SB3's, default) or small."),
+            ],
+            None,
+        ),
+        "frame_stack": (
+            Annotated[
+                int | None,
+                typer.Option(min=1, max=8, help="Images stacked per observation (default 1)."),
+            ],
+            None,
+        ),
+        "image_size": (
+            Annotated[
+                int | None,
+                typer.Option(min=36, max=256, help="Side of the square image (default 64)."),
+            ],
+            None,
+        ),
+    },
+    _baseline_config,
+)
+
+
 @app.command("end-to-end")
+@with_baseline_options
 def end_to_end(
     out: Annotated[Path, typer.Option(help="Folder for end_to_end.json (resumed if there).")],
-    timesteps: Annotated[
-        int | None, steps("Training steps of each agent [default: 40000, the shipped policy's].")
-    ] = None,
-    seed: TrainingSeed = 0,
-    eval_every: Annotated[int | None, steps("Steps between evaluations [default: 4096].")] = None,
-    eval_episodes: Annotated[
-        int | None, job_count("Fixed episodes per evaluation, the same for both [default: 30].")
-    ] = None,
-    split: Annotated[
-        Split,
-        typer.Option(
-            help="The evaluations' episodes: dev to tune the pixel agent, test to report."
-        ),
-    ] = Split.dev,
-    kinematic_steps: KinematicSteps = False,
-    pixel_timesteps: Annotated[
-        int | None, steps("The pixel agent's own budget (default: --timesteps).")
-    ] = None,
-    pixel_episodes_ratio: Annotated[
-        float | None,
-        typer.Option(
-            min=0.1,
-            max=1000.0,
-            help="The pixel agent's budget in episodes instead: this many times the pose "
-            "agent's episodes to 80 % (e.g. 20).",
-        ),
-    ] = None,
-    pixel_lr: Annotated[
-        float | None,
-        typer.Option(
-            min=1e-7, max=1e-2, help="The pixel agent's base learning rate (default 5e-4)."
-        ),
-    ] = None,
-    pixel_network: Annotated[
-        str | None,
-        typer.Option(help="The pixel agent's CNN: nature (SB3's, default) or small."),
-    ] = None,
-    frame_stack: Annotated[
-        int | None, typer.Option(min=1, max=8, help="Images stacked per observation (default 1).")
-    ] = None,
-    image_size: Annotated[
-        int | None, typer.Option(min=36, max=256, help="Side of the square image (default 64).")
-    ] = None,
     threads: Threads = THREADS,
+    *,
+    cfg: Any,
 ) -> None:
     """PPO from pixels against PPO from poses: the paper's data-efficiency claim.
 
@@ -246,27 +313,8 @@ def end_to_end(
     """
     from decograsp.experiments.baseline_report import END_TO_END
     from decograsp.experiments.end_to_end import compare
-    from decograsp.experiments.end_to_end_state import EndToEndConfig
     from decograsp.inputs import check_writable_folder
 
-    given = {
-        "timesteps": timesteps,
-        "eval_every": eval_every,
-        "eval_episodes": eval_episodes,
-        "pixel_timesteps": pixel_timesteps,
-        "pixel_episodes_ratio": pixel_episodes_ratio,
-        "pixel_lr": pixel_lr,
-        "pixel_network": pixel_network,
-        "frame_stack": frame_stack,
-        "image_size": image_size,
-    }
-    cfg = EndToEndConfig(
-        seed=seed,
-        eval_split=split.value,
-        kinematic=kinematic_steps,
-        **{k: v for k, v in given.items() if v is not None},
-    )
-    cfg.check()
     check_writable_folder(out)
     result = compare(cfg, out, _echo_evaluation)
     typer.echo(f"wrote {out / END_TO_END}: episodes to 80 %: {result['episodes_to_level']}")

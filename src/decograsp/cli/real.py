@@ -16,55 +16,55 @@ from decograsp.inputs import check_writable
 from decograsp.loop.config import LoopConfig
 from decograsp.splits import SEEDS_PER_SPLIT
 
+Protocol = Annotated[
+    str, typer.Argument(help="Experiment: transfer, disturbance, multi-object, clutter, ...")
+]
+RobotIp = Annotated[str, typer.Option(help="UR controller address.")]
+GripperIp = Annotated[str, typer.Option(help="OnRobot Compute Box address.")]
+CalibrationFile = Annotated[Path, typer.Option(help="File from `decograsp calibrate`.")]
+CellFile = Annotated[
+    Path, typer.Option(help="Cell file: table frame in the base, home joints (JSON).")
+]
+ResultsFile = Annotated[Path, typer.Option("--json", help="Results file (resumed if it exists).")]
+Trials = Annotated[int | None, job_count("Trials per condition (default: the protocol's).")]
+TargetSeed = Annotated[
+    int,
+    typer.Option(min=0, max=SEEDS_PER_SPLIT - 1, help="Seed of the semantic targets and orders."),
+]
+Execute = Annotated[
+    bool,
+    typer.Option(
+        "--execute/--dry-run",
+        help="Move the robot. Default --dry-run: plan and log every motion, send none.",
+    ),
+]
+Yes = Annotated[bool, typer.Option("--yes", help="Do not wait for Enter before each trial.")]
+
 
 @with_view_options
 @with_loop_options(leave_out=("perception", "inline_passes"))
 def run_real(
-    task: Annotated[
-        str,
-        typer.Argument(help="Experiment: transfer, disturbance, multi-object, clutter, ..."),
-    ],
-    robot_ip: Annotated[str, typer.Option(help="UR controller address.")],
-    gripper_ip: Annotated[str, typer.Option(help="OnRobot Compute Box address.")],
-    calibration: Annotated[Path, typer.Option(help="File from `decograsp calibrate`.")],
-    cell: Annotated[
-        Path, typer.Option(help="Cell file: table frame in the base, home joints (JSON).")
-    ],
-    json_out: Annotated[
-        Path, typer.Option("--json", help="Results file (resumed if it exists).")
-    ] = Path("real_run.json"),
-    trials: Annotated[int | None, job_count("Trials per condition (default: the protocol's).")] = (
-        None
-    ),
-    seed: Annotated[
-        int,
-        typer.Option(
-            min=0, max=SEEDS_PER_SPLIT - 1, help="Seed of the semantic targets and orders."
-        ),
-    ] = 0,
-    execute: Annotated[
-        bool,
-        typer.Option(
-            "--execute/--dry-run",
-            help="Move the robot. Default --dry-run: plan and log every motion, send none.",
-        ),
-    ] = False,
-    yes: Annotated[
-        bool, typer.Option("--yes", help="Do not wait for Enter before each trial.")
-    ] = False,
+    task: Protocol,
+    robot_ip: RobotIp,
+    gripper_ip: GripperIp,
+    calibration: CalibrationFile,
+    cell: CellFile,
+    json_out: ResultsFile = Path("real_run.json"),
+    trials: Trials = None,
+    seed: TargetSeed = 0,
+    execute: Execute = False,
+    yes: Yes = False,
     threads: Threads = THREADS,
     *,
     loop: LoopConfig,
     watch: ViewRequest,
 ) -> None:
-    """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
+    """Run an experiment protocol on a real UR5 + RG2 + RealSense cell (docs/real-robot.md).
 
-    A dry run until --execute is given: the whole loop runs on live camera frames and
-    every planned motion is printed and logged (to the --json file's .log), but nothing
-    moves. Before each trial set the scene the prompt describes and press Enter. A robot
-    fault stops the run; rerun the same command after recovering the arm to resume.
-    --view rerun shows what the system sees and decides, step by step; --record FILE.rrd
-    keeps it to replay a failed trial. Read docs/real-robot.md first.
+    A dry run until --execute: the loop runs on live frames and every planned motion is
+    printed and logged (to the --json file's .log), but nothing moves. Set each trial's
+    scene as prompted and press Enter. A robot fault stops the run: recover the arm and
+    rerun the same command to resume. --record FILE.rrd keeps a failed trial to replay.
     """
     from decograsp.experiments import specs
     from decograsp.experiments.real import CellConfig, log_to
@@ -75,8 +75,7 @@ def run_real(
     trials = protocol.trials if trials is None else trials
     settings = RealRunSettings(trials, seed, robot_ip, gripper_ip, str(calibration), execute, loop)
     cell_config = CellConfig.load(cell)
-    check_writable(json_out)  # before the log, the camera and the arm
-    log_to(check_writable(json_out.with_suffix(".log")))
+    log_to(check_writable(check_writable(json_out).with_suffix(".log")))  # before the arm
     mode = "EXECUTING: the robot will move" if execute else "dry run: nothing will move"
     typer.secho(f"{task} on {robot_ip} ({mode})", fg="red" if execute else "green")
     with watch.open() as view:

@@ -61,17 +61,9 @@ def scene(
         raise typer.BadParameter("--viewer needs a display (DISPLAY is not set)")
     if not viewer:
         check_writable(out)
-    import numpy as np
+    from decograsp.cli.snapshot import lay_out, render_scene_png
 
-    from decograsp.cli.snapshot import render_scene_png
-    from decograsp.sim import layouts
-    from decograsp.sim.scene import SceneConfig
-    from decograsp.sim.world import SimWorld
-
-    world = SimWorld(SceneConfig(background=background, width=width, height=height))
-    kwargs = layouts.layout_options(layout, n_objects, speed, path)
-    lay = layouts.make_layout(layout, world, np.random.default_rng(seed), **kwargs)
-    layouts.apply(world, lay)
+    world, lay = lay_out(background, width, height, layout, seed, n_objects, speed, path)
     if viewer:
         import mujoco.viewer
 

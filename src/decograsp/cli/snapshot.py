@@ -9,8 +9,29 @@ from PIL import Image
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.overlay import draw_instances
+from decograsp.sim import layouts
+from decograsp.sim.paths import PathKind
+from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld
 from decograsp.storage import atomic_write_image
+
+
+def lay_out(
+    background: str,
+    width: int,
+    height: int,
+    kind: layouts.LayoutKind,
+    seed: int,
+    n_objects: int | None,
+    speed: float,
+    path: PathKind,
+) -> tuple[SimWorld, layouts.Layout]:
+    """A world of that table and image size, with a layout of ``kind`` from ``seed`` set."""
+    world = SimWorld(SceneConfig(background=background, width=width, height=height))
+    options = layouts.layout_options(kind, n_objects, speed, path)
+    layout = layouts.make_layout(kind, world, np.random.default_rng(seed), **options)
+    layouts.apply(world, layout)
+    return world, layout
 
 
 def ground_truth_panel(world: SimWorld, camera: SimCamera | None = None) -> Image.Image:

@@ -61,15 +61,7 @@ from decograsp.policy.action import (
 )
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, Robot
-from decograsp.types import (
-    Attempt,
-    Detection,
-    Frame,
-    ObjectPose,
-    Outcome,
-    RobotState,
-    StepTimes,
-)
+from decograsp.types import Attempt, Detection, Frame, ObjectPose, Outcome, RobotState, StepTimes
 
 
 class GraspingSystem:

@@ -191,3 +191,22 @@ def measure_areas(
         best = max(found, key=lambda i: i.score)
         out[name] = float(np.count_nonzero(best.mask))
     return out
+
+
+def update_areas(
+    calibration: str | Path,
+    camera: PinholeCamera,
+    segmenter: Segmenter,
+    views: dict[str, NDArray[np.uint8]],
+) -> tuple[Path, dict[str, float], FullMaskAreas]:
+    """Measure ``views`` of ``camera`` into the areas file beside its ``calibration`` file.
+
+    The other classes keep their areas (the file's, else the catalog's geometry). Returns
+    the file, the areas measured (:func:`measure_areas`), and the areas known before.
+    """
+    measured = measure_areas(segmenter, camera, views)
+    path = areas_path(calibration)
+    known = load_areas(path, camera) if path.exists() else areas_for(camera)
+    k = camera.intrinsics
+    save_areas(path, FullMaskAreas(k.width, k.height, {**known.pixels, **measured}))
+    return path, measured, known
