@@ -176,9 +176,25 @@ def test_commands_are_thin_and_modules_small() -> None:
         assert len(text.splitlines()) < 400, path
         for node in ast.parse(text).body:
             if isinstance(node, ast.FunctionDef):
+                # The whole function, signature and docstring included: options are
+                # declared as aliases or option groups, not inline.
+                assert node.end_lineno - node.lineno < 40, (path.name, node.name)
                 body = node.body[1:] if isinstance(node.body[0], ast.Expr) else node.body
                 if body:
                     assert body[-1].end_lineno - body[0].lineno < 30, (path.name, node.name)
+
+
+def test_experiment_declares_at_most_15_options_of_its_own() -> None:
+    import inspect
+
+    from decograsp.cli.experiments import experiment
+
+    groups = {"loop", "scale", "watch"}  # declared once, shared by the commands that run loops
+    own = set(inspect.signature(inspect.unwrap(experiment)).parameters) - groups
+    assert len(own) <= 15, sorted(own)
+    offered = set(inspect.signature(experiment).parameters)  # what typer sees
+    assert own < offered and not groups & offered
+    assert {"perception", "tracker", "aim", "workers", "record"} <= offered
 
 
 @pytest.fixture()

@@ -19,8 +19,8 @@ from decograsp.experiments.scoring import summarise
 from decograsp.experiments.seed_table import SEED_TABLE, write_seed_table
 from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.specs import SPECS
-from decograsp.types import StepTimes
 from decograsp.loop.config import LoopConfig
+from decograsp.types import StepTimes
 
 runner = CliRunner()
 

@@ -26,41 +26,49 @@ app = typer.Typer(
 )
 
 
+CalibrationOut = Annotated[Path, typer.Option(help="Calibration file to write (JSON).")]
+BoardImage = Annotated[
+    Path | None, typer.Option(help="Calibrate from this photo of the board (undistorted).")
+]
+Intrinsics = Annotated[
+    Path | None,
+    typer.Option(help="JSON {width, height, fx, fy, cx, cy} of the camera behind --image."),
+]
+FromRealSense = Annotated[
+    bool, typer.Option("--realsense", help="Capture the board with a RealSense.")
+]
+Serial = Annotated[str | None, typer.Option(help="RealSense serial (default: any).")]
+FromSim = Annotated[
+    bool, typer.Option("--sim", help="Calibrate the simulated camera from a rendered board.")
+]
+BoardFile = Annotated[
+    Path | None,
+    typer.Option(
+        help="Board JSON (MarkerBoard fields). Default: 4x3 DICT_4X4_50 markers of 60 mm "
+        "at 160 mm pitch, centred on the table-frame origin."
+    ),
+]
+PrintBoard = Annotated[
+    Path | None, typer.Option(help="Write the printable board (PNG, 2 px/mm) and stop.")
+]
+MaxReprojection = Annotated[
+    float,
+    typer.Option(min=0.001, max=100.0, help="Largest RMS reprojection error accepted, px."),
+]
+
+
 @app.callback()
 def calibrate(
     ctx: typer.Context,
-    out: Annotated[Path, typer.Option(help="Calibration file to write (JSON).")] = Path(
-        "calibration.json"
-    ),
-    image: Annotated[
-        Path | None, typer.Option(help="Calibrate from this photo of the board (undistorted).")
-    ] = None,
-    intrinsics: Annotated[
-        Path | None,
-        typer.Option(help="JSON {width, height, fx, fy, cx, cy} of the camera behind --image."),
-    ] = None,
-    realsense: Annotated[
-        bool, typer.Option("--realsense", help="Capture the board with a RealSense.")
-    ] = False,
-    serial: Annotated[str | None, typer.Option(help="RealSense serial (default: any).")] = None,
-    sim: Annotated[
-        bool,
-        typer.Option("--sim", help="Calibrate the simulated camera from a rendered board."),
-    ] = False,
-    board: Annotated[
-        Path | None,
-        typer.Option(
-            help="Board JSON (MarkerBoard fields). Default: 4x3 DICT_4X4_50 markers of 60 mm "
-            "at 160 mm pitch, centred on the table-frame origin."
-        ),
-    ] = None,
-    print_board: Annotated[
-        Path | None, typer.Option(help="Write the printable board (PNG, 2 px/mm) and stop.")
-    ] = None,
-    max_reprojection_px: Annotated[
-        float,
-        typer.Option(min=0.001, max=100.0, help="Largest RMS reprojection error accepted, px."),
-    ] = 1.0,
+    out: CalibrationOut = Path("calibration.json"),
+    image: BoardImage = None,
+    intrinsics: Intrinsics = None,
+    realsense: FromRealSense = False,
+    serial: Serial = None,
+    sim: FromSim = False,
+    board: BoardFile = None,
+    print_board: PrintBoard = None,
+    max_reprojection_px: MaxReprojection = 1.0,
 ) -> None:
     """Fit the camera to the table from an ArUco marker board; write the calibration file.
 

@@ -16,8 +16,9 @@ from typing import Any
 
 import typer
 
-# option name -> (its Annotated type: the typer declaration, its default)
+# option name -> (its Annotated type: the typer declaration, its default or REQUIRED)
 Options = Mapping[str, tuple[Any, Any]]
+REQUIRED = inspect.Parameter.empty  # an option with no default: the command line must give it
 
 
 def option_group(
@@ -28,7 +29,6 @@ def option_group(
     With ``context`` the command's :class:`typer.Context` is ``build``'s first argument
     (where an option was given from matters, e.g. ``--threads``).
     """
-    ctx_name = f"_{param}_context"
 
     def decorate(command: Callable[..., None]) -> Callable[..., None]:
         signature = inspect.signature(command)
@@ -39,23 +39,39 @@ def option_group(
             inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=d, annotation=a)
             for name, (a, d) in options.items()
         ]
-        if context:  # typer hands a Context-typed parameter the context, whatever its name
-            added.append(
-                inspect.Parameter(
-                    ctx_name, inspect.Parameter.KEYWORD_ONLY, annotation=typer.Context
-                )
-            )
+        ctx_name, ours = _context(own, param) if context else (None, None)
 
         @functools.wraps(command)
         def grouped(*args: Any, **kwargs: Any) -> None:
             values = {name: kwargs.pop(name) for name in options}
-            head = (kwargs.pop(ctx_name),) if context else ()
+            head = () if ctx_name is None else (kwargs[ctx_name],)
+            if ours is not None:
+                kwargs.pop(ctx_name)
             command(*args, **{param: build(*head, **values)}, **kwargs)
 
-        grouped.__signature__ = signature.replace(parameters=own + added)  # type: ignore[attr-defined]
+        extra = [] if ours is None else [ours]
+        grouped.__signature__ = signature.replace(parameters=own + added + extra)  # type: ignore[attr-defined]
         # typer reads the added options' types from the signature; the command's own
         # annotations (strings under postponed evaluation) resolve in its module.
         grouped.__annotations__ = {k: v for k, v in command.__annotations__.items() if k != param}
         return grouped
 
     return decorate
+
+
+def _context(own: list[inspect.Parameter], param: str) -> tuple[str, inspect.Parameter | None]:
+    """Where the context comes from: the command's own parameter, or one added for it.
+
+    typer hands the context to one Context-typed parameter only, so a command's own (or
+    another group's) is shared.
+    """
+    name = next((p.name for p in own if _is_context(p)), None)
+    if name is not None:
+        return name, None
+    name = f"_{param}_context"
+    return name, inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, annotation=typer.Context)
+
+
+def _is_context(p: inspect.Parameter) -> bool:
+    """A parameter typer gives the command's context (annotations may be strings)."""
+    return p.annotation in (typer.Context, "typer.Context", "Context")

@@ -199,8 +199,9 @@ def job_count(what: str) -> Any:
 KinematicSteps = Annotated[
     bool,
     typer.Option(
+        "--kinematic-steps/--physics-steps",
         help="Step the approach at the hover height through the IK without physics "
-        "(the grasp stays physical; benchmarks/kinematic_steps.py checks they agree)."
+        "(the grasp stays physical; benchmarks/kinematic_steps.py checks they agree).",
     ),
 ]
 

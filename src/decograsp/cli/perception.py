@@ -6,11 +6,13 @@ writable before any training step, scene or image is processed.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from decograsp.cli.groups import REQUIRED, option_group
 from decograsp.cli.options import (
     THREADS,
     Background,
@@ -50,37 +52,71 @@ app = typer.Typer(help="The segmenter: train, evaluate, show.", no_args_is_help=
 MAX_BUDGET_MIN = 7 * 24 * 60.0  # a week of training
 
 
-@app.command("train")
-def perception_train(
-    data: Annotated[Path, typer.Option(help="Dataset folder (COCO format).")],
-    out: Annotated[Path, typer.Option(help="Run folder (checkpoints, TensorBoard, model/).")],
-    config: Annotated[
-        str,
-        typer.Option(
-            help="Segmenter preset: lite (CPU), paper (ResNet-50, 600 px) or lite-rgbd "
-            "(lite with depth as a fourth channel; needs data generate --depth).",
+def _train_config(**given: Any) -> Any:
+    """The run's :class:`TrainConfig`: the options, paths as strings."""
+    from decograsp.perception.training.train import TrainConfig
+
+    paths = {k: None if v is None else str(v) for k, v in given.items() if k in _PATHS}
+    return TrainConfig(**{**given, **paths})
+
+
+_PATHS = ("data", "init_weights", "calibration")
+# The training run's settings, one option each: the command takes ``cfg: TrainConfig``.
+with_train_options = option_group(
+    "cfg",
+    {
+        "data": (Annotated[Path, typer.Option(help="Dataset folder (COCO format).")], REQUIRED),
+        "config": (
+            Annotated[
+                str,
+                typer.Option(
+                    help="Segmenter preset: lite (CPU), paper (ResNet-50, 600 px) or lite-rgbd "
+                    "(lite with depth as a fourth channel; needs data generate --depth).",
+                ),
+            ],
+            "lite",
         ),
-    ] = "lite",
-    iterations: Annotated[int, steps("Optimizer steps.")] = 6000,
-    batch_size: Annotated[int, typer.Option(min=1, max=256, help="Images per step.")] = 4,
-    lr: Annotated[float, finite(1e-8, 1.0, "Peak learning rate (AdamW).")] = 6e-4,
-    warmup: Annotated[int, steps("Linear warm-up steps before the cosine.", least=0)] = 300,
-    seed: TrainingSeed = 0,
+        "iterations": (Annotated[int, steps("Optimizer steps.")], 6000),
+        "batch_size": (Annotated[int, typer.Option(min=1, max=256, help="Images per step.")], 4),
+        "lr": (Annotated[float, finite(1e-8, 1.0, "Peak learning rate (AdamW).")], 6e-4),
+        "warmup": (
+            Annotated[int, steps("Linear warm-up steps before the cosine.", least=0)],
+            300,
+        ),
+        "seed": (TrainingSeed, 0),
+        "init_weights": (
+            Annotated[
+                Path | None, typer.Option(help="Local torchvision checkpoint to start from.")
+            ],
+            None,
+        ),
+        "calibration": (
+            Annotated[
+                Path | None,
+                typer.Option(
+                    help="Calibration of the camera that took the images (`decograsp "
+                    "calibrate`): they are fitted at the scale the loop gives its frames, not "
+                    "plainly.",
+                ),
+            ],
+            None,
+        ),
+    },
+    _train_config,
+)
+
+
+@app.command("train")
+@with_train_options
+def perception_train(
+    out: Annotated[Path, typer.Option(help="Run folder (checkpoints, TensorBoard, model/).")],
     time_budget: Annotated[
         float | None, finite(0.0, MAX_BUDGET_MIN, "Stop cleanly after this many minutes.")
     ] = None,
     resume: Resume = False,
-    init_weights: Annotated[
-        Path | None, typer.Option(help="Local torchvision checkpoint to start from.")
-    ] = None,
-    calibration: Annotated[
-        Path | None,
-        typer.Option(
-            help="Calibration of the camera that took the images (`decograsp calibrate`): "
-            "they are fitted at the scale the loop gives its frames, not plainly.",
-        ),
-    ] = None,
     threads: Threads = THREADS,
+    *,
+    cfg: Any,
 ) -> None:
     """Train a Mask R-CNN segmenter on a dataset folder, from scratch or --init-weights.
 
@@ -89,19 +125,8 @@ def perception_train(
     Checkpoints are written atomically every 200 steps and at the end; --resume continues
     with exactly the batches an uninterrupted run would have seen.
     """
-    from decograsp.perception.training.train import TrainConfig, train
+    from decograsp.perception.training.train import train
 
-    cfg = TrainConfig(
-        data=str(data),
-        config=config,
-        iterations=iterations,
-        batch_size=batch_size,
-        lr=lr,
-        warmup=warmup,
-        seed=seed,
-        init_weights=str(init_weights) if init_weights else None,
-        calibration=str(calibration) if calibration else None,
-    )
     budget = None if time_budget is None else time_budget * 60
     check_writable_folder(out)
     result = train(cfg, out, resume=resume, time_budget=budget)
@@ -113,50 +138,102 @@ def perception_train(
         raise typer.Exit(1)
 
 
+@dataclass(frozen=True)
+class EvalScenes:
+    """The rendered scenes a segmenter is scored on (``perception eval`` without --data)."""
+
+    scenes: int
+    seed: int
+    split: Split
+    background: str
+    layout: EvalLayoutKind
+    depth: bool
+    arm: bool
+
+    def score(self, segmenter: Segmenter, model: Path, scale: Backend) -> dict[str, Any]:
+        """The evaluation report, the scenes as jobs on ``scale`` (each worker loads ``model``)."""
+        from decograsp.loop.disturb import after_grasps
+        from decograsp.perception.training.evaluate import evaluate, evaluate_on
+
+        scored = (self.scenes, self.seed, self.background, self.layout)
+        filters = {"split": self.split, "depth": self.depth, "arm": self.arm}
+        if scale.serial:
+            return evaluate(segmenter, *scored, after_grasps=after_grasps, **filters)
+        return evaluate_on(
+            scale, segmenter, str(model), *scored, after_grasps=after_grasps, **filters
+        )
+
+
+def _eval_scenes(**given: Any) -> EvalScenes:
+    from decograsp.splits import job_seed
+
+    job_seed(given["split"], given["seed"], given["scenes"] - 1)  # bad --seed or --scenes
+    return EvalScenes(**given)
+
+
+with_scene_options = option_group(
+    "rendered",
+    {
+        "scenes": (Annotated[int, job_count("Held-out scenes to render.")], 20),
+        "seed": (SplitSeed, 0),
+        "split": (SplitOption, Split.dev),
+        "background": (Background, "white"),
+        "layout": (EvalLayout, EvalLayoutKind.scattered),
+        "depth": (
+            Annotated[
+                bool,
+                typer.Option(
+                    "--depth",
+                    help="Render depth too and drop detections with no height above the "
+                    "table, as the loop's depth filter does.",
+                ),
+            ],
+            False,
+        ),
+        "arm": (
+            Annotated[
+                bool,
+                typer.Option(
+                    "--arm-filter",
+                    help="Drop detections on the robot's own silhouette, as the loop's arm "
+                    "filter does.",
+                ),
+            ],
+            False,
+        ),
+    },
+    _eval_scenes,
+)
+DataFolder = Annotated[
+    Path | None,
+    typer.Option(
+        help="Score on this dataset folder instead (COCO, as `data generate` and `data "
+        "import-labelme` write it), e.g. your own labelled images.",
+    ),
+]
+DataCalibration = Annotated[
+    Path | None,
+    typer.Option(
+        help="With --data: the images' camera calibration (`decograsp calibrate`), for "
+        "pose errors where the annotations carry poses.",
+    ),
+]
+
+
 @app.command("eval")
 @with_scale_options
+@with_scene_options
 def perception_eval(
     ctx: typer.Context,
     model: PerceptionModel = Path(SHIPPED_PERCEPTION),
-    scenes: Annotated[int, job_count("Held-out scenes to render.")] = 20,
-    seed: SplitSeed = 0,
-    split: SplitOption = Split.dev,
-    background: Background = "white",
-    layout: EvalLayout = EvalLayoutKind.scattered,
-    depth: Annotated[
-        bool,
-        typer.Option(
-            "--depth",
-            help="Render depth too and drop detections with no height above the table, "
-            "as the loop's depth filter does.",
-        ),
-    ] = False,
-    arm: Annotated[
-        bool,
-        typer.Option(
-            "--arm-filter",
-            help="Drop detections on the robot's own silhouette, as the loop's arm filter does.",
-        ),
-    ] = False,
-    data: Annotated[
-        Path | None,
-        typer.Option(
-            help="Score on this dataset folder instead (COCO, as `data generate` and `data "
-            "import-labelme` write it), e.g. your own labelled images.",
-        ),
-    ] = None,
-    calibration: Annotated[
-        Path | None,
-        typer.Option(
-            help="With --data: the images' camera calibration (`decograsp calibrate`), for "
-            "pose errors where the annotations carry poses.",
-        ),
-    ] = None,
+    data: DataFolder = None,
+    calibration: DataCalibration = None,
     json_out: JsonOut = None,
     threads: Threads = THREADS,
     score: Score = 0.5,
     max_overlap: MaxOverlap = MAX_OVERLAP,
     *,
+    rendered: EvalScenes,
     scale: Backend,
 ) -> None:
     """Score a segmenter: COCO mask AP, AP50 per class, class accuracy, pose error, time.
@@ -167,25 +244,18 @@ def perception_eval(
     """
     import json
 
-    from decograsp.loop.disturb import after_grasps
     from decograsp.perception.checkpoint import load_segmenter
-    from decograsp.perception.training.evaluate import evaluate, evaluate_on, write_report
-    from decograsp.splits import job_seed
+    from decograsp.perception.training.evaluate import write_report
 
     _check_data_options(ctx, data, calibration)
-    job_seed(split, seed, scenes - 1)  # bad --seed or --scenes: no work
     if json_out is not None:
         check_writable(json_out)
     segmenter = load_segmenter(model)
     segmenter.score_threshold, segmenter.max_overlap = score, max_overlap
-    scored = (scenes, seed, background, layout)
-    filters = {"split": split, "depth": depth, "arm": arm, "after_grasps": after_grasps}
     if data is not None:
         report = _evaluate_folder(segmenter, data, calibration)
-    elif scale.serial:
-        report = evaluate(segmenter, *scored, **filters)
     else:
-        report = evaluate_on(scale, segmenter, str(model), *scored, **filters)
+        report = rendered.score(segmenter, model, scale)
     report["model"] = str(model)
     if json_out is not None:
         write_report(json_out, report)

@@ -7,10 +7,11 @@ writable before any training step or episode.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
+from decograsp.cli.groups import option_group
 from decograsp.cli.options import (
     POLICY_THREADS,
     Evals,
@@ -34,6 +35,7 @@ from decograsp.cli.options import (
 from decograsp.inputs import check_writable, check_writable_folder
 from decograsp.jobs.base import Backend
 from decograsp.objects.catalog import ObjectSet
+from decograsp.policy import recipe
 from decograsp.splits import Split
 from decograsp.storage import SHIPPED_POLICY
 
@@ -51,55 +53,87 @@ Moving = Annotated[
 ]
 
 
+def _train_config(**given: Any) -> Any:
+    """The run's :class:`PolicyTrainConfig` (refusing settings no run can use, up front)."""
+    from decograsp.policy.train import PolicyTrainConfig
+    from decograsp.splits import check_training_seed
+
+    given["seed"] = check_training_seed(given["seed"])
+    given["n_envs"], given["kinematic"] = given.pop("envs"), given.pop("kinematic_steps")
+    return PolicyTrainConfig(**given)
+
+
+# The run's settings, one option each, defaulting to the shipped recipe (the model card's
+# command): the command takes ``cfg: PolicyTrainConfig``.
+with_train_options = option_group(
+    "cfg",
+    {
+        "preset": (
+            Annotated[str, typer.Option(help="PPO preset: fast (CPU-tuned) or paper.")],
+            recipe.PRESET,
+        ),
+        "timesteps": (Annotated[int, steps("Environment steps in total.")], recipe.TIMESTEPS),
+        "seed": (TrainingSeed, 0),
+        "eval_every": (
+            Annotated[int, steps("Steps between evaluations.")],
+            recipe.EVAL_EVERY,
+        ),
+        "eval_episodes": (
+            Annotated[int, job_count("Episodes per evaluation.")],
+            recipe.EVAL_EPISODES,
+        ),
+        "stop_at": (
+            Annotated[
+                float | None,
+                finite(0.0, 1.0, "Stop once an evaluation reaches this success rate."),
+            ],
+            None,
+        ),
+        "envs": (
+            Annotated[
+                int,
+                typer.Option(
+                    min=1,
+                    max=64,
+                    help="Environments (>1: worker processes; 1 is fastest on 2 cores).",
+                ),
+            ],
+            1,
+        ),
+        "moving": (Moving, 0.0),
+        "kinematic_steps": (KinematicSteps, recipe.KINEMATIC),
+        "reward": (
+            Annotated[
+                str,
+                typer.Option(
+                    help="centred (pays by the metre gained and for closing on the centre) or "
+                    "paper (the paper's four cases); docs/policy.md."
+                ),
+            ],
+            recipe.REWARD,
+        ),
+    },
+    _train_config,
+)
+
+
 @app.command("train")
+@with_train_options
 def policy_train(
     out: Annotated[Path, typer.Option(help="Run folder (checkpoints, curves, model/).")],
-    preset: Annotated[str, typer.Option(help="PPO preset: fast (CPU-tuned) or paper.")] = "fast",
-    timesteps: Annotated[int, steps("Environment steps in total.")] = 30_000,
-    seed: TrainingSeed = 0,
-    eval_every: Annotated[int, steps("Steps between evaluations.")] = 2048,
-    eval_episodes: Annotated[int, job_count("Episodes per evaluation.")] = 30,
-    stop_at: Annotated[
-        float | None, finite(0.0, 1.0, "Stop once an evaluation reaches this success rate.")
-    ] = None,
-    envs: Annotated[
-        int,
-        typer.Option(
-            min=1, max=64, help="Environments (>1: worker processes; 1 is fastest on 2 cores)."
-        ),
-    ] = 1,
-    moving: Moving = 0.0,
-    kinematic_steps: KinematicSteps = False,
-    reward: Annotated[
-        str,
-        typer.Option(
-            help="centred (pays by the metre gained and for closing on the centre) or paper "
-            "(the paper's four cases); docs/policy.md."
-        ),
-    ] = "centred",
     resume: Resume = False,
     threads: Threads = POLICY_THREADS,
+    *,
+    cfg: Any,
 ) -> None:
     """Train the paper's PPO policy on decograsp/Grasp-v1 with privileged poses.
 
-    Evaluates every --eval-every steps on fixed episodes, keeps the best weights in
-    OUT/best (what `policy ship` takes), and draws OUT/reward_curve.png.
+    The defaults are the shipped policy's recipe (models/policy/MODEL_CARD.md). Evaluates
+    every --eval-every steps on fixed episodes, keeps the best weights in OUT/best (what
+    `policy ship` takes), and draws OUT/reward_curve.png.
     """
-    from decograsp.policy.train import PolicyTrainConfig, train_policy
-    from decograsp.splits import check_training_seed
+    from decograsp.policy.train import train_policy
 
-    cfg = PolicyTrainConfig(  # refuses settings no run can use, before the run folder is made
-        preset=preset,
-        timesteps=timesteps,
-        seed=check_training_seed(seed),
-        eval_every=eval_every,
-        eval_episodes=eval_episodes,
-        stop_at=stop_at,
-        n_envs=envs,
-        moving=moving,
-        kinematic=kinematic_steps,
-        reward=reward,
-    )
     check_writable_folder(out)
     result = train_policy(cfg, out, resume=resume)
     if result.stopped_by == "nan":

@@ -49,7 +49,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecChec
 from decograsp.errors import ConfigError
 from decograsp.inputs import read_json
 from decograsp.objects.catalog import ObjectSet
-from decograsp.policy import ENV_ID
+from decograsp.policy import ENV_ID, recipe
 from decograsp.policy.checkpoint import LoadedPolicy, load_policy, save_policy
 from decograsp.policy.env import REWARDS, GraspEnv
 from decograsp.policy.evaluate import evaluate
@@ -94,19 +94,19 @@ BEST = "best"  # the policy at the best periodic evaluation so far
 class PolicyTrainConfig:
     """Settings of one policy training run (ConfigError at construction if no run can use them)."""
 
-    preset: str = "fast"
-    timesteps: int = 30_000
+    preset: str = recipe.PRESET
+    timesteps: int = recipe.TIMESTEPS
     seed: int = 0
     objects: str = "train"
-    eval_every: int = 2048
-    eval_episodes: int = 30
+    eval_every: int = recipe.EVAL_EVERY
+    eval_episodes: int = recipe.EVAL_EPISODES
     eval_seed: int = 777
     eval_split: Literal["dev"] = "dev"  # the periodic evaluation chooses the checkpoint
     stop_at: float | None = None  # stop once an evaluation reaches this success rate
     n_envs: int = 1  # environments (worker processes when > 1)
     moving: float = 0.0  # the fastest episode object's slide, m/s (GraspEnv; 0: still)
-    kinematic: bool = False  # approach steps without physics (GraspEnv(kinematic=True))
-    reward: str = "centred"  # a key of decograsp.policy.env.REWARDS ("paper": the paper's)
+    kinematic: bool = recipe.KINEMATIC  # approach steps without physics (GraspEnv(kinematic=True))
+    reward: str = recipe.REWARD  # a key of decograsp.policy.env.REWARDS ("paper": the paper's)
 
     def __post_init__(self) -> None:
         check_config(self)
