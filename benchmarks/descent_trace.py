@@ -28,7 +28,8 @@ from decograsp.experiments.settings import RunSettings
 from decograsp.experiments.sim_cell import SimCell
 from decograsp.experiments.specs import SPECS
 from decograsp.geometry import wrap_half_turn
-from decograsp.loop.config import LoopConfig, PerceptionKind, TrackerKind
+from decograsp.loop.config import LoopConfig, PerceptionKind
+from decograsp.perception.tracking.base import TrackerKind
 from decograsp.policy.action import ControllerKind
 from decograsp.splits import Split
 from decograsp.types import ObjectPose

@@ -49,8 +49,8 @@ from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.choose import largest_mask_ratio, preferring
 from decograsp.perception.detect import detections_from_masks
-from decograsp.perception.following import FollowedTarget
-from decograsp.perception.tracking import TargetTracker
+from decograsp.perception.tracking.fused import FollowedTarget
+from decograsp.perception.tracking.gated import TargetTracker
 from decograsp.policy.checkpoint import load_policy
 from decograsp.policy.observation import build_observation
 from decograsp.robots.sim_ur5 import SimUR5

@@ -40,8 +40,8 @@ from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.choose import largest_mask_ratio
 from decograsp.perception.detect import Detector, OracleDetector, SegmenterDetector
-from decograsp.perception.following import FollowedTarget, FollowSettings
-from decograsp.perception.motion_filter import Measurement
+from decograsp.perception.tracking.fused import FollowedTarget, FollowSettings
+from decograsp.perception.tracking.kalman import Measurement
 from decograsp.policy.action import STREAM_HORIZON
 from decograsp.robots.safety import TcpVelocity
 from decograsp.robots.sim_ur5 import SimUR5

@@ -6,12 +6,13 @@ import numpy as np
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.loop.clock import SimulatedClock
-from decograsp.loop.config import AttemptLimits, LoopConfig, TrackerKind
+from decograsp.loop.config import AttemptLimits, LoopConfig
 from decograsp.loop.passes import SimulatedPasses, ThreadedPasses
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.detect import OracleDetector
-from decograsp.perception.following import FollowedTarget
+from decograsp.perception.tracking.base import TrackerKind
+from decograsp.perception.tracking.fused import FollowedTarget
 from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts

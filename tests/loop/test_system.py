@@ -11,7 +11,7 @@ from decograsp.loop.config import AttemptLimits, LoopConfig
 from decograsp.loop.system import GraspingSystem
 from decograsp.perception.choose import named
 from decograsp.perception.detect import OracleDetector
-from decograsp.perception.tracking import MIN_VISIBLE
+from decograsp.perception.tracking.views import MIN_VISIBLE
 from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.base import HOVER_Z
 from decograsp.robots.sim_ur5 import SimUR5

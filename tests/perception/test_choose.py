@@ -8,7 +8,7 @@ from decograsp.perception.choose import (
     largest_mask_ratio,
     named,
 )
-from decograsp.perception.tracking import DEFAULTS
+from decograsp.perception.tracking.views import DEFAULTS
 from decograsp.types import Detection, ObjectPose
 
 MAX_JUMP = DEFAULTS.max_jump

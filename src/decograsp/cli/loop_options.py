@@ -17,7 +17,8 @@ from typing import Annotated, Any, get_args
 import typer
 
 from decograsp.cli.groups import option_group
-from decograsp.loop.config import CLEARING, LoopConfig, PerceptionKind, TrackerKind
+from decograsp.loop.config import CLEARING, LoopConfig, PerceptionKind
+from decograsp.perception.tracking.base import TrackerKind
 from decograsp.policy.action import ControllerKind
 
 PANEL = "The loop"

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from decograsp.experiments.records import RunReport
 from decograsp.experiments.settings import RealRunSettings, RunSettings, settings_from_json
-from decograsp.loop.config import TrackerKind
+from decograsp.perception.tracking.base import TrackerKind
 from decograsp.splits import JOBS_PER_SEED, split_seeds
 
 

@@ -29,7 +29,8 @@ from decograsp.experiments.sim_cell import run_sim
 from decograsp.experiments.specs import ExperimentSpec, Ordering, Task
 from decograsp.jobs.base import Backend, JobFailure
 from decograsp.jobs.executor import run_jobs
-from decograsp.loop.config import PerceptionKind, TrackerKind
+from decograsp.loop.config import PerceptionKind
+from decograsp.perception.tracking.base import TrackerKind
 from decograsp.policy.action import ControllerKind
 from decograsp.sim.layouts import MAX_SLIDE_SPEED
 from decograsp.sim.scene import parse_colour

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from decograsp.loop.config import LoopConfig, PerceptionKind, TrackerKind
+from decograsp.loop.config import LoopConfig, PerceptionKind
 from decograsp.objects.catalog import ObjectSet, class_names
+from decograsp.perception.tracking.base import TrackerKind
 
 if TYPE_CHECKING:
     from decograsp.cameras.sim import SimCamera

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
+from decograsp.perception.tracking.base import TrackerKind
 from decograsp.policy.action import ControllerKind
 from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
@@ -21,13 +22,6 @@ class PerceptionKind(StrEnum):
 
     maskrcnn = "maskrcnn"  # the shipped (or a given) Mask R-CNN: the paper's perception
     oracle = "oracle"  # the simulator's true masks, through the same PCA and calibration
-
-
-class TrackerKind(StrEnum):
-    """How the loop follows its target between control steps."""
-
-    detections = "detections"  # a detection pass on every frame, as the paper's loop
-    template = "template"  # passes at their own rate; a template and a motion filter between
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 With ``LoopSettings(tracker="template")`` a detection pass runs on one frame and ends some
 time later; meanwhile the loop goes on at camera rate with the template tracker
-(:class:`~decograsp.perception.following.FollowedTarget`), and the pass is fused, for its
+(:class:`~decograsp.perception.tracking.fused.FollowedTarget`), and the pass is fused, for its
 own frame, when it ends (:func:`follow`).
 
 - :class:`SimulatedPasses`: a simulated world stands still while Python runs, so a pass is
@@ -24,7 +24,7 @@ import numpy as np
 
 from decograsp.perception.arm_filter import Silhouette
 from decograsp.perception.detect import Detector
-from decograsp.perception.following import FollowedTarget
+from decograsp.perception.tracking.base import Tracker
 from decograsp.types import Detection, Frame, ObjectPose
 
 
@@ -137,7 +137,7 @@ class ThreadedPasses:
 
 
 def follow(
-    target: FollowedTarget,
+    target: Tracker,
     passes: DetectionPasses,
     frame: Frame,
     gripper: ObjectPose | None,

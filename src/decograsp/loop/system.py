@@ -17,12 +17,12 @@ look's depth image (:mod:`decograsp.loop.landing`); while clearing, the failed g
 remembered by object, so that none is repeated unchanged and a twice-failed object goes
 last (:mod:`decograsp.loop.memory`).
 
-The trigger and the action scaling are the training env's own
-(:mod:`decograsp.policy.action`), so the policy acts exactly as it was trained. Where the
-grasp aims and how a moving target is followed is :mod:`decograsp.loop.aiming`; how the
-world's time passes while the loop computes, :mod:`decograsp.loop.clock`. With
-``passes`` (:mod:`decograsp.loop.passes`) Mask R-CNN runs at its own rate and the target
-is followed in every frame between its passes, by a template and a motion filter.
+The trigger, the action scaling and the motions are the training env's own
+(:mod:`decograsp.policy.action`), so the policy acts exactly as it was trained; where the
+grasp aims, :mod:`decograsp.loop.aiming`; how the world's time passes while the loop
+computes, :mod:`decograsp.loop.clock`. With ``passes`` (:mod:`decograsp.loop.passes`)
+Mask R-CNN runs at its own rate and the tracker (:mod:`decograsp.perception.tracking`)
+follows the target in every frame between them.
 
 The same loop runs on the simulated cell and on a real one: only the camera, robot,
 detector and clock differ (and ``identify``, in simulation: which true instance it chose).
@@ -50,8 +50,8 @@ from decograsp.loop.view import LoopView
 from decograsp.perception.arm_filter import Silhouette
 from decograsp.perception.choose import Chooser, confirmed, largest_mask_ratio, preferring
 from decograsp.perception.detect import Detector
-from decograsp.perception.following import FollowedTarget
-from decograsp.perception.tracking import MIN_VISIBLE, TargetTracker
+from decograsp.perception.tracking.base import make_tracker
+from decograsp.perception.tracking.views import MIN_VISIBLE
 from decograsp.policy.action import (
     Controller,
     clip_action,
@@ -102,8 +102,7 @@ class GraspingSystem:
         self.camera, self.detector, self.policy, self.robot = camera, detector, policy, robot
         self.clock = clock or WallClock()
         self.config, self.limits = config or LoopConfig(), limits or AttemptLimits()
-        self.on_step = on_step
-        self.identify = identify
+        self.on_step, self.identify = on_step, identify
         self.passes, self.silhouette = passes, silhouette
         self.view = view or LoopView()
         self.times = StepTimes()
@@ -207,12 +206,8 @@ class GraspingSystem:
         velocity: tuple[float, float] | None = None,
     ) -> AttemptTarget:
         """Start following ``chosen`` (seen in ``frame``)."""
-        lost, t = self.limits.lost_frames, frame.timestamp
-        tracker = (
-            TargetTracker(chosen, t, lost, velocity)
-            if self.passes is None
-            else FollowedTarget(chosen, frame.rgb, t, self.camera.model, lost, velocity)
-        )
+        lost, kind = self.limits.lost_frames, self.config.tracker
+        tracker = make_tracker(kind, chosen, frame, self.camera.model, lost, velocity)
         instance = None if self.identify is None else self.identify(chosen, frame)
         return AttemptTarget(chosen, tracker, instance, redetections, frame.depth)
 
@@ -226,7 +221,7 @@ class GraspingSystem:
         frame, arm = self._read()
         t1 = time.perf_counter()
         tracker, offloaded = target.tracker, 0.0
-        if isinstance(tracker, FollowedTarget) and self.passes is not None:
+        if self.passes is not None:
             pose, offloaded = follow(tracker, self.passes, frame, arm.tcp, self.silhouette)
             self.view.looked(frame, ())
         else:  # the arm has not moved since the frame

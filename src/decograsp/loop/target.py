@@ -7,8 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from decograsp.perception.following import FollowedTarget
-from decograsp.perception.tracking import TargetTracker
+from decograsp.perception.tracking.base import Tracker
 from decograsp.policy.action import GraspTrigger
 from decograsp.types import Detection
 
@@ -20,7 +19,7 @@ class AttemptTarget:
     """What one attempt knows about its target."""
 
     chosen: Detection
-    tracker: TargetTracker | FollowedTarget
+    tracker: Tracker
     instance: str | None  # ground truth (simulation), for scoring
     redetections: int
     depth: np.ndarray | None  # of the frame it was chosen in

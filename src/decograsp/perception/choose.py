@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-from decograsp.perception.tracking import DEFAULTS
+from decograsp.perception.tracking.views import DEFAULTS
 from decograsp.types import Detection, ObjectPose
 
 RATIO_TIE = 0.05  # mask ratios this close to the best one tie

@@ -9,12 +9,11 @@ import math
 
 import pytest
 
-from decograsp.perception.tracking import (
+from decograsp.perception.tracking.gated import TargetTracker, VelocityEstimator
+from decograsp.perception.tracking.views import (
     DEFAULTS,
     MIN_VISIBLE,
-    TargetTracker,
     TrackerSettings,
-    VelocityEstimator,
     View,
     continuous_theta,
     footprint_reach,

@@ -1,40 +1,36 @@
 """Following the chosen target in every frame: detections and a template, fused in time.
 
 The detect-then-track tracker of the camera-rate loop (``--tracker template``; the paper's
-loop uses :class:`~decograsp.perception.tracking.TargetTracker`). It has the same
-interface, plus :meth:`FollowedTarget.track`, and three sources of truth:
+loop uses :class:`~decograsp.perception.tracking.gated.TargetTracker`), and three sources
+of truth:
 
 - **detections**, whenever a Mask R-CNN pass ends (:meth:`FollowedTarget.update`), for the
   frame it was run on, which may be older than the frames tracked since: the gate and the
-  view classes of :mod:`~decograsp.perception.tracking` decide whether the pass saw the
+  view classes of :mod:`~decograsp.perception.tracking.views` decide whether the pass saw the
   target; a seen view is fused at its frame's time and renews the template;
 - the **template** of the last clean view, found again in every camera frame
-  (:class:`~decograsp.perception.template_tracker.MaskTemplate`);
-- the **motion filter** (:class:`~decograsp.perception.motion_filter.MotionFilter`), which
-  fuses both with their frames' capture times and predicts the target through the arm's
-  occlusion and to any later time. It replaces the velocity rules and the growing search
-  radius of ``TargetTracker``; the angle is the last seen view's, kept continuous.
-
-The target moves (:attr:`FollowedTarget.velocity` is not zero) once the filter's velocity
-is ``significance`` standard deviations from zero along its direction: a still object
-seen a few millimetres off once, the arm close by, is not set moving, and a moving one is
-known as soon as the views agree.
+  (:class:`~decograsp.perception.tracking.template.MaskTemplate`);
+- the **motion filter** (:class:`~decograsp.perception.tracking.kalman.MotionFilter`),
+  which fuses both with their frames' capture times and predicts the target through the
+  arm's occlusion and to any later time; the angle is the last seen view's, kept
+  continuous. The target moves once the filter's velocity is significant
+  (:meth:`~decograsp.perception.tracking.kalman.MotionFilter.significant_velocity`).
 """
 
 from __future__ import annotations
 
 import contextlib
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.cameras.model import PinholeCamera
 from decograsp.errors import PerceptionError
-from decograsp.perception.motion_filter import FilterNoise, Measurement, MotionFilter
-from decograsp.perception.template_tracker import MaskTemplate
-from decograsp.perception.tracking import (
+from decograsp.perception.tracking.kalman import Measurement, MotionFilter
+from decograsp.perception.tracking.template import MaskTemplate
+from decograsp.perception.tracking.views import (
     DEFAULTS,
     TrackerSettings,
     View,
@@ -49,26 +45,20 @@ from decograsp.types import Detection, ObjectPose
 
 @dataclass(frozen=True)
 class FollowSettings:
-    """The sources' noise and the tracker's limits.
+    """The template's noise, and the constants shared with the paper's tracker.
 
     Attributes:
-        detection_sigma: A seen detection's centre error, per axis, m.
         template_sigma: A template match's centre error, per axis, m.
         template: Track the template between detections; False: detections only.
-        significance: Standard deviations of its velocity estimate by which a target
-            must move for its motion to be believed.
-        noise: The motion filter's model.
-        views: The gate's and view classes' constants.
+        views: The gate's, the view classes' and the motion filter's constants (the
+            detections' noise among them).
     """
 
-    # Measured: the per-axis spread (median |error| / 0.6745) of the shipped Mask R-CNN's
-    # detections and of the template's matches given to the filter, on moving dev scenes
-    # (benchmarks/tracker_error.py, BENCHMARKS.md). True masks give about 1 mm.
-    detection_sigma: float = 0.005
+    # Measured as the detections' (TrackerSettings.detection_sigma): the per-axis spread
+    # of the template's matches given to the filter, on moving dev scenes
+    # (benchmarks/tracker_error.py, BENCHMARKS.md).
     template_sigma: float = 0.006
     template: bool = True
-    significance: float = 3.0
-    noise: FilterNoise = field(default_factory=FilterNoise)
     views: TrackerSettings = DEFAULTS
 
 
@@ -104,7 +94,7 @@ class FollowedTarget(ViewCount):
         self.reach = footprint_reach(first.class_name, s.views)
         p = first.pose
         self.filter = MotionFilter(
-            Measurement(timestamp, p.x, p.y, s.detection_sigma), s.noise, velocity
+            Measurement(timestamp, p.x, p.y, s.views.detection_sigma), s.views.noise, velocity
         )
         self.theta = p.theta
         self.handed_on = velocity is not None
@@ -118,15 +108,7 @@ class FollowedTarget(ViewCount):
     @property
     def velocity(self) -> tuple[float, float]:
         """The planar velocity, m/s: the filter's, or zero while it is not significant."""
-        e = self.filter.predict(self.filter.last_time)
-        v = np.array(e.velocity)
-        speed = float(np.linalg.norm(v))
-        if speed == 0.0:
-            return 0.0, 0.0
-        u = v / speed
-        sigma = float(np.sqrt(u @ e.cov[2:, 2:] @ u))
-        moving = speed >= self.settings.significance * sigma
-        return (float(v[0]), float(v[1])) if moving else (0.0, 0.0)
+        return self.filter.significant_velocity(self.settings.views.significance)
 
     @property
     def measured(self) -> bool:
@@ -191,15 +173,16 @@ class FollowedTarget(ViewCount):
             The target's pose at ``timestamp`` (seen, or predicted); None once lost.
         """
         s = self.settings
+        sigma = s.views.detection_sigma
         expected = self.predict(timestamp)
-        radius = self.search_radius(timestamp, s.detection_sigma)
+        radius = self.search_radius(timestamp, sigma)
         match = gate(detections, self.class_name, expected, radius)
         self.view = classify_view(
             match, detections, expected, gripper, self.best_pixels, self.reach, s.views
         )
         if self.view is View.SEEN and match is not None:
             p = match.pose
-            if self.filter.update(Measurement(timestamp, p.x, p.y, s.detection_sigma)):
+            if self.filter.update(Measurement(timestamp, p.x, p.y, sigma)):
                 self.last_time = max(self.last_time, timestamp)
                 if not match.ambiguous:  # a round object's angle is arbitrary: keep the course
                     self.theta = continuous_theta(p.theta, self.theta, s.views.wrap_hold)

@@ -144,6 +144,22 @@ class MotionFilter:
         """
         return self._propagate(self._state_until(time), time)
 
+    def significant_velocity(self, significance: float) -> tuple[float, float]:
+        """The velocity, m/s, where it is ``significance`` deviations from zero; else zero.
+
+        The deviation is the estimate's along its own direction. So a still object seen a
+        few millimetres off once is not set moving, and a moving one is known as soon as
+        its views agree.
+        """
+        e = self.predict(self.last_time)
+        v = np.array(e.velocity)
+        speed = float(np.linalg.norm(v))
+        if speed == 0.0:
+            return 0.0, 0.0
+        u = v / speed
+        sigma = float(np.sqrt(u @ e.cov[2:, 2:] @ u))
+        return (float(v[0]), float(v[1])) if speed >= significance * sigma else (0.0, 0.0)
+
     def gate_radius(self, time: float, sigma: float) -> float:
         """How far from the prediction a measurement of ``sigma`` may fall and be fused, m."""
         spread = self.predict(time).spread

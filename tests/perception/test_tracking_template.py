@@ -9,7 +9,7 @@ import pytest
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import PerceptionError
 from decograsp.perception.detect import OracleDetector
-from decograsp.perception.template_tracker import MaskTemplate, masked_ccoeff
+from decograsp.perception.tracking.template import MaskTemplate, masked_ccoeff
 from decograsp.sim import layouts
 from decograsp.sim.world import SimWorld
 

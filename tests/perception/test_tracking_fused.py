@@ -7,8 +7,8 @@ import pytest
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.detect import OracleDetector
-from decograsp.perception.following import FollowedTarget, FollowSettings
-from decograsp.perception.tracking import View
+from decograsp.perception.tracking.fused import FollowedTarget, FollowSettings
+from decograsp.perception.tracking.views import View
 from decograsp.sim import layouts
 from decograsp.sim.world import SimWorld
 from decograsp.types import Detection, ObjectPose

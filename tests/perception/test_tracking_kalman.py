@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from decograsp.errors import PerceptionError
-from decograsp.perception.motion_filter import Measurement, MotionFilter
+from decograsp.perception.tracking.kalman import Measurement, MotionFilter
 
 SIGMA = 0.003  # m: a detection's centre error
 DT = 0.05  # s: 20 frames a second
