@@ -4,15 +4,15 @@ Run after changing the catalog or the camera::
 
     .venv/bin/python scripts/measure_mask_areas.py
 
-It renders each class alone (:func:`decograsp.perception.data.mask_areas.measure_full_mask_areas`)
-and rewrites ``src/decograsp/objects/full_mask_areas.json``; the test
+It renders each class alone
+(:func:`decograsp.perception.data.reference_areas.measure_full_mask_areas`) and rewrites ``src/decograsp/objects/full_mask_areas.json``; the test
 ``test_stored_full_mask_areas_match_a_fresh_render`` fails while the file is stale.
 """
 
 from __future__ import annotations
 
-from decograsp.objects.mask_area import AREAS_FILE
-from decograsp.perception.data.mask_areas import measure_full_mask_areas
+from decograsp.objects.reference_areas import AREAS_FILE
+from decograsp.perception.data.reference_areas import measure_full_mask_areas
 from decograsp.storage import atomic_write_json
 
 

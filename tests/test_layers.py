@@ -13,10 +13,8 @@ import decograsp
 
 PACKAGE = Path(decograsp.__file__).parent
 FLOORS = {
-    **dict.fromkeys(
-        ("errors", "types", "geometry", "storage", "inputs", "splits", "runs", "raster"), 0
-    ),
-    **dict.fromkeys(("closing", "jobs", "__init__"), 0),
+    **dict.fromkeys(("errors", "types", "geometry", "storage", "inputs", "splits"), 0),
+    **dict.fromkeys(("run_folders", "devices", "jobs", "__init__"), 0),
     "objects": 1,
     "sim": 2,
     "cameras": 3,

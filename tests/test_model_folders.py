@@ -33,7 +33,7 @@ from decograsp.perception.segmenter_config import _FIELD_RULES, SegmenterConfig,
 from decograsp.policy import checkpoint as policy_checkpoint
 from decograsp.policy.checkpoint import POLICY, load_policy, save_policy
 from decograsp.policy.network import PaperPolicy
-from decograsp.runs import load_torch, save_torch
+from decograsp.run_folders import load_torch, save_torch
 from decograsp.storage import MANIFEST_HASH, ModelFolder, seal, sha256_file
 
 CLASSES = class_names(ObjectSet.world)

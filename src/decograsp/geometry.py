@@ -4,7 +4,9 @@ Angles of objects and of the parallel jaws are symmetric under a half turn
 (:func:`wrap_half_turn`); tool orientations are "pointing straight down, jaw faces at a
 yaw" (:func:`down_rotation`, the simulator's and the UR5 adapter's convention); the UR
 controller speaks axis-angle (:func:`rotvec_to_matrix`, :func:`matrix_to_rotvec`); planar
-convex hulls (:func:`convex_hull`) serve a mask's rectangle and an object's silhouette.
+convex hulls (:func:`convex_hull`) serve a mask's rectangle and an object's silhouette, and
+a mask's dilation on the pixel grid (:func:`dilate`) the depth holes and the fingers'
+landing.
 """
 
 from __future__ import annotations
@@ -92,3 +94,16 @@ def convex_hull(points: NDArray[np.float64]) -> NDArray[np.float64]:
             upper.pop()
         upper.append(p)
     return np.array(lower[:-1] + upper[:-1])
+
+
+def dilate(mask: NDArray[np.bool_], pixels: int) -> NDArray[np.bool_]:
+    """``mask`` grown by ``pixels`` steps of its 4-neighbours (a diamond), as a new array."""
+    out = np.asarray(mask, dtype=bool).copy()
+    for _ in range(pixels):
+        grown = out.copy()
+        grown[1:] |= out[:-1]
+        grown[:-1] |= out[1:]
+        grown[:, 1:] |= out[:, :-1]
+        grown[:, :-1] |= out[:, 1:]
+        out = grown
+    return out

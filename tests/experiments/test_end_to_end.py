@@ -27,7 +27,7 @@ from decograsp.experiments.end_to_end_state import (
 from decograsp.experiments.report import build_report
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.pixels import PIXELS, PixelGraspEnv
-from decograsp.runs import load_torch, save_torch
+from decograsp.run_folders import load_torch, save_torch
 
 
 def test_pixel_env_shows_the_scene_and_keeps_the_task() -> None:

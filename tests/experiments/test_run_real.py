@@ -22,8 +22,8 @@ from decograsp.experiments.real import CellConfig, Drivers, cell_areas, run_real
 from decograsp.experiments.settings import RealRunSettings
 from decograsp.geometry import wrap_half_turn
 from decograsp.objects.board import MarkerBoard
-from decograsp.perception.areas import FullMaskAreas, areas_for, areas_path, save_areas
 from decograsp.perception.calibration import calibrate_image, load_calibration, save_calibration
+from decograsp.perception.mask_areas import FullMaskAreas, areas_for, areas_path, save_areas
 from decograsp.perception.tracking.base import TrackerKind
 from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.units import BaseFromTable

@@ -3,7 +3,7 @@ gripper hovering over a cluster."""
 
 import numpy as np
 
-from decograsp.loop.disturb import after_grasps
+from decograsp.loop.grasped_tables import after_grasps
 from decograsp.perception.training.evaluate import evaluate
 from fakes.segmenters import PatchSegmenter
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import abc
 
 from decograsp.cameras.model import PinholeCamera
-from decograsp.closing import Closing
+from decograsp.devices import Closing
 from decograsp.types import Frame
 
 

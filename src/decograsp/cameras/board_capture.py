@@ -1,6 +1,6 @@
 """One image of the marker board, from a photo, a RealSense or the simulated camera.
 
-What ``decograsp calibrate`` fits (:mod:`decograsp.perception.calibrate`). The simulator
+What ``decograsp calibrate`` fits (:mod:`decograsp.perception.board_calibration`). The simulator
 and the RealSense SDK are imported only for their own source.
 """
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.raster import dilate
+from decograsp.geometry import dilate
 
 
 @dataclass(frozen=True)

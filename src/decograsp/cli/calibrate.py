@@ -14,7 +14,7 @@ from decograsp.storage import SHIPPED_PERCEPTION
 
 if TYPE_CHECKING:
     from decograsp.cameras.board_capture import CalibrationSource
-    from decograsp.perception.calibrate import CalibrationResult
+    from decograsp.perception.board_calibration import CalibrationResult
 
 T = TypeVar("T")
 
@@ -84,7 +84,7 @@ def calibrate(
     from decograsp.cameras.board_capture import capture
     from decograsp.inputs import check_writable
     from decograsp.objects.board import MarkerBoard
-    from decograsp.perception.calibrate import calibrate_from, write_board
+    from decograsp.perception.board_calibration import calibrate_from, write_board
 
     layout = MarkerBoard() if board is None else _read_json("--board", board, MarkerBoard.from_json)
     if print_board is not None:
@@ -124,9 +124,9 @@ def areas(
     classes keep the areas computed from the catalog's geometry.
     """
     from decograsp.inputs import read_rgb
-    from decograsp.perception.areas import update_areas
     from decograsp.perception.calibration import load_calibration
     from decograsp.perception.checkpoint import load_segmenter
+    from decograsp.perception.mask_areas import update_areas
 
     camera = load_calibration(calibration)
     files = sorted(p for p in views.glob("*") if p.suffix.lower() in VIEW_SUFFIXES)
@@ -191,6 +191,6 @@ def _echo(result: CalibrationResult) -> None:
             f"against the simulator's exact camera: {table:.3f} mm at the table, "
             f"{above:.3f} mm at 5 cm height (largest over the image)"
         )
-    from decograsp.perception.areas import areas_path
+    from decograsp.perception.mask_areas import areas_path
 
     typer.echo(f"wrote {result.path} and {areas_path(result.path)} (full-mask areas M)")

@@ -152,7 +152,7 @@ class EvalScenes:
 
     def score(self, segmenter: Segmenter, model: Path, scale: Backend) -> dict[str, Any]:
         """The evaluation report, the scenes as jobs on ``scale`` (each worker loads ``model``)."""
-        from decograsp.loop.disturb import after_grasps
+        from decograsp.loop.grasped_tables import after_grasps
         from decograsp.perception.training.evaluate import evaluate, evaluate_on
 
         scored = (self.scenes, self.seed, self.background, self.layout)

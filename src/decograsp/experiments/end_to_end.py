@@ -57,7 +57,7 @@ from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.pixels import SmallCNN
 from decograsp.policy.train import PRESETS, first_reaching, learning_rate
-from decograsp.runs import save_torch
+from decograsp.run_folders import save_torch
 from decograsp.storage import atomic_write_json
 
 EVAL_SEED = 777  # the evaluation episodes of the shipped policy's training

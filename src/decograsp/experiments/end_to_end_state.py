@@ -1,7 +1,7 @@
 """An end-to-end comparison's settings and each agent's resumable state in its run folder.
 
 The checkpoint is one safetensors file (policy and Adam state, with the counters and curve
-as JSON in its metadata: :func:`decograsp.runs.save_torch`), never SB3's pickled zip
+as JSON in its metadata: :func:`decograsp.run_folders.save_torch`), never SB3's pickled zip
 (:func:`refuse_pickles`). The settings it was trained with are checked on every read, so
 an agent never resumes under other settings.
 """
@@ -20,7 +20,7 @@ from decograsp.inputs import read_json
 from decograsp.policy.env import MAX_STEPS, GraspEnv
 from decograsp.policy.pixels import PIXELS, PixelGraspEnv
 from decograsp.policy.train import PRESETS, first_reaching
-from decograsp.runs import fit_state, load_torch
+from decograsp.run_folders import fit_state, load_torch
 from decograsp.splits import Split
 
 OBSERVATIONS = ("poses", "pixels")

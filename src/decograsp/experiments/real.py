@@ -38,12 +38,12 @@ from decograsp.loop.build import load_perception, needs_depth
 from decograsp.loop.passes import ThreadedPasses
 from decograsp.loop.system import GraspingSystem
 from decograsp.loop.view import LoopView
-from decograsp.perception.areas import FullMaskAreas, areas_for, areas_path, load_areas
 from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.calibration import load_calibration
 from decograsp.perception.depth import DepthFilter
 from decograsp.perception.detect import SegmenterDetector
+from decograsp.perception.mask_areas import FullMaskAreas, areas_for, areas_path, load_areas
 from decograsp.policy.checkpoint import load_controller
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.units import BaseFromTable

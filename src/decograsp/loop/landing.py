@@ -45,8 +45,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from decograsp.cameras.model import PinholeCamera
+from decograsp.geometry import dilate
 from decograsp.perception.depth import MIN_VALID_PIXELS, image_pixels, table_points
-from decograsp.raster import dilate
 from decograsp.robots.base import GRASP_Z, HOVER_Z, JawGeometry
 from decograsp.types import Detection, ObjectPose
 

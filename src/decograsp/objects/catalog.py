@@ -19,8 +19,8 @@ evaluation experiments (it contains the paper's test objects: corn, red pepper, 
 from __future__ import annotations
 
 from decograsp.errors import ConfigError
-from decograsp.objects.mask_area import full_mask_area
 from decograsp.objects.parts import ObjectClass, ObjectSet, Part, Shape
+from decograsp.objects.reference_areas import full_mask_area
 from decograsp.objects.train_classes import TRAIN_CLASSES
 from decograsp.objects.world_classes import WORLD_CLASSES
 

@@ -27,7 +27,7 @@ from safetensors.torch import load_file, save
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.perception.segmenter import Segmenter, build_model
 from decograsp.perception.segmenter_config import SegmenterConfig
-from decograsp.runs import check_shapes, fit_state
+from decograsp.run_folders import check_shapes, fit_state
 from decograsp.storage import ModelFolder, model_folder
 
 WEIGHTS = "weights.safetensors"

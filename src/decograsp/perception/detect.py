@@ -24,11 +24,11 @@ from numpy.typing import NDArray
 
 from decograsp.cameras.model import PinholeCamera
 from decograsp.errors import PerceptionError
-from decograsp.perception.areas import FullMaskAreas, areas_for
 from decograsp.perception.arm_filter import ArmFilter
 from decograsp.perception.calibration import mid_height, table_pose
 from decograsp.perception.depth import DepthFilter
 from decograsp.perception.letterbox import matched_scale
+from decograsp.perception.mask_areas import FullMaskAreas, areas_for
 from decograsp.perception.pose import pca_pose
 from decograsp.perception.segmenter import Segmenter
 from decograsp.types import Detection, Frame
@@ -53,7 +53,7 @@ def detections_from_masks(
     ``scale`` is the image pixels per mask pixel of every mask (see
     :func:`~decograsp.perception.pose.pca_pose`). The mask ratio is the mask's area in
     frame pixels over the class's full-mask area for this camera (``areas``; None: from
-    the catalog's geometry and ``mapping``, :mod:`~decograsp.perception.areas`). Masks too
+    the catalog's geometry and ``mapping``, :mod:`~decograsp.perception.mask_areas`). Masks too
     small for a pose are dropped (never a NaN pose).
     """
     areas = areas_for(mapping) if areas is None else areas

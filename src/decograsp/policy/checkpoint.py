@@ -13,7 +13,7 @@ Writing, hashing and shipping are :data:`POLICY`'s (a
 :class:`~decograsp.storage.ModelFolder`); :func:`load_policy` rebuilds the network and
 loads the weights strictly once their hash is checked, refusing non-finite ones. Trainer
 checkpoints (``policy train``'s and the end-to-end baseline's) keep the optimizer beside
-the weights in the same pickle-free way (:func:`decograsp.runs.save_torch`).
+the weights in the same pickle-free way (:func:`decograsp.run_folders.save_torch`).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from decograsp.policy import ENV_ID
 from decograsp.policy.action import Controller, ControllerKind
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW
-from decograsp.runs import non_finite
+from decograsp.run_folders import non_finite
 from decograsp.storage import ModelFolder, model_folder
 
 WEIGHTS = "policy.safetensors"

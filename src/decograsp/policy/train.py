@@ -54,7 +54,7 @@ from decograsp.policy.checkpoint import LoadedPolicy, load_policy, save_policy
 from decograsp.policy.env import REWARDS, GraspEnv
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
-from decograsp.runs import load_torch, open_run, save_torch
+from decograsp.run_folders import load_torch, open_run, save_torch
 from decograsp.sim.layouts import MAX_SLIDE_SPEED
 from decograsp.storage import atomic_write_bytes, atomic_write_json
 

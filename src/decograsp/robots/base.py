@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.closing import Closing
+from decograsp.devices import Closing
 from decograsp.geometry import wrap_half_turn
 from decograsp.robots.motion import GRASP_SPEED
 from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity

@@ -26,7 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from decograsp.closing import Closing
+from decograsp.devices import Closing
 from decograsp.errors import GripperError, MissingDependency
 from decograsp.robots.guarded import CallFailed, GuardedCalls
 from decograsp.robots.units import metres_to_rg2, newtons_to_rg2, rg2_to_metres

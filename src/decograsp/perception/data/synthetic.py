@@ -34,7 +34,7 @@ from decograsp.inputs import check_writable_folder, read_json
 from decograsp.jobs.base import Backend, JobFailure
 from decograsp.jobs.executor import drop_cached, run_jobs, worker_cache
 from decograsp.objects.catalog import ObjectSet, class_names
-from decograsp.objects.mask_area import full_mask_area
+from decograsp.objects.reference_areas import full_mask_area
 from decograsp.perception.data import mix
 from decograsp.perception.data.coco import (
     ANNOTATIONS,

@@ -44,7 +44,7 @@ from decograsp.types import Frame, Instance, ObjectPose
 GRASPED = "grasped"  # a cluster after 1-3 loop grasps at random targets (made by the loop)
 HOVERED = "hovered"  # a cluster with the gripper at hover height over one of its objects
 LAYOUTS = (*layouts.LayoutKind, GRASPED, HOVERED)  # what a segmenter can be scored on
-# Lays out a table as the loop leaves it: decograsp.loop.disturb.after_grasps, handed in
+# Lays out a table as the loop leaves it: decograsp.loop.grasped_tables.after_grasps, handed in
 # by the caller (the loop sits above perception), a module-level function so jobs pickle it.
 TableMaker = Callable[[SimWorld, np.random.Generator], layouts.Layout]
 
@@ -53,7 +53,7 @@ def _check_maker(layout: str, after_grasps: TableMaker | None) -> None:
     if layout == GRASPED and after_grasps is None:
         raise ConfigError(
             "the grasped tables are made by running the loop: pass after_grasps "
-            "(decograsp.loop.disturb.after_grasps)"
+            "(decograsp.loop.grasped_tables.after_grasps)"
         )
 
 

@@ -32,7 +32,7 @@ from decograsp.perception.data.dataset import SegmentationDataset, collate
 from decograsp.perception.letterbox import input_shape, matched_scale
 from decograsp.perception.segmenter import build_model, load_init_weights
 from decograsp.perception.segmenter_config import preset
-from decograsp.runs import load_torch, open_run, save_torch
+from decograsp.run_folders import load_torch, open_run, save_torch
 
 CHECKPOINT = "checkpoint.safetensors"
 TRAIN_CONFIG = "train_config.json"

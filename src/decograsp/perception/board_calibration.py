@@ -52,18 +52,18 @@ def calibrate_from(
 ) -> CalibrationResult:
     """Fit the camera to ``board`` in one image of it; write ``out`` and its areas file.
 
-    The areas file (:func:`~decograsp.perception.areas.areas_path`) holds the catalog's
+    The areas file (:func:`~decograsp.perception.mask_areas.areas_path`) holds the catalog's
     full-mask areas M for the fitted camera, beside the calibration.
 
     Raises:
         CalibrationError: a fit that cannot be trusted (nothing is written then).
     """
-    from decograsp.perception.areas import areas_for, areas_path, save_areas
     from decograsp.perception.calibration import (
         calibrate_image,
         mapping_difference_mm,
         save_calibration,
     )
+    from decograsp.perception.mask_areas import areas_for, areas_path, save_areas
 
     camera, report, seen = calibrate_image(shot.rgb, board, shot.intrinsics, max_reprojection_px)
     save_calibration(out, camera, report, board.as_json())

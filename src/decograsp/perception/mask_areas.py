@@ -16,7 +16,7 @@ does not hold, or holds at another size, ``decograsp calibrate areas`` measures 
 view of it alone (:func:`measure_areas`) into the same file.
 
 (The training data's rule for which instances are labelled visible keeps the areas measured
-once by rendering at 600 x 600, :mod:`decograsp.objects.mask_area`, so datasets stay
+once by rendering at 600 x 600, :mod:`decograsp.objects.reference_areas`, so datasets stay
 byte-identical; the test ``test_full_mask_areas`` holds the two within a few percent.)
 """
 

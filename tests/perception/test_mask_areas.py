@@ -11,11 +11,11 @@ from decograsp.cameras.model import PinholeCamera
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import CalibrationError, ConfigError
 from decograsp.objects.catalog import CATALOG
-from decograsp.objects.mask_area import full_mask_area
-from decograsp.perception.areas import areas_for, areas_path, load_areas, save_areas
+from decograsp.objects.reference_areas import full_mask_area
 from decograsp.perception.checkpoint import load_segmenter
-from decograsp.perception.data.mask_areas import OUT_OF_VIEW_Q
+from decograsp.perception.data.reference_areas import OUT_OF_VIEW_Q
 from decograsp.perception.detect import OracleDetector, SegmenterDetector
+from decograsp.perception.mask_areas import areas_for, areas_path, load_areas, save_areas
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import Placement, SimWorld
 from decograsp.types import Frame

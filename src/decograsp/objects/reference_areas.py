@@ -7,7 +7,7 @@ file; regenerate after changing the catalog or the camera with
 ``scripts/measure_mask_areas.py``. They serve the rule of which instances count as visible
 in the training data and the evaluation (a labelling rule: kept as measured, so datasets
 stay byte-identical) and the catalog table. The loop's mask ratio uses M for the camera in
-use, computed from the geometry (:mod:`decograsp.perception.areas`, within 1 % of these).
+use, computed from the geometry (:mod:`decograsp.perception.mask_areas`, within 1 % of these).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Measure the full top-view mask areas M that :mod:`decograsp.objects.mask_area` stores.
+"""Measure the full top-view mask areas M that :mod:`decograsp.objects.reference_areas` stores.
 
 Each class is rendered alone at the table centre (yaw 0, arm swung out of view) by the
 simulated overhead camera at the reference size, and its ground-truth mask counted.
@@ -11,7 +11,7 @@ import numpy as np
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.objects.catalog import CATALOG
-from decograsp.objects.mask_area import REFERENCE_SIZE
+from decograsp.objects.reference_areas import REFERENCE_SIZE
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import HOME_Q, Placement, SimWorld
 

@@ -1,4 +1,4 @@
-"""Tables as grasping leaves them (loop/disturb.py): seeded, disturbed, replayable, at rest."""
+"""Tables as grasping leaves them (loop/grasped_tables.py): seeded, replayable, at rest."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from decograsp.loop.disturb import after_grasps, random_target, snapshot
+from decograsp.loop.grasped_tables import after_grasps, random_target, snapshot
 from decograsp.sim import layouts
 from decograsp.sim.aftermath import REST_SPEED, max_speed
 from decograsp.sim.world import SimWorld

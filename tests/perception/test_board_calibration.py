@@ -1,4 +1,4 @@
-"""Calibrating from one image of the board (perception/calibrate.py, cameras/board_capture.py)."""
+"""Calibrating from one image of the board (perception/board_calibration.py, board_capture)."""
 
 import json
 
@@ -10,9 +10,9 @@ from decograsp.cameras.board_capture import ImageSource, SimSource, capture
 from decograsp.cli import app
 from decograsp.errors import ConfigError
 from decograsp.objects.board import DICTIONARIES, MarkerBoard
-from decograsp.perception.areas import areas_for, areas_path, load_areas
-from decograsp.perception.calibrate import calibrate_from
+from decograsp.perception.board_calibration import calibrate_from
 from decograsp.perception.calibration import intrinsics_from_json, load_calibration
+from decograsp.perception.mask_areas import areas_for, areas_path, load_areas
 
 runner = CliRunner()
 

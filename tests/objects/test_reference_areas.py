@@ -2,8 +2,8 @@ import pytest
 
 from decograsp.errors import ConfigError
 from decograsp.objects.catalog import CATALOG
-from decograsp.objects.mask_area import full_mask_area
-from decograsp.perception.data.mask_areas import measure_full_mask_areas
+from decograsp.objects.reference_areas import full_mask_area
+from decograsp.perception.data.reference_areas import measure_full_mask_areas
 
 
 def test_stored_full_mask_areas_match_a_fresh_render() -> None:
