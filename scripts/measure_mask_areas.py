@@ -5,7 +5,8 @@ Run after changing the catalog or the camera::
     .venv/bin/python scripts/measure_mask_areas.py
 
 It renders each class alone
-(:func:`decograsp.perception.data.reference_areas.measure_full_mask_areas`) and rewrites ``src/decograsp/objects/full_mask_areas.json``; the test
+(:func:`decograsp.perception.data.reference_areas.measure_full_mask_areas`) and rewrites
+``src/decograsp/objects/full_mask_areas.json``; the test
 ``test_stored_full_mask_areas_match_a_fresh_render`` fails while the file is stale.
 """
 
