@@ -14,15 +14,22 @@ Dimensions and masses follow the real objects (YCB object set where the paper us
 typical retail items otherwise). The ``train`` set is the paper's 7 policy-training classes;
 the ``world`` set is the 21 classes the policy never sees, used for perception and the
 evaluation experiments (it contains the paper's test objects: corn, red pepper, toy mouse).
+
+The classes are data, as model collections keep their models (mujoco_menagerie's MJCF
+files): ``classes/train.toml`` and ``classes/world.toml`` beside this module, read by
+:func:`load_classes`, which states the format.
 """
 
 from __future__ import annotations
 
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
 from decograsp.errors import ConfigError
-from decograsp.objects.parts import ObjectClass, ObjectSet, Part, Shape
+from decograsp.objects.parts import ALONG_X, ObjectClass, ObjectSet, Part, Shape, lying, rgb, turned
 from decograsp.objects.reference_areas import full_mask_area
-from decograsp.objects.train_classes import TRAIN_CLASSES
-from decograsp.objects.world_classes import WORLD_CLASSES
 
 __all__ = [
     "CATALOG",
@@ -37,7 +44,59 @@ __all__ = [
     "get_class",
 ]
 
-_CLASSES: tuple[ObjectClass, ...] = TRAIN_CLASSES + WORLD_CLASSES
+CLASSES_DIR = Path(__file__).with_name("classes")
+
+
+def load_classes(path: Path, object_set: ObjectSet) -> tuple[ObjectClass, ...]:
+    """The classes of one catalog file (TOML), in its order.
+
+    Each ``[[class]]`` has ``name``, ``mass`` (kg), ``rgb`` (0-255), ``source``, optionally
+    ``symmetric``, and its primitives as ``[[class.part]]``: ``shape``, ``size`` (MuJoCo
+    half-sizes, m), optionally ``pos`` (m), ``rgb`` and ``euler``: ``"along_x"``, ``{ lying
+    = DEG }``, ``{ turned = DEG }`` or ``[x, y, z]`` radians (upright when absent).
+
+    Raises:
+        ConfigError: a file that is not TOML or a class that misses a field.
+    """
+    try:
+        entries = tomllib.loads(path.read_text())["class"]
+        return tuple(_class(e, object_set) for e in entries)
+    except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as e:
+        raise ConfigError(f"{path}: not a catalog file ({type(e).__name__}: {e})") from None
+
+
+def _class(entry: Mapping[str, Any], object_set: ObjectSet) -> ObjectClass:
+    return ObjectClass(
+        name=entry["name"],
+        set=object_set,
+        parts=tuple(_part(p) for p in entry["part"]),
+        mass=float(entry["mass"]),
+        rgba=rgb(*entry["rgb"]),
+        source=entry["source"],
+        symmetric=bool(entry.get("symmetric", False)),
+    )
+
+
+def _part(entry: Mapping[str, Any]) -> Part:
+    euler = entry.get("euler", (0.0, 0.0, 0.0))
+    if euler == "along_x":
+        euler = ALONG_X
+    elif isinstance(euler, Mapping):
+        ((how, deg),) = euler.items()
+        euler = {"lying": lying, "turned": turned}[how](deg)
+    colour = entry.get("rgb")
+    return Part(
+        shape=entry["shape"],
+        size=tuple(float(v) for v in entry["size"]),
+        pos=tuple(float(v) for v in entry.get("pos", (0.0, 0.0, 0.0))),  # type: ignore[arg-type]
+        euler=tuple(float(v) for v in euler),  # type: ignore[arg-type]
+        rgba=None if colour is None else rgb(*colour),
+    )
+
+
+_CLASSES: tuple[ObjectClass, ...] = load_classes(
+    CLASSES_DIR / "train.toml", ObjectSet.train
+) + load_classes(CLASSES_DIR / "world.toml", ObjectSet.world)
 
 CATALOG: dict[str, ObjectClass] = {c.name: c for c in _CLASSES}
 

@@ -1,7 +1,7 @@
 """Depth evidence for detections: a mask with nothing standing above the table is a phantom.
 
-A colour-only segmenter can fire on a patch of bare table (a shadow, a stain, a reflection:
-issue 21's phantom yogurt cup and milk carton). A depth image aligned to the colour image
+A colour-only segmenter can fire on a patch of bare table (a shadow, a stain, a
+reflection). A depth image aligned to the colour image
 settles it: back-project each of the mask's pixels with its depth (the camera's intrinsics),
 move the point to the table frame (``T_table_camera``) and read its height ``z``. A real
 object has pixels at its top's height; a phantom's pixels lie on the table plane.

@@ -61,12 +61,9 @@ the same six numbers: the policy learns when to fire on a target moving in its f
 ``grasp_triggered``, ``clamped`` (safety-layer clamps), ``action_clipped``,
 ``unreachable``, ``sim_unstable``, ``object_class``, ``steps``.
 
-Version history: v0 - first release (d_t with the jaw term, 20 deg yaw steps); the
-``reward`` option (``"paper"``, the default, or ``"centred"``) came later and leaves the
-observation, action, dynamics and episodes as they were. v1 - the jaws' angle in the
-observation is the representative nearest the object's
-(:mod:`~decograsp.policy.observation`), so that the state's angle difference is the yaw
-error the short way round; a v0 policy is refused when loaded.
+Versions (the env id's, as Gymnasium versions its envs): v1, the jaws' angle in the
+observation is the representative nearest the object's (:mod:`~decograsp.policy.
+observation`); v0, both angles in [-pi/2, pi/2). A v0 policy is refused when loaded.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ simulator's ground truth; the vision loop feeds it the perceived pose. Both call
 so each angle is only defined modulo pi. The object's is taken in [-pi/2, pi/2); the
 jaws' as the representative nearest the object's, ``theta + wrap(theta_r - theta)`` in
 [theta - pi/2, theta + pi/2), so that ``theta - theta_r`` *is* the jaws' yaw error, the
-short way round. Taking both in [-pi/2, pi/2) instead (v0 of the env) puts a jump in
+short way round. Taking both in [-pi/2, pi/2) instead puts a jump in
 ``theta - theta_r`` wherever the error wraps: the MLP then learns the linear map, which
 turns the jaws the long way round from a quarter of the start poses, and some seeds never
 learn to turn at all (docs/policy.md).

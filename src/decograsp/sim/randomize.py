@@ -8,10 +8,11 @@ geom sizes with their bounding volumes); nothing is recompiled.
 The paper's three test tables (white, brown, green) are kept out of the table colours on
 purpose: they are the test conditions of the perception and the experiments.
 
-Lighting has two schemes: the v1-v3 one (intensities and small position jitter of the
-three compiled lights, shadows as compiled) and, with :class:`LightRanges`, the wide one of
-generator v4 (lights anywhere over the table aimed at a random point of it, diffuse,
-specular and ambient colours, the headlight, and shadows switched on or off per image).
+Lighting has two schemes: the compiled lights jittered (intensities and small position
+shifts, shadows as compiled: the data generator's version 3) and, with
+:class:`LightRanges`, the wide one of version 4 (lights anywhere over the table aimed at a
+random point of it, diffuse, specular and ambient colours, the headlight, and shadows
+switched on or off per image).
 """
 
 from __future__ import annotations
@@ -33,16 +34,14 @@ class RandomizationConfig:
 
     Attributes:
         min_colour_distance: Table colours are redrawn while their RGB distance to any
-            of the paper's test tables is below this. 0.22 (generator v1-v2) excluded
-            every grey above 0.79, so the white test table (0.92) was brighter than any
-            training table; 0.12 (v3, about 7 % per channel) still keeps the test colours
-            and their near neighbours out.
+            of the paper's test tables is below this: about 7 % per channel keeps the test
+            colours and their near neighbours out, while greys as bright as the white
+            test table still occur.
         light_table_probability: Chance that the table is drawn from light, weakly tinted
             greys (``light_grey`` plus ``light_tint``) instead of uniformly over RGB. A
-            uniform draw almost never gives a light table, so white objects were seldom
-            seen on a background of similar brightness (generator v1: milk-carton AP50
-            0.08 on the white test table). 0.3 in v2, 0.5 in v3. The test white itself
-            stays excluded.
+            uniform draw almost never gives a light table, so white objects would seldom
+            be seen on a background of similar brightness. The test white itself stays
+            excluded.
         light_grey: Range of the grey level of a light table.
         light_tint: Per-channel tint added to a light table's grey.
         texture_probability: Chance that the table gets a tinted texture.
@@ -59,12 +58,12 @@ class RandomizationConfig:
         size_jitter: Object scale range (relative).
         rigid_scaling: Scale a jittered object as a rigid body: the collision midphase's
             bounding boxes, the centre of mass and the inertia with its geoms. Without it
-            (v1-v3) the midphase keeps the compiled boxes, so a grown object can sink into
-            a neighbour and a pile left to settle keeps creeping: over seeds 0-5 the
-            aftermath sampler redrew 8 drops still moving after 8 s; with it, 1. False
-            keeps v1-v3's renders.
-        lighting: The wide light draws of generator v4; ``None`` keeps the v1-v3 draws
-            (``light_diffuse``, ``ambient``, ``light_shift``) and their random stream.
+            the midphase keeps the compiled boxes, so a grown object can sink into a
+            neighbour and a pile left to settle keeps creeping. False keeps the renders
+            of generator version 3.
+        lighting: The wide light draws of generator version 4; ``None`` keeps the
+            compiled lights' jitter (``light_diffuse``, ``ambient``, ``light_shift``) and
+            its random stream.
     """
 
     min_colour_distance: float = 0.12
@@ -89,11 +88,11 @@ class RandomizationConfig:
 
 @dataclass(frozen=True)
 class LightRanges:
-    """Generator v4's lighting: wide enough to hold the test tables' lights and shadows.
+    """Generator version 4's lighting: wide enough to hold the test tables' lights and shadows.
 
-    The v3 draws kept the three lights near their compiled places and never cast a
-    shadow (the sampler's world compiles none), while the test tables are lit from one
-    side, cast shadows and show highlights; v4 draws all of that per image.
+    The test tables are lit from one side, cast shadows and show highlights, which lights
+    kept near their compiled places (and a world compiled without shadows) never show;
+    these draws give all of that per image.
 
     Attributes:
         shadow_probability: Chance that the image has shadows; then one light, drawn at
@@ -245,7 +244,7 @@ class DomainRandomizer:
         record["table_rgb"] = [round(float(v), 3) for v in rgb]
         record["table_texture"] = texture
 
-        if c.lighting is None:  # the v1-v3 draws, in their order
+        if c.lighting is None:  # the compiled lights' jitter, in its order
             for i in range(m.nlight):
                 m.light_diffuse[i] = rng.uniform(*c.light_diffuse) * rng.uniform(0.9, 1.0, 3)
                 m.light_pos[i] = self._saved["light_pos"][i] + rng.uniform(-1, 1, 3) * c.light_shift

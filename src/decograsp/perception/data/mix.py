@@ -1,10 +1,9 @@
-"""Generator v4's scene mix: what the tables that clearing leaves behind look like.
+"""Generator version 4's scene mix: the tables that clearing leaves behind, too.
 
-Generator v3 rendered single objects, scattered tables (footprints at least 1 cm apart)
-and dense clusters, with the arm at home, at the clear view or anywhere 15-40 cm up. The
-trials miss on what it never showed (issue 21): toppled and stacked objects, bare and
-nearly bare tables, two objects touching, the arm at hover height partly over objects.
-v4 draws, from the image's own random stream:
+Besides single objects, scattered tables and dense clusters (version 3's scenes, with the
+arm at home, at the clear view or anywhere 15-40 cm up), the loop meets toppled and
+stacked objects, bare and nearly bare tables, two objects touching, and the arm at hover
+height partly over objects. Version 4 draws, from the image's own random stream:
 
 =========== ===== ================================================================
 mix         share what
@@ -19,8 +18,8 @@ cluster     20 %  a dense pile of 4-10
 =========== ===== ================================================================
 
 and the arm: home 30 %, the clear view 15 %, at hover height (``HOVER_Z`` +- 2 cm) over
-an object or midway between two 35 % (over a random point of an empty table), and the
-v3 draw anywhere above the table 20 %.
+an object or midway between two 35 % (over a random point of an empty table), and
+anywhere above the table (version 3's draw) 20 %.
 """
 
 from __future__ import annotations
