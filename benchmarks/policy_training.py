@@ -27,15 +27,10 @@ from typing import Any
 import torch
 
 from decograsp.policy.checkpoint import load_policy
+from decograsp.policy.curves import first_reaching
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.evaluate import evaluate
-from decograsp.policy.train import (
-    BEST,
-    PolicyTrainConfig,
-    PolicyTrainResult,
-    first_reaching,
-    train_policy,
-)
+from decograsp.policy.train import BEST, PolicyTrainConfig, PolicyTrainResult, train_policy
 from decograsp.storage import atomic_write_json
 from report import commit, finish_success_figure, machine, write_section
 

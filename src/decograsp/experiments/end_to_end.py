@@ -53,10 +53,11 @@ from decograsp.experiments.end_to_end_state import (
 from decograsp.inputs import read_json
 from decograsp.policy import ENV_ID
 from decograsp.policy.checkpoint import LoadedPolicy
+from decograsp.policy.curves import first_reaching
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.pixels import SmallCNN
-from decograsp.policy.train import PRESETS, first_reaching, learning_rate
+from decograsp.policy.train import PRESETS, learning_rate
 from decograsp.run_folders import save_torch
 from decograsp.storage import atomic_write_json
 

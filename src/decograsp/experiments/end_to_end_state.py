@@ -17,9 +17,10 @@ from stable_baselines3 import PPO
 
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.inputs import read_json
+from decograsp.policy.curves import first_reaching
 from decograsp.policy.env import MAX_STEPS, GraspEnv
 from decograsp.policy.pixels import PIXELS, PixelGraspEnv
-from decograsp.policy.train import PRESETS, first_reaching
+from decograsp.policy.train import PRESETS
 from decograsp.run_folders import fit_state, load_torch
 from decograsp.splits import Split
 

@@ -246,11 +246,36 @@ def _baseline_line(baselines: list[dict[str, Any]]) -> list[str]:
 
 
 def build_report(folder: str | Path) -> Path:
-    """Write ``folder/REPORT.md`` from the run JSONs in ``folder``."""
+    """Write ``folder/REPORT.md`` from the run JSONs in ``folder``; one function a section."""
     folder = Path(folder)
     runs = load_runs(folder)
     baselines = load_baselines(folder)
     lines = [
+        *_title(runs),
+        *_headline(runs),
+        *_definitions(),
+        *table_i(runs),
+        *fates_table(runs),
+        *_targets(runs, baselines),
+        *per_condition(runs, "per_background", "table"),
+        *per_condition(runs, "per_speed", "speed m/s"),
+        *outcomes_table(runs),
+        *failed_classes(runs),
+        *_disturbance(runs),
+        *_latency(runs),
+        *_figures(folder),
+        *baseline_lines(baselines, baseline_plot(baselines, folder / "end_to_end.png")),
+        *_moving(runs, folder),
+        *_videos(folder),
+        "",
+    ]
+    write_seed_table(folder)
+    return atomic_write_bytes(folder / REPORT, "\n".join(lines).encode())
+
+
+def _title(runs: dict[str, RunReport]) -> list[str]:
+    """The title, what the report is, and what it lacks (unfinished runs, faults)."""
+    return [
         "# decograsp experiment report",
         "",
         "The paper's experiments (section IV-B) in the simulated cell, with the shipped models "
@@ -263,29 +288,30 @@ def build_report(folder: str | Path) -> Path:
         "",
         "## Results beside the paper",
         "",
-        *_headline(runs),
-        *_definitions(),
-        *table_i(runs),
-        *fates_table(runs),
-        *_targets(runs, baselines),
-        *per_condition(runs, "per_background", "table"),
-        *per_condition(runs, "per_speed", "speed m/s"),
-        *outcomes_table(runs),
-        *failed_classes(runs),
     ]
+
+
+def _disturbance(runs: dict[str, RunReport]) -> list[str]:
+    """Recovery after the forced joint configuration, per disturbance run."""
     disturbed = [(k, r) for k, r in runs.items() if _summary(r).recovery_rate is not None]
-    if disturbed:
-        lines += ["", "## Disturbance", ""]
-        for stem, r in disturbed:
-            s = _summary(r)
-            got = sum(t.success for t in r.trials if t.disturbed)
-            failed, calm = s.undisturbed_failures or (0, 0)
-            lines.append(
-                f"- `{stem}`: recovered and grasped in {pct(s.recovery_rate)} of the "
-                f"disturbed trials ({got}/{s.n_disturbed}); of the {calm} trials whose "
-                f"attempt ended before the disturbance (control step 3), {failed} failed"
-            )
-    lines += [
+    if not disturbed:
+        return []
+    lines = ["", "## Disturbance", ""]
+    for stem, r in disturbed:
+        s = _summary(r)
+        got = sum(t.success for t in r.trials if t.disturbed)
+        failed, calm = s.undisturbed_failures or (0, 0)
+        lines.append(
+            f"- `{stem}`: recovered and grasped in {pct(s.recovery_rate)} of the "
+            f"disturbed trials ({got}/{s.n_disturbed}); of the {calm} trials whose "
+            f"attempt ended before the disturbance (control step 3), {failed} failed"
+        )
+    return lines
+
+
+def _latency(runs: dict[str, RunReport]) -> list[str]:
+    """Every run's step latency by stage, and the timing model it was measured under."""
+    lines = [
         "",
         "## Loop latency per control step (ms, p50 / p90 / p99)",
         "",
@@ -314,20 +340,35 @@ def build_report(folder: str | Path) -> Path:
             f"{cell(stages.get('frame', {}))} | {cell(stages.get('pass', {}))} | "
             f"{cell(stages.get('age', {}))} |"
         )
+    return lines
+
+
+def _figures(folder: Path) -> list[str]:
+    """The perception picture and the policy's training curve, where the suite drew them."""
+    lines = []
     for picture, caption in (
         ("pca.png", "Perception on one multi-object scene: masks, PCA centres and main axes"),
         ("reward_curve.png", "The shipped policy's training curve"),
     ):
         if (folder / picture).is_file():
             lines += ["", f"![{caption}]({picture})"]
-    lines += baseline_lines(baselines, baseline_plot(baselines, folder / "end_to_end.png"))
+    return lines
+
+
+def _moving(runs: dict[str, RunReport], folder: Path) -> list[str]:
+    """Success against belt speed, where moving runs are in the folder."""
     plot = speed_plot(runs, folder)
-    if plot:
-        lines += ["", "## Moving objects", "", f"![success against speed]({plot})"]
+    return ["", "## Moving objects", "", f"![success against speed]({plot})"] if plot else []
+
+
+def _videos(folder: Path) -> list[str]:
+    """Each run's first episode as a GIF."""
     gifs = sorted((folder / "videos").glob("*.gif")) if (folder / "videos").is_dir() else []
-    if gifs:
-        lines += ["", "## One episode per experiment", ""]
-        lines += [f"![{g.stem}](videos/{g.name})" for g in gifs]
-    lines.append("")
-    write_seed_table(folder)
-    return atomic_write_bytes(folder / REPORT, "\n".join(lines).encode())
+    if not gifs:
+        return []
+    return [
+        "",
+        "## One episode per experiment",
+        "",
+        *(f"![{g.stem}](videos/{g.name})" for g in gifs),
+    ]

@@ -14,7 +14,8 @@ from typing import Any
 
 from decograsp.errors import ConfigError
 from decograsp.policy.checkpoint import POLICY, load_policy
-from decograsp.policy.train import BEST, EVALS, first_reaching
+from decograsp.policy.curves import EVALS, first_reaching
+from decograsp.policy.train import BEST
 from decograsp.storage import model_folder, read_card_reports
 
 CURVE = "reward_curve.png"
