@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -31,7 +32,7 @@ from decograsp.perception.data.coco import check_frame_size, check_images, load_
 from decograsp.perception.data.dataset import SegmentationDataset, collate
 from decograsp.perception.letterbox import input_shape, matched_scale
 from decograsp.perception.segmenter import build_model, load_init_weights
-from decograsp.perception.segmenter_config import preset
+from decograsp.perception.segmenter_config import SegmenterConfig, preset
 from decograsp.run_folders import load_torch, open_run, save_torch
 
 CHECKPOINT = "checkpoint.safetensors"
@@ -142,6 +143,10 @@ def train(
 ) -> TrainResult:
     """Train (or continue training) a segmenter in the run folder ``run``.
 
+    Like torchvision's reference scripts: the data and model are prepared
+    (:func:`prepare`), then :func:`train_one_step` runs until the budget is spent, with a
+    checkpoint every ``checkpoint_every`` steps and the model exported at the end.
+
     Args:
         cfg: Settings.
         run: Run folder (created).
@@ -151,6 +156,62 @@ def train(
         on_step: Called after each step with the step index and its losses (tests).
     """
     run = Path(run)
+    seg_config, dataset, shape = prepare(cfg)
+    resuming = open_run(
+        run, TRAIN_CONFIG, asdict(cfg), resume, may_change=("iterations", "checkpoint_every")
+    )
+    state = load_torch(run / CHECKPOINT) if resuming else None
+    model, optim = _model(cfg, seg_config, shape, state)
+    start = 0 if state is None else int(state["iteration"])
+    bad_total = 0 if state is None else int(state["bad_steps"])
+    wall_before = 0.0 if state is None else float(state["wall_seconds"])
+    writer = SummaryWriter(str(run / "tb"))
+    t0 = time.perf_counter()
+    step, bad_run, stopped_by = start, 0, "done"
+    bar = tqdm(
+        total=cfg.iterations, initial=start, desc="training", unit="step", disable=not progress
+    )
+    try:
+        while step < cfg.iterations:
+            if time_budget is not None and time.perf_counter() - t0 > time_budget:
+                stopped_by = "time budget"
+                break
+            values = train_one_step(model, optim, dataset, step, cfg)
+            if values is None:  # skipped: the last good weights stay in place and on disk
+                bad_run, bad_total = bad_run + 1, bad_total + 1
+                if bad_run >= MAX_BAD_STEPS:
+                    stopped_by = "nan"
+                    break
+            else:
+                bad_run = 0
+                losses, total = values
+                _log(writer, step, losses, total, optim)
+                if on_step is not None:
+                    on_step(step, losses)
+                bar.set_postfix(loss=f"{total:.3f}")
+            step += 1
+            bar.update()
+            if values is not None and step % cfg.checkpoint_every == 0:
+                wall = wall_before + time.perf_counter() - t0
+                _save_checkpoint(run, model, optim, step, bad_total, wall)
+    finally:
+        bar.close()
+        writer.close()
+    wall = wall_before + time.perf_counter() - t0
+    if stopped_by != "nan":
+        _save_checkpoint(run, model, optim, step, bad_total, wall)
+        extra = {"iterations_done": step, "wall_seconds": round(wall, 1)}
+        training = {**asdict(cfg), **extra, "dataset_images": len(dataset), "bad_steps": bad_total}
+        save_segmenter(model, seg_config, run / "model", extra={"training": training})
+    return TrainResult(step, step >= cfg.iterations, stopped_by, wall, bad_total)
+
+
+def prepare(cfg: TrainConfig) -> tuple[SegmenterConfig, SegmentationDataset, tuple[int, int]]:
+    """The model's config, the dataset and the inputs' shape; refusing bad data up front.
+
+    Every check runs before a run folder exists: an empty dataset, a bad image, frames of
+    another size than the calibration's camera, an RGB-D model on a dataset without depth.
+    """
     _check_config(cfg)
     coco = load_dataset(cfg.data)
     if not coco.images:
@@ -167,12 +228,17 @@ def train(
         shape = input_shape(k.height, k.width, size, scale)
     dataset = SegmentationDataset(
         coco, size, augment=True, depth=seg_config.uses_depth, scale=scale
-    )  # refuses an RGB-D model on a dataset without depth, before a run folder exists
-    resuming = open_run(
-        run, TRAIN_CONFIG, asdict(cfg), resume, may_change=("iterations", "checkpoint_every")
     )
-    state = load_torch(run / CHECKPOINT) if resuming else None
+    return seg_config, dataset, shape
 
+
+def _model(
+    cfg: TrainConfig,
+    seg_config: SegmenterConfig,
+    shape: tuple[int, int],
+    state: dict[str, Any] | None,
+) -> tuple[torch.nn.Module, torch.optim.Optimizer]:
+    """The network and its optimizer: fresh (from ``init_weights`` if given) or resumed."""
     torch.manual_seed(cfg.seed)
     model = build_model(seg_config)
     # The inputs are at their working scale already (matched ones may be wider than the
@@ -181,78 +247,50 @@ def train(
     if cfg.init_weights and state is None:
         load_init_weights(model, cfg.init_weights)
     optim = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    start, bad_total, wall_before = 0, 0, 0.0
     if state is not None:
         model.load_state_dict(state["model"])
         optim.load_state_dict(state["optimizer"])
-        start, bad_total = int(state["iteration"]), int(state["bad_steps"])
-        wall_before = float(state["wall_seconds"])
-    writer = SummaryWriter(str(run / "tb"))
     model.train()
-    t0 = time.perf_counter()
-    step, bad_run, stopped_by = start, 0, "done"
-    bar = tqdm(
-        total=cfg.iterations, initial=start, desc="training", unit="step", disable=not progress
-    )
-    try:
-        while step < cfg.iterations:
-            if time_budget is not None and time.perf_counter() - t0 > time_budget:
-                stopped_by = "time budget"
-                break
-            torch.manual_seed(cfg.seed * 1_000_003 + step)  # augmentation of this batch
-            images, targets = collate([dataset[i] for i in _batch_indices(step, len(dataset), cfg)])
-            for group in optim.param_groups:
-                group["lr"] = cfg.lr * _lr_factor(step, cfg)
-            losses = model(images, targets)
-            loss = torch.stack(list(losses.values())).sum()
-            if not torch.isfinite(loss):
-                # Skip the update; the last good weights stay in place and on disk.
-                bad_run += 1
-                bad_total += 1
-                optim.zero_grad(set_to_none=True)
-                if bad_run >= MAX_BAD_STEPS:
-                    stopped_by = "nan"
-                    break
-                step += 1
-                bar.update()
-                continue
-            bad_run = 0
-            optim.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
-            optim.step()
-            values = {k: float(v.detach()) for k, v in losses.items()}
-            for k, v in values.items():
-                writer.add_scalar(f"loss/{k}", v, step)
-            writer.add_scalar("loss/total", float(loss.detach()), step)
-            writer.add_scalar("lr", optim.param_groups[0]["lr"], step)
-            if on_step is not None:
-                on_step(step, values)
-            step += 1
-            bar.update()
-            bar.set_postfix(loss=f"{float(loss.detach()):.3f}")
-            if step % cfg.checkpoint_every == 0:
-                _save_checkpoint(
-                    run, model, optim, step, bad_total, wall_before + time.perf_counter() - t0
-                )
-    finally:
-        bar.close()
-        writer.close()
-    wall = wall_before + time.perf_counter() - t0
-    if stopped_by != "nan":
-        _save_checkpoint(run, model, optim, step, bad_total, wall)
-        save_segmenter(
-            model,
-            seg_config,
-            run / "model",
-            extra={
-                "training": {
-                    **asdict(cfg),
-                    "iterations_done": step,
-                    "wall_seconds": round(wall, 1),
-                    "dataset_images": len(dataset),
-                    "bad_steps": bad_total,
-                }
-            },
-        )
-    return TrainResult(step, step >= cfg.iterations, stopped_by, wall, bad_total)
+    return model, optim
+
+
+def train_one_step(
+    model: torch.nn.Module,
+    optim: torch.optim.Optimizer,
+    dataset: SegmentationDataset,
+    step: int,
+    cfg: TrainConfig,
+) -> tuple[dict[str, float], float] | None:
+    """One optimizer step on batch ``step``: its losses and their total; None if not finite.
+
+    The batch and its augmentation depend on ``(cfg.seed, step)`` alone, so a resumed run
+    sees exactly the batches an uninterrupted one would. A non-finite loss skips the
+    update.
+    """
+    torch.manual_seed(cfg.seed * 1_000_003 + step)  # augmentation of this batch
+    images, targets = collate([dataset[i] for i in _batch_indices(step, len(dataset), cfg)])
+    for group in optim.param_groups:
+        group["lr"] = cfg.lr * _lr_factor(step, cfg)
+    losses = model(images, targets)
+    loss = torch.stack(list(losses.values())).sum()
+    optim.zero_grad(set_to_none=True)
+    if not torch.isfinite(loss):
+        return None
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+    optim.step()
+    return {k: float(v.detach()) for k, v in losses.items()}, float(loss.detach())
+
+
+def _log(
+    writer: SummaryWriter,
+    step: int,
+    losses: dict[str, float],
+    total: float,
+    optim: torch.optim.Optimizer,
+) -> None:
+    """One step's losses and learning rate, to TensorBoard."""
+    for k, v in losses.items():
+        writer.add_scalar(f"loss/{k}", v, step)
+    writer.add_scalar("loss/total", total, step)
+    writer.add_scalar("lr", optim.param_groups[0]["lr"], step)
