@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 
+from builders import det
 from decograsp.cameras.sim import SimCamera
 from decograsp.loop.clock import SimulatedClock
 from decograsp.loop.config import LoopConfig
@@ -17,10 +18,6 @@ from decograsp.robots.safety import TcpVelocity
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim.world import Placement
 from decograsp.types import Detection, GraspResult, ObjectPose
-
-
-def det(name: str, x: float, y: float, ratio: float = 0.9) -> Detection:
-    return Detection(name, 0.9, ObjectPose(x, y, 0.0), ratio, False, 500, False)
 
 
 def test_an_object_is_matched_by_class_and_place_and_forgotten_once_grasped() -> None:
@@ -49,7 +46,7 @@ def test_a_twice_failed_object_goes_last_and_a_spent_one_is_not_chosen() -> None
 
 
 def test_preferring_skips_failing_detections_lazily_and_falls_back_to_all() -> None:
-    a, b, c = det("a", 0, 0, 0.9), det("b", 0.1, 0, 0.6), det("c", 0.2, 0, 0.3)
+    a, b, c = det("a", 0, 0, ratio=0.9), det("b", 0.1, 0, ratio=0.6), det("c", 0.2, 0, ratio=0.3)
     asked: list[str] = []
 
     def free(d: Detection) -> bool:

@@ -1,5 +1,6 @@
 """The choice rules of decograsp.perception.choose."""
 
+from builders import det
 from decograsp.perception.choose import (
     LONE_SCORE,
     RATIO_TIE,
@@ -9,15 +10,9 @@ from decograsp.perception.choose import (
     named,
 )
 from decograsp.perception.tracking.views import DEFAULTS
-from decograsp.types import Detection, ObjectPose
+from decograsp.types import ObjectPose
 
 MAX_JUMP = DEFAULTS.max_jump
-
-
-def det(
-    cls: str, x: float, y: float, ratio: float = 1.0, score: float = 0.9, pixels: int = 1000
-) -> Detection:
-    return Detection(cls, score, ObjectPose(x, y, 0.3), ratio, False, pixels, False)
 
 
 def test_largest_mask_ratio_orders_clutter_and_breaks_ties_documentedly() -> None:

@@ -1,13 +1,13 @@
 """Duplicate detections: the filter that drops masks lying inside a higher-scoring one."""
 
 import os
-from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 import torch
 
+from builders import SHIPPED_PERCEPTION
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.segmenter import overlapping
@@ -17,7 +17,7 @@ from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import SimWorld
 from decograsp.splits import job_seed
 
-MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
+MODEL = SHIPPED_PERCEPTION
 
 
 def _box(x0: int, y0: int, x1: int, y1: int) -> torch.Tensor:

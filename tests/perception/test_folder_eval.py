@@ -12,6 +12,7 @@ import pytest
 from PIL import Image
 from typer.testing import CliRunner
 
+from builders import SHIPPED_PERCEPTION
 from decograsp.cli import app
 from decograsp.perception.calibration import CalibrationReport, save_calibration
 from decograsp.perception.checkpoint import WEIGHTS, load_segmenter
@@ -19,7 +20,7 @@ from decograsp.perception.data.coco import annotation, write_dataset
 from decograsp.perception.training.evaluate import Bench, evaluate
 from decograsp.perception.training.folder import evaluate_folder
 
-MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
+MODEL = SHIPPED_PERCEPTION
 SCENES, SEED, SPLIT = 3, 4, "test"
 runner = CliRunner()
 

@@ -1,13 +1,13 @@
 """Frames of any size and aspect reach the segmenter letterboxed, and masks come back."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 from torch import nn
 
+from builders import SHIPPED_PERCEPTION
 from decograsp.cameras.model import PinholeCamera
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.checkpoint import load_segmenter
@@ -23,7 +23,7 @@ from decograsp.perception.pose import pca_pose
 from decograsp.sim.scene import CAMERA_FOVY_DEG, CAMERA_HEIGHT, SceneConfig
 from decograsp.sim.world import Placement, SimWorld
 
-MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
+MODEL = SHIPPED_PERCEPTION
 SIZES = ((600, 600), (640, 480), (1280, 720))
 
 

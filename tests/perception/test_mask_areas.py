@@ -2,11 +2,11 @@
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from builders import SHIPPED_PERCEPTION
 from decograsp.cameras.model import PinholeCamera
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import CalibrationError, ConfigError
@@ -20,7 +20,7 @@ from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import Placement, SimWorld
 from decograsp.types import Frame
 
-MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
+MODEL = SHIPPED_PERCEPTION
 
 
 def _raised(camera: PinholeCamera, dz: float) -> PinholeCamera:

@@ -4,9 +4,10 @@ import json
 import shutil
 from pathlib import Path
 
+from builders import SHIPPED_PERCEPTION
 from decograsp.perception.training.model_card import recard
 
-MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
+MODEL = SHIPPED_PERCEPTION
 
 
 def _report(base: dict, **changes: object) -> dict:

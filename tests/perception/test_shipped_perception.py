@@ -1,12 +1,13 @@
 """Regression tests of the shipped segmenter (models/perception)."""
 
-from pathlib import Path
+import pytest
 
+from builders import SHIPPED_PERCEPTION
 from decograsp.objects.catalog import ObjectSet, class_names
 from decograsp.perception.checkpoint import WEIGHTS, load_segmenter
 from decograsp.perception.training.evaluate import evaluate
 
-MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
+MODEL = SHIPPED_PERCEPTION
 
 
 def test_shipped_model_loads_with_the_world_classes_and_stays_small() -> None:
@@ -16,6 +17,7 @@ def test_shipped_model_loads_with_the_world_classes_and_stays_small() -> None:
     assert (MODEL / "MODEL_CARD.md").read_text().count("|") > 20
 
 
+@pytest.mark.slow
 def test_shipped_model_keeps_mask_ap50_on_a_fixed_held_out_set() -> None:
     report = evaluate(load_segmenter(MODEL), scenes=4, seed=500, background="brown", progress=False)
     assert report["mask_ap50"] >= 0.9
@@ -23,6 +25,7 @@ def test_shipped_model_keeps_mask_ap50_on_a_fixed_held_out_set() -> None:
     assert report["center_err_mm_median"] <= 3.0
 
 
+@pytest.mark.slow
 def test_shipped_model_keeps_its_figures_on_four_aftermath_piles() -> None:
     """Toppled, leaning and stacked objects (dev seeds 1500000-1500003, white table)."""
     report = evaluate(load_segmenter(MODEL), scenes=4, seed=500, layout="aftermath", progress=False)
@@ -32,6 +35,7 @@ def test_shipped_model_keeps_its_figures_on_four_aftermath_piles() -> None:
     assert report["center_err_mm_median"] <= 5.0
 
 
+@pytest.mark.slow
 def test_an_empty_table_reports_false_positives_not_an_ap_with_the_arm_in_each_look() -> None:
     frames: list = []
     report = evaluate(

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from builders import det
 from decograsp.cameras.sim import SimCamera
 from decograsp.perception.detect import OracleDetector
 from decograsp.perception.tracking.fused import FollowedTarget, FollowSettings
@@ -15,10 +16,6 @@ from decograsp.types import Detection, ObjectPose
 
 DETECTIONS_ONLY = FollowSettings(template=False)
 NO_IMAGE = np.zeros((600, 600, 3), np.uint8)
-
-
-def det(cls: str, x: float, y: float, pixels: int = 1000) -> Detection:
-    return Detection(cls, 0.9, ObjectPose(x, y, 0.3), 1.0, False, pixels, False)
 
 
 @pytest.fixture()

@@ -9,6 +9,7 @@ import math
 
 import pytest
 
+from builders import det
 from decograsp.perception.tracking.gated import TargetTracker, VelocityEstimator
 from decograsp.perception.tracking.views import (
     DEFAULTS,
@@ -19,23 +20,10 @@ from decograsp.perception.tracking.views import (
     footprint_reach,
     gate,
 )
-from decograsp.types import Detection, ObjectPose
+from decograsp.types import ObjectPose
 
 MAX_JUMP = DEFAULTS.max_jump
 HERE = ObjectPose(0.0, 0.0, 0.0)
-
-
-def det(
-    cls: str,
-    x: float,
-    y: float,
-    ratio: float = 1.0,
-    score: float = 0.9,
-    pixels: int = 1000,
-    theta: float = 0.3,
-    ambiguous: bool = False,
-) -> Detection:
-    return Detection(cls, score, ObjectPose(x, y, theta), ratio, ambiguous, pixels, False)
 
 
 def at(x: float, y: float = 0.0) -> ObjectPose:

@@ -1,13 +1,12 @@
 """Regression tests of the shipped policy (models/policy)."""
 
-from pathlib import Path
-
 import pytest
 
+from builders import SHIPPED_POLICY
 from decograsp.policy.checkpoint import load_policy
 from decograsp.policy.evaluate import evaluate
 
-MODEL = Path(__file__).resolve().parents[2] / "models" / "policy"
+MODEL = SHIPPED_POLICY
 
 
 @pytest.mark.slow
