@@ -1,4 +1,4 @@
-"""The tracker of decograsp.perception.tracking: its stages, then whole update sequences.
+"""The paper's loop's tracker (tracking.gated) and the stages it shares (tracking.views).
 
 Several tests pin a failure the loop once had; their docstrings tell the story, and
 docs/experiments.md ("Tracking: what each rule is for") lists the rules.
@@ -10,7 +10,7 @@ import math
 import pytest
 
 from builders import det
-from decograsp.perception.tracking.gated import TargetTracker, VelocityEstimator
+from decograsp.perception.tracking.gated import TargetTracker
 from decograsp.perception.tracking.views import (
     DEFAULTS,
     MIN_VISIBLE,
@@ -45,9 +45,10 @@ def test_the_tracker_reads_its_settings() -> None:
     wide = TrackerSettings(max_jump=3 * MAX_JUMP)
     pose = TargetTracker(det("corn", 0.0, 0.0), 0.0, settings=wide).update([far], 0.1)
     assert pose is not None and (pose.x, pose.y) == (far.pose.x, far.pose.y)
-    eager = TrackerSettings(moving_speed=0.001)  # reaches the velocity stage too
-    slow = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0, velocity=(0.005, 0.0), settings=eager)
-    assert slow.velocity == (0.005, 0.0)
+    eager = TrackerSettings(significance=0.0)  # reaches the velocity stage too
+    slow = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0, settings=eager)
+    slow.update([det("toy_mouse", 0.001, 0.0)], 0.5)  # 2 mm/s: believed at once
+    assert slow.velocity[0] > 0.0
     assert TargetTracker(det("corn", 0.0, 0.0), 0.0, settings=wide).reach == pytest.approx(0.116)
     sharp = TrackerSettings(wrap_hold=0.0)  # and the angle stage: every crossing wraps
     tr = TargetTracker(det("corn", 0.0, 0.0, theta=math.pi / 2 - 0.01), 0.0, settings=sharp)
@@ -57,9 +58,23 @@ def test_the_tracker_reads_its_settings() -> None:
 
 def test_the_default_settings_are_the_numbers_the_docs_quote() -> None:
     """docs/experiments.md (Definitions; Tracking: what each rule is for) quotes these."""
-    assert dataclasses.astuple(DEFAULTS) == pytest.approx(
-        (0.06, 0.85, 0.05, 0.95, 0.15, 0.5, 0.02, 0.01, math.pi / 4, 0.25, 0.05, math.pi / 18)
+    scalars = {f.name: getattr(DEFAULTS, f.name) for f in dataclasses.fields(DEFAULTS)}
+    noise = scalars.pop("noise")
+    assert scalars == pytest.approx(
+        {
+            "max_jump": 0.06,
+            "min_visible": 0.85,
+            "under_gripper": 0.05,
+            "clean_view": 0.95,
+            "max_speed": 0.15,
+            "max_radius": 0.25,
+            "default_reach": 0.05,
+            "wrap_hold": math.pi / 18,
+            "detection_sigma": 0.005,
+            "significance": 3.0,
+        }
     )
+    assert dataclasses.astuple(noise) == pytest.approx((0.02, 0.005, 0.1, 3.5))
 
 
 # --- gate ----------------------------------------------------------------------------
@@ -114,54 +129,23 @@ def test_footprint_reach_is_half_the_longest_side_at_most_max_jump() -> None:
     assert footprint_reach("no_such_class", TrackerSettings(default_reach=0.03)) == 0.03
 
 
-# --- velocity estimator --------------------------------------------------------------
+# --- velocity ---------------------------------------------------------------------
 
 
-def test_the_estimator_measures_only_between_two_clean_views() -> None:
-    est = VelocityEstimator(DEFAULTS, clean=True)
-    est.observe(at(0.0), at(0.01), 0.5, 0.0, clean=False)  # this view cut
-    est.observe(at(0.01), at(0.02), 0.5, 0.0, clean=True)  # the previous one cut
-    assert not est.measured and est.last_raw is None
-    est.observe(at(0.02), at(0.03), 0.5, 0.0, clean=True)
-    assert est.measured and est.last_raw == pytest.approx((0.02, 0.0))
-    est.observe(at(0.03), at(0.04), 1e-7, 0.0, clean=True)  # no time between the views
-    est.observe(at(0.04), at(0.14), 0.5, 0.0, clean=True)  # 20 cm/s: a glitch
-    assert est.last_raw == pytest.approx((0.02, 0.0))
+def test_only_clean_views_measure_the_velocity() -> None:
+    """The centre of a mask the arm cuts is biased: a still object would seem to move."""
+    tr = TargetTracker(det("corn", 0.0, 0.0, pixels=1000), 0.0)
+    tr.update([det("corn", 0.03, 0.0, pixels=900)], 0.5)  # seen, but cut: 90 % of the best
+    assert tr.view is View.SEEN and not tr.measured  # the filter took only the first view
+    tr.update([det("corn", 0.0, 0.0, pixels=1000)], 1.0)
+    assert tr.measured and tr.velocity == (0.0, 0.0)
 
 
-def test_the_estimate_is_reported_once_two_fast_measurements_agree() -> None:
-    def after(*raws: tuple[float, float]) -> VelocityEstimator:
-        est = VelocityEstimator(DEFAULTS, clean=True)
-        for vx, vy in raws:
-            est.observe(HERE, at(vx, vy), 1.0, 0.0, clean=True)
-        return est
-
-    assert after((0.02, 0.0)).velocity == (0.0, 0.0)  # one measurement: maybe noise
-    assert after((0.02, 0.0), (0.02, 0.0)).velocity == (0.02, 0.0)
-    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
-    assert after((0.02, 0.0), (0.02 * c, 0.02 * s)).moving  # 30 degrees apart: agree
-    assert not after((0.02, 0.0), (0.0, 0.02)).moving  # 90 degrees apart
-    assert not after((0.005, 0.0), (0.005, 0.0)).moving  # too slow to follow
-
-
-def test_the_estimate_is_smoothed_unless_the_target_turned() -> None:
-    est = VelocityEstimator(DEFAULTS, clean=True)
-    est.observe(HERE, at(0.04), 1.0, 0.0, clean=True)  # the first: whole
-    assert (est.vx, est.vy) == pytest.approx((0.04, 0.0))
-    est.observe(HERE, at(0.02), 1.0, DEFAULTS.turned, clean=True)  # on course: smoothed
-    assert (est.vx, est.vy) == pytest.approx((0.03, 0.0))
-    est.observe(HERE, at(-0.02), 1.0, DEFAULTS.turned + 0.01, clean=True)  # turned: whole
-    assert (est.vx, est.vy) == pytest.approx((-0.02, 0.0))
-
-
-def test_a_handed_on_velocity_is_known_and_reported_if_fast_enough() -> None:
-    fast, slow = VelocityEstimator(DEFAULTS, (0.05, 0.0)), VelocityEstimator(DEFAULTS, (0.005, 0.0))
-    assert fast.measured and fast.velocity == (0.05, 0.0)
-    assert slow.measured and slow.velocity == (0.0, 0.0)
-    assert not VelocityEstimator(DEFAULTS).measured
-
-
-# --- angle continuity ----------------------------------------------------------------
+def test_a_cut_first_view_starts_no_velocity_until_a_clean_one() -> None:
+    tr = TargetTracker(det("corn", 0.0, 0.0, ratio=0.8), 0.0)
+    assert tr.filter is None and tr.velocity == (0.0, 0.0) and not tr.measured
+    tr.update([det("corn", 0.0, 0.0, pixels=1250)], 0.1)  # the full area: clean
+    assert tr.filter is not None
 
 
 def test_continuous_theta_holds_small_crossings_of_the_wrap_only() -> None:
@@ -203,32 +187,23 @@ def test_tracker_estimates_the_velocity_of_a_moving_target() -> None:
     tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0)
     for k in range(1, 8):
         tr.update([det("toy_mouse", 0.01 * k, 0.0)], 0.1 * k)  # 10 cm/s along x
-    assert abs(tr.estimator.vx - 0.1) < 0.01 and abs(tr.estimator.vy) < 1e-9
-    assert math.isclose(tr.predict(0.9).x, 0.07 + 0.2 * tr.estimator.vx)
-
-
-def test_the_first_velocity_measurement_is_not_smoothed_in_from_zero() -> None:
-    """The arm often allows only a few clean views before the grasp."""
-    tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0)
-    tr.update([det("toy_mouse", 0.008, 0.0)], 0.1)
-    tr.update([det("toy_mouse", 0.016, 0.0)], 0.2)  # the second agreeing one: it moves
-    assert tr.velocity == pytest.approx((0.08, 0.0))
-    tr.update([det("toy_mouse", 0.02, 0.0)], 0.3)  # later ones are smoothed
-    assert tr.velocity == pytest.approx((0.06, 0.0))
+    vx, vy = tr.velocity
+    assert abs(vx - 0.1) < 0.01 and abs(vy) < 1e-9
+    assert math.isclose(tr.predict(0.9).x, 0.07 + 0.2 * vx)
 
 
 def test_one_jumpy_view_does_not_set_a_still_target_moving() -> None:
     """A still remote control seen 8 mm off once (the arm close by) measured 1.1 cm/s.
 
     Hidden for 4 s by a disturbance, its prediction drifted 5 cm and the grasp missed;
-    motion now needs two agreeing measurements in a row.
+    motion now needs a velocity that stands out of its own uncertainty.
     """
     tr = TargetTracker(det("remote_control", 0.1, -0.15), 0.0)
     tr.update([det("remote_control", 0.1, -0.158)], 0.4)
     assert tr.velocity == (0.0, 0.0)
     still = tr.predict(4.4)
     assert (still.x, still.y) == (0.1, -0.158)
-    # Two fast measurements that disagree in direction are noise too.
+    # A second jump the other way is noise too.
     tr.update([det("remote_control", 0.108, -0.158)], 0.8)
     assert tr.velocity == (0.0, 0.0)
 
@@ -289,13 +264,14 @@ def test_a_target_that_turns_gets_its_new_velocity_at_once() -> None:
     """A sliding toy mouse bounced off an edge and the smoothed velocity lagged behind.
 
     Blending the old course in for several views carried the gripper along it, behind
-    the mouse. Here: 5 cm/s along +x, then a bounce at t = 2 s, and back.
+    the mouse. Here: 5 cm/s along +x, then a bounce at t = 2 s, and back: the second view
+    of the new course restarts the filter from the two.
     """
     tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0)
     _slide(tr, [0.025, 0.05, 0.075, 0.1], 0.5)
-    assert tr.estimator.vx == pytest.approx(0.05)
-    _slide(tr, [0.075], 2.5)  # 5 cm from where it was expected
-    assert tr.estimator.vx == pytest.approx(-0.05)  # not a blend of the two courses
+    assert tr.velocity[0] == pytest.approx(0.05, abs=0.005)
+    _slide(tr, [0.075, 0.05], 2.5)  # 5 cm from where it was expected, and on back
+    assert tr.velocity[0] == pytest.approx(-0.05, abs=0.005)  # not a blend of the two
 
 
 def test_a_hidden_target_that_turned_is_found_again_beyond_max_jump() -> None:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from enum import StrEnum
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +30,7 @@ class TrackerKind(StrEnum):
     template = "template"  # passes at their own rate; a template and a motion filter between
 
 
+@runtime_checkable
 class Tracker(Protocol):
     """One chosen object, followed across frames.
 

@@ -149,8 +149,11 @@ class MotionFilter:
 
         The deviation is the estimate's along its own direction. So a still object seen a
         few millimetres off once is not set moving, and a moving one is known as soon as
-        its views agree.
+        its views agree. A velocity handed on at the start (the same object chosen again)
+        is believed as it is until a measurement has been fused with it.
         """
+        if self.velocity is not None and self.fused <= 1 and self.restarts == 0:
+            return self.velocity
         e = self.predict(self.last_time)
         v = np.array(e.velocity)
         speed = float(np.linalg.norm(v))
