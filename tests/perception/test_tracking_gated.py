@@ -260,7 +260,7 @@ def _slide(tr: TargetTracker, xs: list[float], t0: float, dt: float = 0.5) -> No
         tr.update([det("toy_mouse", x, 0.0)], t0 + dt * k)
 
 
-def test_a_target_that_turns_gets_its_new_velocity_at_once() -> None:
+def test_a_target_that_turns_gets_its_new_velocity_after_two_views_of_it() -> None:
     """A sliding toy mouse bounced off an edge and the smoothed velocity lagged behind.
 
     Blending the old course in for several views carried the gripper along it, behind

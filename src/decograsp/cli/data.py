@@ -29,7 +29,10 @@ app = typer.Typer(
 @with_scale_options
 def data_generate(
     out: Annotated[Path, typer.Option(help="Dataset folder to write (or resume).")],
-    images: Annotated[int, typer.Option(min=1, max=MAX_IMAGES, help="Number of images.")] = 1000,
+    images: Annotated[
+        int,
+        typer.Option(min=1, max=MAX_IMAGES, help="Number of images (the shipped model's data)."),
+    ] = 2400,
     seed: TrainingSeed = 0,
     width: Width = 600,
     height: Height = 600,

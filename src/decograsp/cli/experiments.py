@@ -36,6 +36,7 @@ from decograsp.experiments.settings import MAX_LATENCY_MS
 from decograsp.experiments.specs import Ordering
 from decograsp.jobs.base import Backend
 from decograsp.loop.config import LoopConfig
+from decograsp.policy import recipe
 from decograsp.splits import Split
 
 app = typer.Typer(
@@ -217,7 +218,7 @@ with_baseline_options = option_group(
         "timesteps": (
             Annotated[
                 int | None,
-                steps("Training steps of each agent [default: 40000, the shipped policy's]."),
+                steps("Training steps of each agent [default: 40960, the shipped policy's]."),
             ],
             None,
         ),
@@ -242,7 +243,7 @@ with_baseline_options = option_group(
             ],
             Split.dev,
         ),
-        "kinematic_steps": (KinematicSteps, False),
+        "kinematic_steps": (KinematicSteps, recipe.KINEMATIC),
         "pixel_timesteps": (
             Annotated[int | None, steps("The pixel agent's own budget (default: --timesteps).")],
             None,
@@ -253,8 +254,8 @@ with_baseline_options = option_group(
                 typer.Option(
                     min=0.1,
                     max=1000.0,
-                    help="The pixel agent's budget in episodes instead: this many times the "
-                    "pose agent's episodes to 80 % (e.g. 20).",
+                    help="The pixel agent's budget in episodes: this many times the pose "
+                    "agent's episodes to 80 % [default: 10]; --pixel-timesteps overrides it.",
                 ),
             ],
             None,
@@ -285,7 +286,7 @@ with_baseline_options = option_group(
         "image_size": (
             Annotated[
                 int | None,
-                typer.Option(min=36, max=256, help="Side of the square image (default 64)."),
+                typer.Option(min=36, max=256, help="Side of the square image (default 96)."),
             ],
             None,
         ),

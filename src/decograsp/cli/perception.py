@@ -76,7 +76,7 @@ with_train_options = option_group(
             ],
             "lite",
         ),
-        "iterations": (Annotated[int, steps("Optimizer steps.")], 6000),
+        "iterations": (Annotated[int, steps("Optimizer steps (the shipped model's).")], 2200),
         "batch_size": (Annotated[int, typer.Option(min=1, max=256, help="Images per step.")], 4),
         "lr": (Annotated[float, finite(1e-8, 1.0, "Peak learning rate (AdamW).")], 6e-4),
         "warmup": (

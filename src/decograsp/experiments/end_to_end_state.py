@@ -17,9 +17,10 @@ from stable_baselines3 import PPO
 
 from decograsp.errors import CheckpointError, ConfigError
 from decograsp.inputs import read_json
+from decograsp.policy import recipe
 from decograsp.policy.curves import first_reaching
 from decograsp.policy.env import MAX_STEPS, GraspEnv
-from decograsp.policy.pixels import PIXELS, PixelGraspEnv
+from decograsp.policy.pixels import PixelGraspEnv
 from decograsp.policy.train import PRESETS
 from decograsp.run_folders import fit_state, load_torch
 from decograsp.splits import Split
@@ -30,23 +31,29 @@ NETWORKS = ("nature", "small")
 
 @dataclass(frozen=True)
 class EndToEndConfig:
-    """Settings of one comparison (recorded in its JSON; a resume must match them)."""
+    """Settings of one comparison (recorded in its JSON; a resume must match them).
 
-    timesteps: int = 40_000  # the shipped policy's budget (models/policy/MODEL_CARD.md)
+    The defaults are the report's comparison: the shipped policy's recipe for both agents,
+    the pixel agent's settings chosen on dev (docs/experiments.md) and its budget ten times
+    the pose agent's episodes to ``level``.
+    """
+
+    timesteps: int = recipe.TIMESTEPS  # the shipped policy's budget (its model card)
     seed: int = 0
     eval_every: int = 4096
     eval_episodes: int = 30
     level: float = 0.8
     eval_split: Split = "dev"  # dev to tune the pixel agent on, test for the reported run
-    kinematic: bool = False  # both agents on kinematic approach steps (GraspEnv)
+    kinematic: bool = recipe.KINEMATIC  # both agents on kinematic approach steps (GraspEnv)
     # The pixel agent's own settings, tuned on dev (docs/experiments.md):
-    pixel_timesteps: int | None = None  # its budget (None: ``timesteps``)
-    # or its budget in episodes, this many times the pose agent's episodes to ``level``:
-    pixel_episodes_ratio: float | None = None
+    pixel_timesteps: int | None = None  # its budget in steps, overriding the ratio below
+    # or in episodes, this many times the pose agent's episodes to ``level`` (None, and no
+    # pixel_timesteps: ``timesteps``, as the pose agent's):
+    pixel_episodes_ratio: float | None = 10.0
     pixel_lr: float = PRESETS["fast"]["learning_rate"]  # base of the fast preset's decay
     pixel_network: str = "nature"  # "nature" (SB3's NatureCNN) or "small" (SmallCNN)
     frame_stack: int = 1
-    image_size: int = PIXELS
+    image_size: int = 96
 
     def check(self) -> None:
         """Raises ConfigError on a setting no run can use."""
@@ -57,11 +64,8 @@ class EndToEndConfig:
         if self.pixel_timesteps is not None and self.pixel_timesteps < 1:
             raise ConfigError(f"pixel_timesteps must be at least 1, got {self.pixel_timesteps}")
         ratio = self.pixel_episodes_ratio
-        if ratio is not None:
-            if not (math.isfinite(ratio) and ratio > 0):
-                raise ConfigError(f"pixel_episodes_ratio must be positive, got {ratio}")
-            if self.pixel_timesteps is not None:
-                raise ConfigError("give pixel_timesteps or pixel_episodes_ratio, not both")
+        if ratio is not None and not (math.isfinite(ratio) and ratio > 0):
+            raise ConfigError(f"pixel_episodes_ratio must be positive, got {ratio}")
         if not 0.0 < self.level <= 1.0:
             raise ConfigError(f"level must be in (0, 1], got {self.level}")
         if self.eval_split not in ("dev", "test"):
@@ -89,7 +93,7 @@ class EndToEndConfig:
         Raises:
             ConfigError: the budget is a ratio and the pose agent never reached ``level``.
         """
-        if self.pixel_episodes_ratio is None:
+        if self.pixel_episodes_ratio is None or self.pixel_timesteps is not None:
             return None
         reached = first_reaching(poses, self.level, "episodes")
         if reached is None:

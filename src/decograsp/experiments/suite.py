@@ -126,25 +126,16 @@ def check_run(spec: ExperimentSpec, settings: RunSettings) -> None:
 
 
 E2E_PAIRS = 3  # seed pairs of the end-to-end baseline per test seed
-E2E_RATIO = 10.0  # the pixel agent's budget: this many times the pose agent's episodes to 80 %
 
 
 def baseline_configs(seed: int) -> list[EndToEndConfig]:
     """The report's end-to-end pairs for test seed ``seed``: training seeds 3s .. 3s + 2.
 
-    Both agents as the committed comparison ran them (the pixel agent's settings chosen
-    on dev, docs/experiments.md), evaluated on test-split episodes.
+    Both agents at the comparison's defaults (the shipped policy's recipe; the pixel
+    agent's settings chosen on dev, docs/experiments.md), evaluated on test-split episodes.
     """
     return [
-        EndToEndConfig(
-            timesteps=40_960,  # the shipped policy's
-            seed=E2E_PAIRS * seed + k,
-            eval_split=Split.test,
-            kinematic=True,
-            pixel_episodes_ratio=E2E_RATIO,
-            image_size=96,
-        )
-        for k in range(E2E_PAIRS)
+        EndToEndConfig(seed=E2E_PAIRS * seed + k, eval_split=Split.test) for k in range(E2E_PAIRS)
     ]
 
 

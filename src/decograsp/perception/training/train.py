@@ -62,7 +62,7 @@ class TrainConfig:
 
     data: str
     config: str = "lite"
-    iterations: int = 6000
+    iterations: int = 2200  # the shipped model's recipe (its model card)
     batch_size: int = 4
     lr: float = 6e-4
     weight_decay: float = 1e-4
