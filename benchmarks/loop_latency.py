@@ -21,7 +21,7 @@ same detections as its own row, outside ``loop``; so are the frame the default l
 grasp's plan, on by default (:mod:`decograsp.loop.landing`). The camera-rate loop of
 ``--tracker template`` is timed on the same frames too: its per-frame stage is following
 the target (the template matched around the prediction, fused by the motion filter:
-:class:`~decograsp.perception.following.FollowedTarget`), Mask R-CNN running beside it;
+:class:`~decograsp.perception.tracking.fused.FollowedTarget`), Mask R-CNN running beside it;
 its control rate is one over that stage plus the policy.
 """
 

@@ -8,7 +8,7 @@ would. The world runs on by each frame's measured compute. In every frame the es
 the frame's time is compared with the mouse's true position then; each pass's detection
 of it too, and every measurement the motion filter is given (a detection seen, a template
 match), by source: the per-axis spread of those is the noise the filter is set with
-(:class:`~decograsp.perception.following.FollowSettings`). The mouse's true centre is its
+(:class:`~decograsp.perception.tracking.fused.FollowSettings`). The mouse's true centre is its
 body's origin; the oracle detector's (true mask, the same PCA) is reported as well, so that
 the offset of a mask's centre from it is known.
 
@@ -191,15 +191,14 @@ def main() -> None:
     )
     defaults = FollowSettings()
     parser.add_argument(
-        "--detection-sigma", type=float, default=defaults.detection_sigma, help="m, per axis"
+        "--detection-sigma", type=float, default=defaults.views.detection_sigma, help="m, per axis"
     )
     parser.add_argument(
         "--template-sigma", type=float, default=defaults.template_sigma, help="m, per axis"
     )
     args = parser.parse_args()
-    settings = replace(
-        defaults, detection_sigma=args.detection_sigma, template_sigma=args.template_sigma
-    )
+    views = replace(defaults.views, detection_sigma=args.detection_sigma)
+    settings = replace(defaults, views=views, template_sigma=args.template_sigma)
     torch.set_num_threads(args.threads)
     world = SimWorld()
     camera = SimCamera(world)
@@ -253,7 +252,7 @@ def main() -> None:
                 "every measurement given to the filter: its error per axis, as a robust "
                 "standard deviation (median |error| / 0.6745; in brackets, how many), by "
                 "source. The filter was set with "
-                f"{1000 * settings.detection_sigma:.1f} mm a detection and "
+                f"{1000 * settings.views.detection_sigma:.1f} mm a detection and "
                 f"{1000 * settings.template_sigma:.1f} mm a template match. "
                 + (
                     "The template is matched on the pixels the arm's silhouette leaves seen, "
