@@ -37,3 +37,9 @@ def attempt(
     fields.setdefault("steps", 3)
     fields.setdefault("compute_ms", 1.0)
     return Attempt(target_class=target_class, outcome=Outcome(outcome), **fields)  # type: ignore[arg-type]
+
+
+def removed(name: str = "corn", **fields: object) -> Attempt:
+    """An attempt that grasped its target ``name`` and carried it to the drop zone."""
+    target = {"held": name, "target_instance": name, "lifted": (name,), "removed": (name,)}
+    return attempt(name, **{**target, **fields})

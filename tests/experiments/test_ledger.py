@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from builders import attempt
+from builders import removed
 from decograsp.cli import app
 from decograsp.errors import ConfigError, SafetyViolation
 from decograsp.experiments import ledger
@@ -140,14 +140,7 @@ def test_a_trial_that_raises_a_safety_stop_is_a_failed_trial_in_every_rate() -> 
     failed = run_trial(spec, FaultyCell(), 0, "white", settings, StepTimes())
     assert failed.fault == "SafetyViolation: protective stop: the arm hit the table"
     assert not failed.success and failed.attempts == ()
-    hit = attempt(
-        steps=7,
-        compute_ms=95.0,
-        held="corn",
-        target_instance="corn",
-        lifted=("corn",),
-        removed=("corn",),
-    )
+    hit = removed(steps=7, compute_ms=95.0)
     fine = TrialRecord(1, "white", None, 1, 0, False, (hit,), success=True)
     summary = summarise([failed, fine], spec)
     assert summary.success_rate == 0.5 and summary.n_trials == 2
@@ -165,14 +158,7 @@ def test_a_resumed_runs_latency_covers_all_its_invocations(tmp_path) -> None:
     spec, out = SPECS["transfer"], tmp_path / "run.json"
     report = RunReport("transfer", "t", {"seed": 0}, {}, ("white",))
     report.executions.append(Execution("local", 1, 1, 0))
-    hit = attempt(
-        steps=7,
-        compute_ms=95.0,
-        held="corn",
-        target_instance="corn",
-        lifted=("corn",),
-        removed=("corn",),
-    )
+    hit = removed(steps=7, compute_ms=95.0)
     first = TrialRecord(0, "white", None, 1, 0, False, (hit,))
     add_trial(spec, report, first, out, steps(100, 100))
     resumed = read_run(out)  # a new invocation
