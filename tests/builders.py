@@ -39,7 +39,7 @@ def attempt(
     return Attempt(target_class=target_class, outcome=Outcome(outcome), **fields)  # type: ignore[arg-type]
 
 
-def removed(name: str = "corn", **fields: object) -> Attempt:
+def grasped(name: str = "corn", **fields: object) -> Attempt:
     """An attempt that grasped its target ``name`` and carried it to the drop zone."""
     target = {"held": name, "target_instance": name, "lifted": (name,), "removed": (name,)}
     return attempt(name, **{**target, **fields})

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from builders import attempt, removed
+from builders import attempt, grasped
 from decograsp.cli import app
 from decograsp.experiments.records import TrialRecord
 from decograsp.experiments.scoring import FATES, REMOVED, summarise
@@ -163,7 +163,7 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
 def test_summary_rates_print_like_the_counts_they_come_from() -> None:
     from decograsp.experiments.breakdown import pct as _pct
 
-    hit = removed("a")
+    hit = grasped("a")
     miss = replace(hit, outcome="missed", success=False, lifted=(), removed=())
     trial = TrialRecord(0, "brown", None, 121, 1, False, (hit,) * 119 + (miss,) * 2)
     summary = summarise([trial], SPECS["clutter"])

@@ -140,7 +140,7 @@ def test_a_trial_that_raises_a_safety_stop_is_a_failed_trial_in_every_rate() -> 
     failed = run_trial(spec, FaultyCell(), 0, "white", settings, StepTimes())
     assert failed.fault == "SafetyViolation: protective stop: the arm hit the table"
     assert not failed.success and failed.attempts == ()
-    hit = removed(steps=7, compute_ms=95.0)
+    hit = grasped(steps=7, compute_ms=95.0)
     fine = TrialRecord(1, "white", None, 1, 0, False, (hit,), success=True)
     summary = summarise([failed, fine], spec)
     assert summary.success_rate == 0.5 and summary.n_trials == 2
@@ -158,7 +158,7 @@ def test_a_resumed_runs_latency_covers_all_its_invocations(tmp_path) -> None:
     spec, out = SPECS["transfer"], tmp_path / "run.json"
     report = RunReport("transfer", "t", {"seed": 0}, {}, ("white",))
     report.executions.append(Execution("local", 1, 1, 0))
-    hit = removed(steps=7, compute_ms=95.0)
+    hit = grasped(steps=7, compute_ms=95.0)
     first = TrialRecord(0, "white", None, 1, 0, False, (hit,))
     add_trial(spec, report, first, out, steps(100, 100))
     resumed = read_run(out)  # a new invocation

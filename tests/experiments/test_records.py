@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from builders import attempt, removed
+from builders import attempt, grasped
 from decograsp.errors import ConfigError
 from decograsp.experiments.records import (
     Execution,
@@ -21,7 +21,7 @@ from decograsp.experiments.specs import SPECS
 
 
 def a_run() -> RunReport:
-    hit = removed(steps=7, compute_ms=95.0)
+    hit = grasped(steps=7, compute_ms=95.0)
     lost = attempt(
         "lemon", "lost", steps=12, compute_ms=101.5, target_instance="lemon", lifted=(), removed=()
     )
