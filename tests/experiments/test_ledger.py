@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from builders import removed
 from decograsp.cli import app
 from decograsp.errors import ConfigError, SafetyViolation
 from decograsp.experiments import ledger
