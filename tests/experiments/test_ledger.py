@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from builders import grasped
 from decograsp.cli import app
 from decograsp.errors import ConfigError, SafetyViolation
 from decograsp.experiments import ledger
