@@ -1,4 +1,4 @@
-"""The package's structure: no import circle, and no module importing a floor above its own.
+"""The package's structure: no import circle, no import from a floor above, small modules.
 
 The floors follow the data flow (docs/architecture.md): the contracts and shared plumbing,
 the object catalog, the simulator, cameras and robots, perception, policy, the loop, the
@@ -116,3 +116,12 @@ def test_the_checks_see_a_circle_and_an_upward_import(tmp_path) -> None:
     graph = import_graph(root)
     assert upward(graph) == ["decograsp.sim.world -> decograsp.loop.system"]
     assert circles(graph) == [["decograsp.loop.system", "decograsp.sim.world"]]
+
+
+def test_every_module_is_under_400_lines() -> None:
+    long = [
+        f"{p.relative_to(PACKAGE)}: {n}"
+        for p in PACKAGE.rglob("*.py")
+        if (n := len(p.read_text().splitlines())) >= 400
+    ]
+    assert long == []
