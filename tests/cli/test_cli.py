@@ -184,6 +184,23 @@ def test_commands_are_thin_and_modules_small() -> None:
                     assert body[-1].end_lineno - body[0].lineno < 30, (path.name, node.name)
 
 
+def test_every_field_of_the_loop_config_is_an_option_of_the_commands_that_run_loops() -> None:
+    import inspect
+    from dataclasses import fields
+
+    from decograsp.cli.experiments import experiment
+    from decograsp.cli.loop_options import TYPES
+    from decograsp.cli.real import run_real
+    from decograsp.cli.scene import demo
+    from decograsp.loop.config import LoopConfig
+
+    assert set(TYPES) == {f.name for f in fields(LoopConfig)}
+    for command in (experiment, demo):
+        assert set(TYPES) <= set(inspect.signature(command).parameters), command.__name__
+    real = set(inspect.signature(run_real).parameters)
+    assert set(TYPES) - real == {"perception", "inline_passes"}  # a real cell's are fixed
+
+
 def test_experiment_declares_at_most_15_options_of_its_own() -> None:
     import inspect
 

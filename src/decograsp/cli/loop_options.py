@@ -10,7 +10,6 @@ defaults the loop alike.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import fields
 from pathlib import Path
 from typing import Annotated, Any, get_args
 
@@ -28,7 +27,7 @@ def _option(*names: str, help: str) -> Any:
     return typer.Option(*names, help=help, rich_help_panel=PANEL)
 
 
-# Every LoopConfig field, as an option's type (its declaration).
+# Every LoopConfig field, as an option's type (its declaration; a test checks none is missing).
 TYPES: dict[str, Any] = {
     "perception": Annotated[
         PerceptionKind, _option(help="maskrcnn (the shipped model) or oracle (true masks).")
@@ -109,7 +108,6 @@ TYPES: dict[str, Any] = {
         ),
     ],
 }
-assert set(TYPES) == {f.name for f in fields(LoopConfig)}, "an option per LoopConfig field"
 
 TrayOption = Annotated[
     bool,
