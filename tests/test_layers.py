@@ -113,9 +113,11 @@ def test_the_checks_see_a_circle_and_an_upward_import(tmp_path) -> None:
         (root / package / "__init__.py").write_text("")
     (root / "sim" / "world.py").write_text("from decograsp.loop import system\n")
     (root / "loop" / "system.py").write_text("def f():\n    from ..sim import world\n")
-    graph = import_graph(root)
-    assert upward(graph) == ["decograsp.sim.world -> decograsp.loop.system"]
-    assert circles(graph) == [["decograsp.loop.system", "decograsp.sim.world"]]
+    graph = import_graph(root)  # a module's package counts too: importing it runs it
+    assert "decograsp.sim.world -> decograsp.loop.system" in upward(graph)
+    assert any({"decograsp.loop.system", "decograsp.sim.world"} <= set(c) for c in circles(graph))
+    (root / "sim" / "world.py").write_text("import math\n")  # the fault mended
+    assert upward(import_graph(root)) == [] and circles(import_graph(root)) == []
 
 
 def test_every_module_is_under_400_lines() -> None:

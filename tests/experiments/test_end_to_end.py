@@ -149,7 +149,6 @@ def test_a_resumed_trainer_gets_back_weights_adam_state_and_step_count(tmp_path)
         ("pixels", EndToEndConfig(pixel_timesteps=0), "pixel_timesteps"),
         ("poses", EndToEndConfig(eval_split="train"), "eval_split"),  # type: ignore[arg-type]
         ("pixels", EndToEndConfig(pixel_episodes_ratio=0.0), "pixel_episodes_ratio"),
-        ("pixels", EndToEndConfig(pixel_timesteps=9, pixel_episodes_ratio=2.0), "not both"),
     ],
 )
 def test_bad_settings_are_refused_before_training(observation, cfg, message, tmp_path) -> None:
@@ -163,7 +162,7 @@ def curve(*points: tuple[int, float]) -> list[dict]:
 
 
 def test_the_ratio_is_a_lower_bound_when_pixels_never_get_there(tmp_path) -> None:
-    cfg = EndToEndConfig()
+    cfg = EndToEndConfig(pixel_episodes_ratio=None)  # a step budget: the ratio is unbounded
     poses = curve((100, 0.5), (200, 0.9))
     both = outcome({"poses": poses, "pixels": curve((300, 0.2), (700, 0.85))}, cfg)
     assert both["ratio"] == 3.5 and both["ratio_lower_bound"] is None
@@ -180,7 +179,10 @@ def test_the_ratio_is_a_lower_bound_when_pixels_never_get_there(tmp_path) -> Non
 def test_an_episode_budget_scales_the_pose_agents_and_ends_the_curve_there(tmp_path) -> None:
     cfg = EndToEndConfig(timesteps=64, eval_every=4096, eval_episodes=1, pixel_episodes_ratio=2.5)
     assert cfg.pixel_episodes(curve((100, 0.5), (205, 0.9))) == 513  # ceil(2.5 x 205)
-    assert EndToEndConfig().pixel_episodes(curve((205, 0.9))) is None  # a step budget
+    assert EndToEndConfig().pixel_episodes(curve((205, 0.9))) == 2050  # the default: 10x
+    steps = EndToEndConfig(pixel_timesteps=4096)  # a step budget, which overrides the ratio
+    assert steps.pixel_episodes(curve((205, 0.9))) is None and steps.budget("pixels") == 4096
+    assert EndToEndConfig(pixel_episodes_ratio=None).pixel_episodes(curve((205, 0.9))) is None
     with pytest.raises(ConfigError, match="never reached 80%"):
         cfg.pixel_episodes(curve((100, 0.5), (200, 0.7)))
     pixels = train_and_track("pixels", cfg, tmp_path, episodes=3)

@@ -15,9 +15,10 @@ from typer.testing import CliRunner
 from builders import attempt, grasped
 from decograsp.cli import app
 from decograsp.experiments.records import TrialRecord
-from decograsp.experiments.scoring import FATES, REMOVED, summarise
+from decograsp.experiments.scoring import summarise
 from decograsp.experiments.specs import SPECS
 from decograsp.splits import job_seed
+from decograsp.types import Fate
 
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,14 +47,14 @@ def test_each_protocol_runs_one_trial_and_records_it(name, tmp_path) -> None:
     assert trial["layout_seed"] == job_seed("dev", 3, 0) and trial["attempts"]
     # Every object of every trial has one fate, and the removed ones are the attempts'.
     for t in report["trials"]:
-        assert len(t["fates"]) == t["objects"] and set(t["fates"].values()) <= set(FATES)
+        assert len(t["fates"]) == t["objects"] and set(t["fates"].values()) <= set(Fate)
         removed = {n for a in t["attempts"] for n in a["removed"]}
-        assert removed == {n for n, f in t["fates"].items() if f in REMOVED}
+        assert removed == {n for n, f in t["fates"].items() if Fate(f).removed}
         assert t["sim_seconds"] > 0
     assert report["picks_per_hour"] >= 0 and report["sim_seconds"] > 0
     if protocol.task == "clear":
         assert report["cleared"][0] == sum(
-            all(f in REMOVED for f in t["fates"].values()) for t in report["trials"]
+            all(Fate(f).removed for f in t["fates"].values()) for t in report["trials"]
         )
     if protocol.disturb_at_step is not None:
         assert report["n_disturbed"] == 1 and trial["disturbed"]
@@ -135,7 +136,7 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     assert (
         row
         == f"| clutter_oracle | {sum(fates.values())} | "
-        + " | ".join(str(fates[f]) for f in FATES)
+        + " | ".join(str(fates[f]) for f in Fate)
         + " |"
     )
     assert "speed m/s" in text and "0.10" in text

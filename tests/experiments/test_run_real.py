@@ -21,6 +21,7 @@ from decograsp.experiments import specs
 from decograsp.experiments.real import CellConfig, Drivers, cell_areas, run_real
 from decograsp.experiments.settings import RealRunSettings
 from decograsp.geometry import wrap_half_turn
+from decograsp.loop.config import LoopConfig
 from decograsp.objects.board import MarkerBoard
 from decograsp.perception.calibration import calibrate_image, load_calibration, save_calibration
 from decograsp.perception.mask_areas import FullMaskAreas, areas_for, areas_path, save_areas
@@ -102,7 +103,8 @@ def settings(cell: dict, **kw: object) -> RealRunSettings:
         "gripper_ip": "box",
         "calibration": str(cell["calibration"]),
     }
-    return RealRunSettings(**{**base, **kw})  # type: ignore[arg-type]
+    loop = {k: kw.pop(k) for k in list(kw) if k in LoopConfig.__dataclass_fields__}
+    return RealRunSettings(**{**base, **kw}, loop=LoopConfig(**loop))  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("arm_filter", [False, True])

@@ -43,6 +43,7 @@ def streamed(
     """A mouse at ``speed`` and the streamed loop with passes, on a simulated clock."""
     layout = layouts.moving(world, np.random.default_rng(1), speed=speed)
     layouts.apply(world, layout)
+    limits = {k: settings.pop(k) for k in list(settings) if k in ("max_steps", "max_track_s")}
     camera = SimCamera(world)
     detect = detector(world.class_of, camera.model)
     passes = SimulatedPasses(detect)
@@ -55,6 +56,7 @@ def streamed(
         clock=SimulatedClock(world.settle, latency=0.08),
         # streamed: steps as short as the compute
         config=LoopConfig(tracker=TrackerKind.template, **settings),
+        limits=AttemptLimits(**limits),
         passes=passes,
         silhouette=ArmSilhouette(camera.model) if beside_arm else None,
     )
@@ -100,7 +102,7 @@ def test_a_real_cells_pass_runs_on_its_own_thread(clean_world) -> None:
     assert done is not None and done.seconds >= PASS_S and passes.idle
 
 
-def test_the_followed_target_type_is_the_loops_with_passes(clean_world) -> None:
+def test_the_template_tracker_follows_the_target_with_a_template(clean_world) -> None:
     layout = layouts.moving(clean_world, np.random.default_rng(2), speed=0.0)
     layouts.apply(clean_world, layout)
     camera = SimCamera(clean_world)
@@ -110,6 +112,7 @@ def test_the_followed_target_type_is_the_loops_with_passes(clean_world) -> None:
         detector,
         ScriptedController(),
         SimUR5(clean_world),
+        config=LoopConfig(tracker=TrackerKind.template),
         passes=SimulatedPasses(detector),
     )
     with camera:

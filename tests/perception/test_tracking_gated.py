@@ -260,18 +260,21 @@ def _slide(tr: TargetTracker, xs: list[float], t0: float, dt: float = 0.5) -> No
         tr.update([det("toy_mouse", x, 0.0)], t0 + dt * k)
 
 
-def test_a_target_that_turns_gets_its_new_velocity_after_two_views_of_it() -> None:
+def test_a_target_that_turns_gets_its_new_velocity_not_a_blend_of_both() -> None:
     """A sliding toy mouse bounced off an edge and the smoothed velocity lagged behind.
 
     Blending the old course in for several views carried the gripper along it, behind
     the mouse. Here: 5 cm/s along +x, then a bounce at t = 2 s, and back: the second view
-    of the new course restarts the filter from the two.
+    of the new course restarts the filter from the two, and the third makes it sure.
     """
     tr = TargetTracker(det("toy_mouse", 0.0, 0.0), 0.0)
     _slide(tr, [0.025, 0.05, 0.075, 0.1], 0.5)
     assert tr.velocity[0] == pytest.approx(0.05, abs=0.005)
     _slide(tr, [0.075, 0.05], 2.5)  # 5 cm from where it was expected, and on back
-    assert tr.velocity[0] == pytest.approx(-0.05, abs=0.005)  # not a blend of the two
+    assert tr.filter is not None and tr.filter.restarts == 1
+    assert tr.velocity[0] <= 0.0  # the old course dropped, not blended in
+    _slide(tr, [0.025], 3.5)  # a third view of the new course: its velocity is believed
+    assert tr.velocity[0] == pytest.approx(-0.05, abs=0.005)
 
 
 def test_a_hidden_target_that_turned_is_found_again_beyond_max_jump() -> None:

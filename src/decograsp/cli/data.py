@@ -25,35 +25,40 @@ app = typer.Typer(
 )
 
 
+DatasetOut = Annotated[Path, typer.Option(help="Dataset folder to write (or resume).")]
+Images = Annotated[
+    int, typer.Option(min=1, max=MAX_IMAGES, help="Number of images (the shipped model's data).")
+]
+Generator = Annotated[
+    int,
+    typer.Option(
+        min=3,
+        max=4,  # generator_settings.GENERATOR_VERSION (not imported: --help stays fast)
+        help="Generator version: 3 (the shipped model's data) or 4 (aftermath piles, "
+        "empty and touching tables, the arm at hover height, shadows).",
+    ),
+]
+Depth = Annotated[
+    bool,
+    typer.Option(
+        "--depth",
+        help="Also write each image's exact depth render (depth/, 16-bit PNG, 0.1 mm), "
+        "for an RGB-D segmenter (perception train --config lite-rgbd).",
+    ),
+]
+
+
 @app.command("generate")
 @with_scale_options
 def data_generate(
-    out: Annotated[Path, typer.Option(help="Dataset folder to write (or resume).")],
-    images: Annotated[
-        int,
-        typer.Option(min=1, max=MAX_IMAGES, help="Number of images (the shipped model's data)."),
-    ] = 2400,
+    out: DatasetOut,
+    images: Images = 2400,
     seed: TrainingSeed = 0,
     width: Width = 600,
     height: Height = 600,
     threads: Threads = THREADS,
-    generator: Annotated[
-        int,
-        typer.Option(
-            min=3,
-            max=4,  # generator_settings.GENERATOR_VERSION (not imported: --help stays fast)
-            help="Generator version: 3 (the shipped model's data) or 4 (aftermath piles, "
-            "empty and touching tables, the arm at hover height, shadows).",
-        ),
-    ] = DEFAULT_GENERATOR,
-    depth: Annotated[
-        bool,
-        typer.Option(
-            "--depth",
-            help="Also write each image's exact depth render (depth/, 16-bit PNG, 0.1 mm), "
-            "for an RGB-D segmenter (perception train --config lite-rgbd).",
-        ),
-    ] = False,
+    generator: Generator = DEFAULT_GENERATOR,
+    depth: Depth = False,
     *,
     scale: Backend,
 ) -> None:
