@@ -78,9 +78,12 @@ def test_a_run_file_from_before_a_setting_existed_resumes_as_what_it_ran(tmp_pat
     out = tmp_path / "t.json"
     first = run("transfer", out)
     record = json.loads(out.read_text())
+    settings = record["settings"]  # as files kept it before the loop's own LoopConfig
+    record["settings"] = {**{k: v for k, v in settings.items() if k != "loop"}, **settings["loop"]}
     del record["settings"]["tracker"]  # its default then and now
     out.write_text(json.dumps(record))
     assert run("transfer", out)["trials"] == first["trials"]
+    assert "loop" in json.loads(out.read_text())["settings"]  # rewritten as runs record it now
     del record["settings"]["landing"]  # it ran without the landing check, on by default now
     out.write_text(json.dumps(record))
     args = ["--trials", "1", "--seed", "3", "--perception", "oracle", "--controller", "scripted"]
