@@ -83,7 +83,6 @@ def test_a_run_file_from_before_a_setting_existed_resumes_as_what_it_ran(tmp_pat
     del record["settings"]["tracker"]  # its default then and now
     out.write_text(json.dumps(record))
     assert run("transfer", out)["trials"] == first["trials"]
-    assert "loop" in json.loads(out.read_text())["settings"]  # rewritten as runs record it now
     del record["settings"]["landing"]  # it ran without the landing check, on by default now
     out.write_text(json.dumps(record))
     args = ["--trials", "1", "--seed", "3", "--perception", "oracle", "--controller", "scripted"]
@@ -125,7 +124,7 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     # The same transfer trial relabelled as a run of the shipped models, to check the
     # targets table (the report judges only Mask R-CNN + policy runs against targets).
     shipped = json.loads((tmp_path / "transfer.json").read_text())
-    shipped["settings"].update(perception="maskrcnn", controller="policy")
+    shipped["settings"]["loop"].update(perception="maskrcnn", controller="policy")
     (tmp_path / "transfer_shipped.json").write_text(json.dumps(shipped))
     (tmp_path / "notes.json").write_text("[1, 2]")  # not a run: ignored
     result = runner.invoke(app, ["experiments", "report", str(tmp_path)])

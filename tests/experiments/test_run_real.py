@@ -189,7 +189,7 @@ def test_with_the_template_tracker_the_real_cell_streams_its_steps_and_grips_on_
     corn = cell["corn"]
     assert math.hypot(x - corn.x, y - corn.y) < 0.025
     assert not {"moveL", "speedL", "RTDEControlInterface"} & set(fake_ur.calls)  # dry run
-    assert json.loads(out.read_text())["settings"]["tracker"] == "template"
+    assert json.loads(out.read_text())["settings"]["loop"]["tracker"] == "template"
 
 
 def test_the_cell_file_places_the_arm_twin_where_the_base_is() -> None:
