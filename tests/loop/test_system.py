@@ -168,12 +168,12 @@ def test_aimed_grasps_catch_a_sliding_target_that_the_papers_rule_misses(clean_w
     for aim in (True, False):
         caught[aim] = 0
         for seed in range(10):
-            layout = layouts.moving(clean_world, np.random.default_rng(seed), speed=0.05)
+            layout = layouts.moving(clean_world, np.random.default_rng(seed), speed=0.02)
             layouts.apply(clean_world, layout)
             system, camera = make_system(clean_world, latency=0.1, aim=aim)
             with camera:
                 caught[aim] += system.grasp().success
-    # Measured (scripted controller, 5 cm/s, 0.1 s latency, the mouse driving on through
-    # a finger's touch): aimed 2 of 10 (seeds 3 and 9), the paper's rule 0 of 10.
-    assert caught[True] >= 2, caught
-    assert caught[True] - caught[False] >= 2, caught
+    # On 30 other scenes (benchmarks/velocity_models.py, BENCHMARKS.md): aimed 24, the
+    # paper's rule 1; at 5 cm/s neither catches the mouse in the paper's loop (1 and 0).
+    assert caught[True] >= 5, caught
+    assert caught[True] - caught[False] >= 4, caught

@@ -16,9 +16,8 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.perception.tracking.kalman import Measurement, MotionFilter
+from decograsp.perception.tracking.kalman import FilterNoise, Measurement, MotionFilter
 from decograsp.perception.tracking.views import (
-    DEFAULTS,
     TrackerSettings,
     View,
     ViewCount,
@@ -28,6 +27,12 @@ from decograsp.perception.tracking.views import (
     gate,
 )
 from decograsp.types import Detection, ObjectPose
+
+# Views come about a second apart in the paper's loop (a pass and a move each), so the
+# filter's model must be stiffer than at camera rate: with the frame-rate model (accel
+# 0.02) the velocity may wander by 2 cm/s between views and a 2 cm/s target never becomes
+# significant. Chosen on dev (docs/experiments.md, "One velocity estimator").
+SPARSE_VIEWS = TrackerSettings(noise=FilterNoise(accel=0.005))
 
 
 class TargetTracker(ViewCount):
@@ -39,7 +44,7 @@ class TargetTracker(ViewCount):
         lost_frames: Missed views in a row before the target is lost.
         velocity: The target's velocity, m/s, where it is known already (the same object
             chosen again after it was lost); None: measured from the views to come.
-        settings: The tuning constants.
+        settings: The tuning constants; None: :data:`SPARSE_VIEWS`.
 
     Attributes:
         class_name: The target's class; only detections of it match.
@@ -64,9 +69,9 @@ class TargetTracker(ViewCount):
         timestamp: float,
         lost_frames: int = 5,
         velocity: tuple[float, float] | None = None,
-        settings: TrackerSettings = DEFAULTS,
+        settings: TrackerSettings | None = None,
     ) -> None:
-        self.settings = settings
+        self.settings = settings = settings or SPARSE_VIEWS
         self.class_name = first.class_name
         self.last = first
         self.last_time = timestamp
