@@ -174,6 +174,6 @@ def test_aimed_grasps_catch_a_sliding_target_that_the_papers_rule_misses(clean_w
             with camera:
                 caught[aim] += system.grasp().success
     # On 30 other scenes (benchmarks/velocity_models.py, BENCHMARKS.md): aimed 24, the
-    # paper's rule 1; at 5 cm/s neither catches the mouse in the paper's loop (1 and 0).
+    # paper's rule 3; at 5 cm/s neither catches the mouse in the paper's loop (1 and 0).
     assert caught[True] >= 5, caught
     assert caught[True] - caught[False] >= 4, caught
