@@ -21,7 +21,7 @@ same detections as its own row, outside ``loop``; so are the frame the default l
 grasp's plan, on by default (:mod:`decograsp.loop.landing`). The camera-rate loop of
 ``--tracker template`` is timed on the same frames too: its per-frame stage is following
 the target (the template matched around the prediction, fused by the motion filter:
-:class:`~decograsp.perception.following.FollowedTarget`), Mask R-CNN running beside it;
+:class:`~decograsp.perception.tracking.fused.FollowedTarget`), Mask R-CNN running beside it;
 its control rate is one over that stage plus the policy.
 """
 
@@ -45,17 +45,17 @@ from decograsp.cameras.sim import SimCamera
 from decograsp.geometry import wrap_half_turn
 from decograsp.loop.landing import LandingPlanner
 from decograsp.perception.arm_filter import ArmFilter
+from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.checkpoint import load_segmenter
 from decograsp.perception.choose import largest_mask_ratio, preferring
 from decograsp.perception.detect import detections_from_masks
-from decograsp.perception.following import FollowedTarget
-from decograsp.perception.tracking import TargetTracker
+from decograsp.perception.tracking.fused import FollowedTarget
+from decograsp.perception.tracking.gated import TargetTracker
 from decograsp.policy.checkpoint import load_policy
 from decograsp.policy.observation import build_observation
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
 from decograsp.sim.scene import SceneConfig
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.sim.world import SimWorld
 from report import write_section
 

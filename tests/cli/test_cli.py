@@ -176,9 +176,42 @@ def test_commands_are_thin_and_modules_small() -> None:
         assert len(text.splitlines()) < 400, path
         for node in ast.parse(text).body:
             if isinstance(node, ast.FunctionDef):
+                # The whole function, signature and docstring included: options are
+                # declared as aliases or option groups, not inline.
+                assert node.end_lineno - node.lineno < 40, (path.name, node.name)
                 body = node.body[1:] if isinstance(node.body[0], ast.Expr) else node.body
                 if body:
                     assert body[-1].end_lineno - body[0].lineno < 30, (path.name, node.name)
+
+
+def test_every_field_of_the_loop_config_is_an_option_of_the_commands_that_run_loops() -> None:
+    import inspect
+    from dataclasses import fields
+
+    from decograsp.cli.experiments import experiment
+    from decograsp.cli.loop_options import TYPES
+    from decograsp.cli.real import run_real
+    from decograsp.cli.scene import demo
+    from decograsp.loop.config import LoopConfig
+
+    assert set(TYPES) == {f.name for f in fields(LoopConfig)}
+    for command in (experiment, demo):
+        assert set(TYPES) <= set(inspect.signature(command).parameters), command.__name__
+    real = set(inspect.signature(run_real).parameters)
+    assert set(TYPES) - real == {"perception", "inline_passes"}  # a real cell's are fixed
+
+
+def test_experiment_declares_at_most_15_options_of_its_own() -> None:
+    import inspect
+
+    from decograsp.cli.experiments import experiment
+
+    groups = {"loop", "scale", "watch"}  # declared once, shared by the commands that run loops
+    own = set(inspect.signature(inspect.unwrap(experiment)).parameters) - groups
+    assert len(own) <= 15, sorted(own)
+    offered = set(inspect.signature(experiment).parameters)  # what typer sees
+    assert own < offered and not groups & offered
+    assert {"perception", "tracker", "aim", "workers", "record"} <= offered
 
 
 @pytest.fixture()

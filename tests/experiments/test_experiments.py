@@ -12,12 +12,13 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from builders import attempt, grasped
 from decograsp.cli import app
 from decograsp.experiments.records import TrialRecord
-from decograsp.experiments.scoring import FATES, REMOVED, summarise
+from decograsp.experiments.scoring import summarise
 from decograsp.experiments.specs import SPECS
 from decograsp.splits import job_seed
-from decograsp.types import Attempt
+from decograsp.types import Fate
 
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,14 +47,14 @@ def test_each_protocol_runs_one_trial_and_records_it(name, tmp_path) -> None:
     assert trial["layout_seed"] == job_seed("dev", 3, 0) and trial["attempts"]
     # Every object of every trial has one fate, and the removed ones are the attempts'.
     for t in report["trials"]:
-        assert len(t["fates"]) == t["objects"] and set(t["fates"].values()) <= set(FATES)
+        assert len(t["fates"]) == t["objects"] and set(t["fates"].values()) <= set(Fate)
         removed = {n for a in t["attempts"] for n in a["removed"]}
-        assert removed == {n for n, f in t["fates"].items() if f in REMOVED}
+        assert removed == {n for n, f in t["fates"].items() if Fate(f).removed}
         assert t["sim_seconds"] > 0
     assert report["picks_per_hour"] >= 0 and report["sim_seconds"] > 0
     if protocol.task == "clear":
         assert report["cleared"][0] == sum(
-            all(f in REMOVED for f in t["fates"].values()) for t in report["trials"]
+            all(Fate(f).removed for f in t["fates"].values()) for t in report["trials"]
         )
     if protocol.disturb_at_step is not None:
         assert report["n_disturbed"] == 1 and trial["disturbed"]
@@ -77,6 +78,8 @@ def test_a_run_file_from_before_a_setting_existed_resumes_as_what_it_ran(tmp_pat
     out = tmp_path / "t.json"
     first = run("transfer", out)
     record = json.loads(out.read_text())
+    settings = record["settings"]  # as files kept it before the loop's own LoopConfig
+    record["settings"] = {**{k: v for k, v in settings.items() if k != "loop"}, **settings["loop"]}
     del record["settings"]["tracker"]  # its default then and now
     out.write_text(json.dumps(record))
     assert run("transfer", out)["trials"] == first["trials"]
@@ -121,7 +124,7 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     # The same transfer trial relabelled as a run of the shipped models, to check the
     # targets table (the report judges only Mask R-CNN + policy runs against targets).
     shipped = json.loads((tmp_path / "transfer.json").read_text())
-    shipped["settings"].update(perception="maskrcnn", controller="policy")
+    shipped["settings"]["loop"].update(perception="maskrcnn", controller="policy")
     (tmp_path / "transfer_shipped.json").write_text(json.dumps(shipped))
     (tmp_path / "notes.json").write_text("[1, 2]")  # not a run: ignored
     result = runner.invoke(app, ["experiments", "report", str(tmp_path)])
@@ -135,7 +138,7 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
     assert (
         row
         == f"| clutter_oracle | {sum(fates.values())} | "
-        + " | ".join(str(fates[f]) for f in FATES)
+        + " | ".join(str(fates[f]) for f in Fate)
         + " |"
     )
     assert "speed m/s" in text and "0.10" in text
@@ -163,7 +166,7 @@ def test_the_report_builds_from_saved_runs(tmp_path) -> None:
 def test_summary_rates_print_like_the_counts_they_come_from() -> None:
     from decograsp.experiments.breakdown import pct as _pct
 
-    hit = Attempt("a", "grasped", True, 3, 1.0, "a", "a", ("a",), ("a",))
+    hit = grasped("a")
     miss = replace(hit, outcome="missed", success=False, lifted=(), removed=())
     trial = TrialRecord(0, "brown", None, 121, 1, False, (hit,) * 119 + (miss,) * 2)
     summary = summarise([trial], SPECS["clutter"])
@@ -219,11 +222,8 @@ def test_bad_speeds_are_refused_before_anything_runs(name, speeds, message, tmp_
 
 
 def test_semantic_success_counts_named_targets_never_found_as_missed() -> None:
-    def attempt(outcome: str) -> Attempt:  # a real cell's record: no ground truth
-        return Attempt("lemon", outcome, outcome == "grasped", 3, 1.0)
-
     outcomes = ["grasped"] * 9 + ["missed", "nothing to grasp", "nothing to grasp"]
-    attempts = tuple(attempt(o) for o in outcomes)
+    attempts = tuple(attempt("lemon", o) for o in outcomes)  # no ground truth
     summary = summarise([TrialRecord(0, "white", None, 12, 3, False, attempts)], SPECS["semantic"])
     assert summary.grasp_success == 0.9  # 9 of the 10 grasps made
     assert summary.named_targets == (9, 12) and summary.named_success == 0.75

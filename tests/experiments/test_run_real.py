@@ -21,10 +21,11 @@ from decograsp.experiments import specs
 from decograsp.experiments.real import CellConfig, Drivers, cell_areas, run_real
 from decograsp.experiments.settings import RealRunSettings
 from decograsp.geometry import wrap_half_turn
-from decograsp.loop.build import TrackerKind
+from decograsp.loop.config import LoopConfig
 from decograsp.objects.board import MarkerBoard
-from decograsp.perception.areas import FullMaskAreas, areas_for, areas_path, save_areas
 from decograsp.perception.calibration import calibrate_image, load_calibration, save_calibration
+from decograsp.perception.mask_areas import FullMaskAreas, areas_for, areas_path, save_areas
+from decograsp.perception.tracking.base import TrackerKind
 from decograsp.robots.base import GRASP_Z, HOVER_Z
 from decograsp.robots.units import BaseFromTable
 from decograsp.sim import layouts
@@ -102,7 +103,8 @@ def settings(cell: dict, **kw: object) -> RealRunSettings:
         "gripper_ip": "box",
         "calibration": str(cell["calibration"]),
     }
-    return RealRunSettings(**{**base, **kw})  # type: ignore[arg-type]
+    loop = {k: kw.pop(k) for k in list(kw) if k in LoopConfig.__dataclass_fields__}
+    return RealRunSettings(**{**base, **kw}, loop=LoopConfig(**loop))  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("arm_filter", [False, True])
@@ -187,7 +189,7 @@ def test_with_the_template_tracker_the_real_cell_streams_its_steps_and_grips_on_
     corn = cell["corn"]
     assert math.hypot(x - corn.x, y - corn.y) < 0.025
     assert not {"moveL", "speedL", "RTDEControlInterface"} & set(fake_ur.calls)  # dry run
-    assert json.loads(out.read_text())["settings"]["tracker"] == "template"
+    assert json.loads(out.read_text())["settings"]["loop"]["tracker"] == "template"
 
 
 def test_the_cell_file_places_the_arm_twin_where_the_base_is() -> None:

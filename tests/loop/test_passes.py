@@ -5,16 +5,17 @@ import time
 import numpy as np
 
 from decograsp.cameras.sim import SimCamera
-from decograsp.loop.build import LoopSettings
 from decograsp.loop.clock import SimulatedClock
+from decograsp.loop.config import AttemptLimits, LoopConfig
 from decograsp.loop.passes import SimulatedPasses, ThreadedPasses
 from decograsp.loop.system import GraspingSystem
+from decograsp.perception.arm_silhouette import ArmSilhouette
 from decograsp.perception.detect import OracleDetector
-from decograsp.perception.following import FollowedTarget
+from decograsp.perception.tracking.base import TrackerKind
+from decograsp.perception.tracking.fused import FollowedTarget
 from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim import layouts
-from decograsp.sim.silhouette import ArmSilhouette
 from decograsp.types import Frame
 
 PASS_S = 0.15  # a Mask R-CNN pass on 2 cores
@@ -42,6 +43,7 @@ def streamed(
     """A mouse at ``speed`` and the streamed loop with passes, on a simulated clock."""
     layout = layouts.moving(world, np.random.default_rng(1), speed=speed)
     layouts.apply(world, layout)
+    limits = {k: settings.pop(k) for k in list(settings) if k in ("max_steps", "max_track_s")}
     camera = SimCamera(world)
     detect = detector(world.class_of, camera.model)
     passes = SimulatedPasses(detect)
@@ -52,7 +54,9 @@ def streamed(
         SimUR5(world),
         # 80 ms of compute a step, whatever this machine's speed: outcomes do not vary
         clock=SimulatedClock(world.settle, latency=0.08),
-        settings=LoopSettings(stream=True, **settings),  # steps as short as the compute
+        # streamed: steps as short as the compute
+        config=LoopConfig(tracker=TrackerKind.template, **settings),
+        limits=AttemptLimits(**limits),
         passes=passes,
         silhouette=ArmSilhouette(camera.model) if beside_arm else None,
     )
@@ -98,7 +102,7 @@ def test_a_real_cells_pass_runs_on_its_own_thread(clean_world) -> None:
     assert done is not None and done.seconds >= PASS_S and passes.idle
 
 
-def test_the_followed_target_type_is_the_loops_with_passes(clean_world) -> None:
+def test_the_template_tracker_follows_the_target_with_a_template(clean_world) -> None:
     layout = layouts.moving(clean_world, np.random.default_rng(2), speed=0.0)
     layouts.apply(clean_world, layout)
     camera = SimCamera(clean_world)
@@ -108,6 +112,7 @@ def test_the_followed_target_type_is_the_loops_with_passes(clean_world) -> None:
         detector,
         ScriptedController(),
         SimUR5(clean_world),
+        config=LoopConfig(tracker=TrackerKind.template),
         passes=SimulatedPasses(detector),
     )
     with camera:
@@ -191,7 +196,7 @@ def test_the_choosing_look_advances_the_simulated_clock_before_the_arm_moves(cle
         ScriptedController(),
         SimUR5(clean_world),
         clock=SimulatedClock(wait),
-        settings=LoopSettings(max_steps=2),
+        limits=AttemptLimits(max_steps=2),
     )
     with camera:
         system.grasp()

@@ -14,7 +14,7 @@ from decograsp.storage import SHIPPED_PERCEPTION
 
 if TYPE_CHECKING:
     from decograsp.cameras.board_capture import CalibrationSource
-    from decograsp.perception.calibrate import CalibrationResult
+    from decograsp.perception.board_calibration import CalibrationResult
 
 T = TypeVar("T")
 
@@ -26,41 +26,49 @@ app = typer.Typer(
 )
 
 
+CalibrationOut = Annotated[Path, typer.Option(help="Calibration file to write (JSON).")]
+BoardImage = Annotated[
+    Path | None, typer.Option(help="Calibrate from this photo of the board (undistorted).")
+]
+Intrinsics = Annotated[
+    Path | None,
+    typer.Option(help="JSON {width, height, fx, fy, cx, cy} of the camera behind --image."),
+]
+FromRealSense = Annotated[
+    bool, typer.Option("--realsense", help="Capture the board with a RealSense.")
+]
+Serial = Annotated[str | None, typer.Option(help="RealSense serial (default: any).")]
+FromSim = Annotated[
+    bool, typer.Option("--sim", help="Calibrate the simulated camera from a rendered board.")
+]
+BoardFile = Annotated[
+    Path | None,
+    typer.Option(
+        help="Board JSON (MarkerBoard fields). Default: 4x3 DICT_4X4_50 markers of 60 mm "
+        "at 160 mm pitch, centred on the table-frame origin."
+    ),
+]
+PrintBoard = Annotated[
+    Path | None, typer.Option(help="Write the printable board (PNG, 2 px/mm) and stop.")
+]
+MaxReprojection = Annotated[
+    float,
+    typer.Option(min=0.001, max=100.0, help="Largest RMS reprojection error accepted, px."),
+]
+
+
 @app.callback()
 def calibrate(
     ctx: typer.Context,
-    out: Annotated[Path, typer.Option(help="Calibration file to write (JSON).")] = Path(
-        "calibration.json"
-    ),
-    image: Annotated[
-        Path | None, typer.Option(help="Calibrate from this photo of the board (undistorted).")
-    ] = None,
-    intrinsics: Annotated[
-        Path | None,
-        typer.Option(help="JSON {width, height, fx, fy, cx, cy} of the camera behind --image."),
-    ] = None,
-    realsense: Annotated[
-        bool, typer.Option("--realsense", help="Capture the board with a RealSense.")
-    ] = False,
-    serial: Annotated[str | None, typer.Option(help="RealSense serial (default: any).")] = None,
-    sim: Annotated[
-        bool,
-        typer.Option("--sim", help="Calibrate the simulated camera from a rendered board."),
-    ] = False,
-    board: Annotated[
-        Path | None,
-        typer.Option(
-            help="Board JSON (MarkerBoard fields). Default: 4x3 DICT_4X4_50 markers of 60 mm "
-            "at 160 mm pitch, centred on the table-frame origin."
-        ),
-    ] = None,
-    print_board: Annotated[
-        Path | None, typer.Option(help="Write the printable board (PNG, 2 px/mm) and stop.")
-    ] = None,
-    max_reprojection_px: Annotated[
-        float,
-        typer.Option(min=0.001, max=100.0, help="Largest RMS reprojection error accepted, px."),
-    ] = 1.0,
+    out: CalibrationOut = Path("calibration.json"),
+    image: BoardImage = None,
+    intrinsics: Intrinsics = None,
+    realsense: FromRealSense = False,
+    serial: Serial = None,
+    sim: FromSim = False,
+    board: BoardFile = None,
+    print_board: PrintBoard = None,
+    max_reprojection_px: MaxReprojection = 1.0,
 ) -> None:
     """Fit the camera to the table from an ArUco marker board; write the calibration file.
 
@@ -76,7 +84,7 @@ def calibrate(
     from decograsp.cameras.board_capture import capture
     from decograsp.inputs import check_writable
     from decograsp.objects.board import MarkerBoard
-    from decograsp.perception.calibrate import calibrate_from, write_board
+    from decograsp.perception.board_calibration import calibrate_from, write_board
 
     layout = MarkerBoard() if board is None else _read_json("--board", board, MarkerBoard.from_json)
     if print_board is not None:
@@ -116,16 +124,9 @@ def areas(
     classes keep the areas computed from the catalog's geometry.
     """
     from decograsp.inputs import read_rgb
-    from decograsp.perception.areas import (
-        FullMaskAreas,
-        areas_for,
-        areas_path,
-        load_areas,
-        measure_areas,
-        save_areas,
-    )
     from decograsp.perception.calibration import load_calibration
     from decograsp.perception.checkpoint import load_segmenter
+    from decograsp.perception.mask_areas import update_areas
 
     camera = load_calibration(calibration)
     files = sorted(p for p in views.glob("*") if p.suffix.lower() in VIEW_SUFFIXES)
@@ -133,15 +134,11 @@ def areas(
         raise ConfigError(f"--views {views}: no CLASS.png or CLASS.jpg in it")
     segmenter = load_segmenter(model)
     segmenter.score_threshold = score
-    measured = measure_areas(segmenter, camera, {p.stem: read_rgb(p) for p in files})
-    path = areas_path(calibration)
-    known = load_areas(path, camera) if path.exists() else areas_for(camera)
-    k = camera.intrinsics
-    save_areas(path, FullMaskAreas(k.width, k.height, {**known.pixels, **measured}))
+    frames = {p.stem: read_rgb(p) for p in files}
+    path, measured, known = update_areas(calibration, camera, segmenter, frames)
     for name, m in measured.items():
         was = known.pixels.get(name)
-        before = "new" if was is None else f"was {was:.0f}"
-        typer.echo(f"{name}: M = {m:.0f} px ({before})")
+        typer.echo(f"{name}: M = {m:.0f} px ({'new' if was is None else f'was {was:.0f}'})")
     typer.echo(f"wrote {path}")
 
 
@@ -194,6 +191,6 @@ def _echo(result: CalibrationResult) -> None:
             f"against the simulator's exact camera: {table:.3f} mm at the table, "
             f"{above:.3f} mm at 5 cm height (largest over the image)"
         )
-    from decograsp.perception.areas import areas_path
+    from decograsp.perception.mask_areas import areas_path
 
     typer.echo(f"wrote {result.path} and {areas_path(result.path)} (full-mask areas M)")

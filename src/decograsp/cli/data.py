@@ -9,17 +9,13 @@ import typer
 
 from decograsp.cli.options import (
     THREADS,
-    Address,
-    BackendOption,
     Height,
-    JobTimeout,
     Threads,
     TrainingSeed,
     Width,
-    Workers,
-    backend_of,
+    with_scale_options,
 )
-from decograsp.jobs.executor import BackendKind
+from decograsp.jobs.base import Backend
 
 MAX_IMAGES = 1_000_000  # generator_settings.MAX_IMAGES, kept here so --help imports nothing
 DEFAULT_GENERATOR = 3  # generator_settings.DEFAULT_GENERATOR, likewise
@@ -29,36 +25,42 @@ app = typer.Typer(
 )
 
 
+DatasetOut = Annotated[Path, typer.Option(help="Dataset folder to write (or resume).")]
+Images = Annotated[
+    int, typer.Option(min=1, max=MAX_IMAGES, help="Number of images (the shipped model's data).")
+]
+Generator = Annotated[
+    int,
+    typer.Option(
+        min=3,
+        max=4,  # generator_settings.GENERATOR_VERSION (not imported: --help stays fast)
+        help="Generator version: 3 (the shipped model's data) or 4 (aftermath piles, "
+        "empty and touching tables, the arm at hover height, shadows).",
+    ),
+]
+Depth = Annotated[
+    bool,
+    typer.Option(
+        "--depth",
+        help="Also write each image's exact depth render (depth/, 16-bit PNG, 0.1 mm), "
+        "for an RGB-D segmenter (perception train --config lite-rgbd).",
+    ),
+]
+
+
 @app.command("generate")
+@with_scale_options
 def data_generate(
-    ctx: typer.Context,
-    out: Annotated[Path, typer.Option(help="Dataset folder to write (or resume).")],
-    images: Annotated[int, typer.Option(min=1, max=MAX_IMAGES, help="Number of images.")] = 1000,
+    out: DatasetOut,
+    images: Images = 2400,
     seed: TrainingSeed = 0,
     width: Width = 600,
     height: Height = 600,
-    workers: Workers = 1,
-    backend: BackendOption = BackendKind.local,
-    address: Address = None,
-    job_timeout: JobTimeout = None,
     threads: Threads = THREADS,
-    generator: Annotated[
-        int,
-        typer.Option(
-            min=3,
-            max=4,  # generator_settings.GENERATOR_VERSION (not imported: --help stays fast)
-            help="Generator version: 3 (the shipped model's data) or 4 (aftermath piles, "
-            "empty and touching tables, the arm at hover height, shadows).",
-        ),
-    ] = DEFAULT_GENERATOR,
-    depth: Annotated[
-        bool,
-        typer.Option(
-            "--depth",
-            help="Also write each image's exact depth render (depth/, 16-bit PNG, 0.1 mm), "
-            "for an RGB-D segmenter (perception train --config lite-rgbd).",
-        ),
-    ] = False,
+    generator: Generator = DEFAULT_GENERATOR,
+    depth: Depth = False,
+    *,
+    scale: Backend,
 ) -> None:
     """Render domain-randomised scenes of the 21 world classes with COCO instance masks.
 
@@ -70,7 +72,6 @@ def data_generate(
     from decograsp.perception.data.synthetic import generate
     from decograsp.splits import check_training_seed
 
-    scale = backend_of(ctx, workers, backend, address, job_timeout)
     seed = check_training_seed(seed)
     path = generate(out, images, seed, width, height, backend=scale, version=generator, depth=depth)
     typer.echo(f"wrote {path}")

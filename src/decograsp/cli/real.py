@@ -9,84 +9,62 @@ from typing import Annotated
 
 import typer
 
-from decograsp.cli.options import (
-    THREADS,
-    ArmFilterOption,
-    DepthFilterOption,
-    GraspHeightOption,
-    LandingOption,
-    MemoryOption,
-    PolicyFolder,
-    RecordOption,
-    SegmenterFolder,
-    Threads,
-    TrackerOption,
-    ViewKind,
-    ViewOption,
-    clearing,
-    job_count,
-    open_view,
-)
+from decograsp.cli.loop_options import with_loop_options
+from decograsp.cli.options import THREADS, Threads, ViewRequest, job_count, with_view_options
 from decograsp.experiments.records import headline
 from decograsp.inputs import check_writable
-from decograsp.loop.build import CLEARING, TrackerKind
+from decograsp.loop.config import LoopConfig
 from decograsp.splits import SEEDS_PER_SPLIT
-from decograsp.storage import SHIPPED_PERCEPTION, SHIPPED_POLICY
 
-
-def run_real(
-    task: Annotated[
-        str,
-        typer.Argument(help="Experiment: transfer, disturbance, multi-object, clutter, ..."),
-    ],
-    robot_ip: Annotated[str, typer.Option(help="UR controller address.")],
-    gripper_ip: Annotated[str, typer.Option(help="OnRobot Compute Box address.")],
-    calibration: Annotated[Path, typer.Option(help="File from `decograsp calibrate`.")],
-    cell: Annotated[
-        Path, typer.Option(help="Cell file: table frame in the base, home joints (JSON).")
-    ],
-    json_out: Annotated[
-        Path, typer.Option("--json", help="Results file (resumed if it exists).")
-    ] = Path("real_run.json"),
-    trials: Annotated[int | None, job_count("Trials per condition (default: the protocol's).")] = (
-        None
+Protocol = Annotated[
+    str, typer.Argument(help="Experiment: transfer, disturbance, multi-object, clutter, ...")
+]
+RobotIp = Annotated[str, typer.Option(help="UR controller address.")]
+GripperIp = Annotated[str, typer.Option(help="OnRobot Compute Box address.")]
+CalibrationFile = Annotated[Path, typer.Option(help="File from `decograsp calibrate`.")]
+CellFile = Annotated[
+    Path, typer.Option(help="Cell file: table frame in the base, home joints (JSON).")
+]
+ResultsFile = Annotated[Path, typer.Option("--json", help="Results file (resumed if it exists).")]
+Trials = Annotated[int | None, job_count("Trials per condition (default: the protocol's).")]
+TargetSeed = Annotated[
+    int,
+    typer.Option(min=0, max=SEEDS_PER_SPLIT - 1, help="Seed of the semantic targets and orders."),
+]
+Execute = Annotated[
+    bool,
+    typer.Option(
+        "--execute/--dry-run",
+        help="Move the robot. Default --dry-run: plan and log every motion, send none.",
     ),
-    seed: Annotated[
-        int,
-        typer.Option(
-            min=0, max=SEEDS_PER_SPLIT - 1, help="Seed of the semantic targets and orders."
-        ),
-    ] = 0,
-    execute: Annotated[
-        bool,
-        typer.Option(
-            "--execute/--dry-run",
-            help="Move the robot. Default --dry-run: plan and log every motion, send none.",
-        ),
-    ] = False,
-    yes: Annotated[
-        bool, typer.Option("--yes", help="Do not wait for Enter before each trial.")
-    ] = False,
-    perception_model: SegmenterFolder = Path(SHIPPED_PERCEPTION),
-    policy_model: PolicyFolder = Path(SHIPPED_POLICY),
-    depth_filter: DepthFilterOption = False,
-    arm_filter: ArmFilterOption = False,
-    grasp_height: GraspHeightOption = CLEARING.grasp_height,
-    landing: LandingOption = CLEARING.landing,
-    memory: MemoryOption = CLEARING.memory,
-    tracker: TrackerOption = TrackerKind.detections,
-    view: ViewOption = ViewKind.none,
-    record: RecordOption = None,
-    threads: Threads = THREADS,
-) -> None:
-    """Run an experiment protocol on a real UR5 + RG2 + RealSense cell.
+]
+Yes = Annotated[bool, typer.Option("--yes", help="Do not wait for Enter before each trial.")]
 
-    A dry run until --execute is given: the whole loop runs on live camera frames and
-    every planned motion is printed and logged (to the --json file's .log), but nothing
-    moves. Before each trial set the scene the prompt describes and press Enter. A robot
-    fault stops the run; rerun the same command after recovering the arm to resume.
-    --view rerun shows what the system sees and decides, step by step; --record FILE.rrd
-    keeps it to replay a failed trial. Read docs/real-robot.md first.
+
+@with_view_options
+@with_loop_options(leave_out=("perception", "inline_passes"))
+def run_real(
+    task: Protocol,
+    robot_ip: RobotIp,
+    gripper_ip: GripperIp,
+    calibration: CalibrationFile,
+    cell: CellFile,
+    json_out: ResultsFile = Path("real_run.json"),
+    trials: Trials = None,
+    seed: TargetSeed = 0,
+    execute: Execute = False,
+    yes: Yes = False,
+    threads: Threads = THREADS,
+    *,
+    loop: LoopConfig,
+    watch: ViewRequest,
+) -> None:
+    """Run an experiment protocol on a real UR5 + RG2 + RealSense cell (docs/real-robot.md).
+
+    A dry run until --execute: the loop runs on live frames and every planned motion is
+    printed and logged (to the --json file's .log), but nothing moves. Set each trial's
+    scene as prompted and press Enter. A robot fault stops the run: recover the arm and
+    rerun the same command to resume. --record FILE.rrd keeps a failed trial to replay.
     """
     from decograsp.experiments import specs
     from decograsp.experiments.real import CellConfig, log_to
@@ -94,27 +72,14 @@ def run_real(
     from decograsp.experiments.settings import RealRunSettings
 
     protocol = specs.get(task)
-    settings = RealRunSettings(
-        trials=protocol.trials if trials is None else trials,
-        seed=seed,
-        robot_ip=robot_ip,
-        gripper_ip=gripper_ip,
-        calibration=str(calibration),
-        execute=execute,
-        perception_model=str(perception_model),
-        policy_model=str(policy_model),
-        depth_filter=depth_filter,
-        arm_filter=arm_filter,
-        tracker=tracker,
-        **clearing(grasp_height, landing, memory),
-    )
+    trials = protocol.trials if trials is None else trials
+    settings = RealRunSettings(trials, seed, robot_ip, gripper_ip, str(calibration), execute, loop)
     cell_config = CellConfig.load(cell)
-    check_writable(json_out)  # before the log, the camera and the arm
-    log_to(check_writable(json_out.with_suffix(".log")))
+    log_to(check_writable(check_writable(json_out).with_suffix(".log")))  # before the arm
     mode = "EXECUTING: the robot will move" if execute else "dry run: nothing will move"
     typer.secho(f"{task} on {robot_ip} ({mode})", fg="red" if execute else "green")
-    with open_view(view, record) as watch:
-        report = run(protocol, settings, cell_config, json_out, _prompt(wait=not yes), view=watch)
+    with watch.open() as view:
+        report = run(protocol, settings, cell_config, json_out, _prompt(wait=not yes), view=view)
     typer.echo(json.dumps(headline(report), indent=2))
 
 

@@ -20,14 +20,18 @@ from pathlib import Path
 from decograsp.errors import ConfigError, JobsFailed
 from decograsp.experiments import specs
 from decograsp.experiments.baseline_report import PAIRS
-from decograsp.experiments.end_to_end import EndToEndConfig, compare
+from decograsp.experiments.end_to_end import compare
+from decograsp.experiments.end_to_end_state import EndToEndConfig
 from decograsp.experiments.parallel import timing_sensitive
 from decograsp.experiments.resume import resume_report
-from decograsp.experiments.settings import RunSettings
+from decograsp.experiments.settings import RunSettings, varied
 from decograsp.experiments.sim_cell import run_sim
 from decograsp.experiments.specs import ExperimentSpec, Ordering, Task
-from decograsp.jobs.executor import Backend, JobFailure, run_jobs
-from decograsp.loop.build import ControllerKind, PerceptionKind, TrackerKind
+from decograsp.jobs.base import Backend, JobFailure
+from decograsp.jobs.executor import run_jobs
+from decograsp.loop.config import PerceptionKind
+from decograsp.perception.tracking.base import TrackerKind
+from decograsp.policy.action import ControllerKind
 from decograsp.sim.layouts import MAX_SLIDE_SPEED
 from decograsp.sim.scene import parse_colour
 from decograsp.splits import JOBS_PER_SEED, Split, job_seed
@@ -122,25 +126,16 @@ def check_run(spec: ExperimentSpec, settings: RunSettings) -> None:
 
 
 E2E_PAIRS = 3  # seed pairs of the end-to-end baseline per test seed
-E2E_RATIO = 10.0  # the pixel agent's budget: this many times the pose agent's episodes to 80 %
 
 
 def baseline_configs(seed: int) -> list[EndToEndConfig]:
     """The report's end-to-end pairs for test seed ``seed``: training seeds 3s .. 3s + 2.
 
-    Both agents as the committed comparison ran them (the pixel agent's settings chosen
-    on dev, docs/experiments.md), evaluated on test-split episodes.
+    Both agents at the comparison's defaults (the shipped policy's recipe; the pixel
+    agent's settings chosen on dev, docs/experiments.md), evaluated on test-split episodes.
     """
     return [
-        EndToEndConfig(
-            timesteps=40_960,  # the shipped policy's
-            seed=E2E_PAIRS * seed + k,
-            eval_split=Split.test,
-            kinematic=True,
-            pixel_episodes_ratio=E2E_RATIO,
-            image_size=96,
-        )
-        for k in range(E2E_PAIRS)
+        EndToEndConfig(seed=E2E_PAIRS * seed + k, eval_split=Split.test) for k in range(E2E_PAIRS)
     ]
 
 
@@ -211,7 +206,7 @@ def run_suite(
     for stem, name, extra in ALL_RUNS:
         spec = specs.get(name)
         base = RunSettings(spec.trials if trials is None else trials, seed, split=Split.test)
-        settings = replace(base, **extra)
+        settings = varied(base, **extra)
         check_run(spec, settings)
         resume_report(out / f"{stem}.json", spec, settings, spec.backgrounds, rescore)
         runs.append((stem, spec, settings))

@@ -17,12 +17,12 @@ look's depth image (:mod:`decograsp.loop.landing`); while clearing, the failed g
 remembered by object, so that none is repeated unchanged and a twice-failed object goes
 last (:mod:`decograsp.loop.memory`).
 
-The trigger and the action scaling are the training env's own
-(:mod:`decograsp.policy.action`), so the policy acts exactly as it was trained. Where the
-grasp aims and how a moving target is followed is :mod:`decograsp.loop.aiming`; how the
-world's time passes while the loop computes, :mod:`decograsp.loop.clock`. With
-``passes`` (:mod:`decograsp.loop.passes`) Mask R-CNN runs at its own rate and the target
-is followed in every frame between its passes, by a template and a motion filter.
+The trigger, the action scaling and the motions are the training env's own
+(:mod:`decograsp.policy.action`), so the policy acts exactly as it was trained; where the
+grasp aims, :mod:`decograsp.loop.aiming`; how the world's time passes while the loop
+computes, :mod:`decograsp.loop.clock`. With ``passes`` (:mod:`decograsp.loop.passes`)
+Mask R-CNN runs at its own rate and the tracker (:mod:`decograsp.perception.tracking`)
+follows the target in every frame between them.
 
 The same loop runs on the simulated cell and on a real one: only the camera, robot,
 detector and clock differ (and ``identify``, in simulation: which true instance it chose).
@@ -39,17 +39,9 @@ import numpy as np
 
 from decograsp.cameras.base import Camera
 from decograsp.errors import UnreachableError
-from decograsp.loop.aiming import (
-    aim_point,
-    followed,
-    go_to_hover,
-    moved,
-    step_motion,
-    stream_velocity,
-    track_down,
-)
-from decograsp.loop.build import LoopSettings
+from decograsp.loop.aiming import aim_point, followed, go_to_hover, moved
 from decograsp.loop.clock import Clock, WallClock
+from decograsp.loop.config import AttemptLimits, LoopConfig
 from decograsp.loop.landing import LandingPlanner
 from decograsp.loop.memory import FailureMemory
 from decograsp.loop.passes import DetectionPasses, follow
@@ -58,12 +50,18 @@ from decograsp.loop.view import LoopView
 from decograsp.perception.arm_filter import Silhouette
 from decograsp.perception.choose import Chooser, confirmed, largest_mask_ratio, preferring
 from decograsp.perception.detect import Detector
-from decograsp.perception.following import FollowedTarget
-from decograsp.perception.tracking import MIN_VISIBLE, TargetTracker
-from decograsp.policy.action import Controller, clip_action
+from decograsp.perception.tracking.base import make_tracker
+from decograsp.perception.tracking.views import MIN_VISIBLE
+from decograsp.policy.action import (
+    Controller,
+    clip_action,
+    step_motion,
+    stream_velocity,
+    track_down,
+)
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, Robot
-from decograsp.types import Attempt, Detection, Frame, ObjectPose, RobotState, StepTimes
+from decograsp.types import Attempt, Detection, Frame, ObjectPose, Outcome, RobotState, StepTimes
 
 
 class GraspingSystem:
@@ -75,7 +73,8 @@ class GraspingSystem:
         policy: Anything with SB3's ``predict`` (the PPO policy or the scripted controller).
         robot: The arm and gripper (simulated or UR5 + RG2).
         clock: How the world's time passes while the loop computes (default: real time).
-        settings: Limits of an attempt.
+        config: The loop's options (aim, descend, streaming, grasp planning, memory).
+        limits: Limits of an attempt.
         on_step: Called after every control step (videos, logs).
         identify: Which ground-truth instance a detection in a frame is (simulation);
             None on a real cell.
@@ -92,7 +91,8 @@ class GraspingSystem:
         policy: Controller,
         robot: Robot,
         clock: Clock | None = None,
-        settings: LoopSettings | None = None,
+        config: LoopConfig | None = None,
+        limits: AttemptLimits | None = None,
         on_step: Callable[[], None] | None = None,
         identify: Callable[[Detection, Frame], str | None] | None = None,
         passes: DetectionPasses | None = None,
@@ -101,9 +101,8 @@ class GraspingSystem:
     ) -> None:
         self.camera, self.detector, self.policy, self.robot = camera, detector, policy, robot
         self.clock = clock or WallClock()
-        self.settings = settings or LoopSettings()
-        self.on_step = on_step
-        self.identify = identify
+        self.config, self.limits = config or LoopConfig(), limits or AttemptLimits()
+        self.on_step, self.identify = on_step, identify
         self.passes, self.silhouette = passes, silhouette
         self.view = view or LoopView()
         self.times = StepTimes()
@@ -130,9 +129,15 @@ class GraspingSystem:
     def _attempt(self, choose: Chooser, wanted: str | None) -> Attempt:
         first, frame = self._choose(choose)
         if first is None:  # named as the class asked for, if any
-            return Attempt(wanted or "", "nothing to grasp", False, 0, 0.0)
+            return Attempt(
+                target_class=wanted or "",
+                outcome=Outcome.NOTHING,
+                success=False,
+                steps=0,
+                compute_ms=0.0,
+            )
         self.view.chose(first)
-        target = self._track(first, frame, self.settings.redetections)
+        target = self._track(first, frame, self.limits.redetections)
         stale = go_to_hover(self.robot)  # the choosing frame shows the world before it
         step, started = 0, frame.timestamp
         while not self._spent(step, started):
@@ -142,13 +147,13 @@ class GraspingSystem:
                 target, pose, look, elapsed = self._look_again(target, choose)
             if pose is None:
                 self.robot.home()
-                return self._no_grasp(target, "lost", step)
-            velocity = followed(target.tracker.velocity, self.settings.aim)
+                return self._no_grasp(target, Outcome.LOST, step)
+            velocity = followed(target.tracker.velocity, self.config.aim)
             pose = moved(pose, velocity, elapsed)  # where it is now
             action, age = self._decide(pose, look, elapsed, target)
             fire = target.trigger.update(action)
             self.view.stepped(pose, self.robot.state(), action, fire)
-            if fire and self.settings.aim:
+            if fire and self.config.aim:
                 state = self.robot.state()
                 at = aim_point(pose, velocity, age, state, self.robot.grasp_speed)
                 return self._grasp_now(target, wanted, step, at)
@@ -158,7 +163,7 @@ class GraspingSystem:
             if self.on_step is not None:
                 self.on_step()
         self.robot.home()
-        return self._no_grasp(target, "step limit", step)
+        return self._no_grasp(target, Outcome.STEP_LIMIT, step)
 
     def clear(
         self,
@@ -175,11 +180,11 @@ class GraspingSystem:
         """
         attempts: list[Attempt] = []
         failures = 0
-        memory = self.settings.memory
+        memory = self.config.memory
         self.memory = FailureMemory(max_tries=max_failures) if memory else None
         while len(attempts) < max_attempts and (memory or failures < max_failures):
             attempt = self.grasp(choose)
-            if attempt.outcome == "nothing to grasp":
+            if attempt.outcome == Outcome.NOTHING:
                 break
             attempts.append(attempt)
             failures = 0 if attempt.success else failures + 1
@@ -189,8 +194,8 @@ class GraspingSystem:
 
     def _spent(self, steps: int, started: float) -> bool:
         """The attempt's budget is used up: its steps, or streamed, its seconds of frames."""
-        s = self.settings
-        return self._frame_time - started >= s.max_track_s if s.stream else steps >= s.max_steps
+        streamed, s = self.config.stream, self.limits
+        return self._frame_time - started >= s.max_track_s if streamed else steps >= s.max_steps
 
     # ------------------------------------------------------------------ the stages
     def _track(
@@ -201,12 +206,8 @@ class GraspingSystem:
         velocity: tuple[float, float] | None = None,
     ) -> AttemptTarget:
         """Start following ``chosen`` (seen in ``frame``)."""
-        lost, t = self.settings.lost_frames, frame.timestamp
-        tracker = (
-            TargetTracker(chosen, t, lost, velocity)
-            if self.passes is None
-            else FollowedTarget(chosen, frame.rgb, t, self.camera.model, lost, velocity)
-        )
+        lost, kind = self.limits.lost_frames, self.config.tracker
+        tracker = make_tracker(kind, chosen, frame, self.camera.model, lost, velocity)
         instance = None if self.identify is None else self.identify(chosen, frame)
         return AttemptTarget(chosen, tracker, instance, redetections, frame.depth)
 
@@ -220,7 +221,7 @@ class GraspingSystem:
         frame, arm = self._read()
         t1 = time.perf_counter()
         tracker, offloaded = target.tracker, 0.0
-        if isinstance(tracker, FollowedTarget) and self.passes is not None:
+        if self.passes is not None:
             pose, offloaded = follow(tracker, self.passes, frame, arm.tcp, self.silhouette)
             self.view.looked(frame, ())
         else:  # the arm has not moved since the frame
@@ -228,7 +229,7 @@ class GraspingSystem:
             self.view.looked(frame, seen)
             pose = tracker.update(seen, frame.timestamp, arm.tcp)
         # A pass on the loop's own cores is the loop's compute; on a device of its own not.
-        kept = 0.0 if self.settings.inline_passes else offloaded
+        kept = 0.0 if self.config.inline_passes else offloaded
         look = (t1 - t0, time.perf_counter() - t1 - kept)
         self.compute_s += sum(look)
         return pose, look, self.clock.elapse(sum(look), 1.0)
@@ -238,7 +239,7 @@ class GraspingSystem:
         pose, _, elapsed = self._perceive(target, fresh=True)
         if pose is None:
             return None
-        velocity = followed(target.tracker.velocity, self.settings.aim)
+        velocity = followed(target.tracker.velocity, self.config.aim)
         return moved(pose, velocity, elapsed), velocity
 
     def _look_again(
@@ -283,10 +284,10 @@ class GraspingSystem:
     def _step(self, action: np.ndarray, velocity: tuple[float, float]) -> None:
         """Move by the scaled action, carried along with the target's motion."""
         z = self.robot.state().z
-        if self.settings.stream:
-            self.robot.stream(stream_velocity(action, velocity, z, self.settings.descend))
+        if self.config.stream:
+            self.robot.stream(stream_velocity(action, velocity, z, self.config.descend))
             return
-        motion = step_motion(action, velocity, self._step_s, z, self.settings.descend)
+        motion = step_motion(action, velocity, self._step_s, z, self.config.descend)
         with contextlib.suppress(UnreachableError):  # refused before moving: decide anew
             self._step_s = self.robot.move_by(*motion).duration
 
@@ -300,7 +301,7 @@ class GraspingSystem:
             plan = self.planner.plan(at, target.chosen, target.depth, tried)
             where, z, variant, opening = plan.pose, plan.z, plan.variant, plan.opening
         carry = None
-        if at is not None and self.settings.stream:  # down with the target, in its frame
+        if at is not None and self.config.stream:  # down with the target, in its frame
             carry = track_down(self.robot, lambda: self._where(target), z)
             where = self.robot.state().tcp
         result = self.robot.grasp(None if at is None else where, z, opening, carry)
@@ -316,33 +317,32 @@ class GraspingSystem:
             self.robot.open_gripper()
             self.robot.home()
         return Attempt(
-            target.chosen.class_name,
-            "grasped" if ok else "missed",
-            ok,
-            steps,
-            target.compute_ms,
-            result.object_name,
-            target.instance,
-            result.lifted,
-            removed,
-            grasp,
-            variant,
+            target_class=target.chosen.class_name,
+            outcome=Outcome.GRASPED if ok else Outcome.MISSED,
+            success=ok,
+            steps=steps,
+            compute_ms=target.compute_ms,
+            held=result.object_name,
+            target_instance=target.instance,
+            lifted=result.lifted,
+            removed=removed,
+            grasp=grasp,
+            variant=variant,
         )
 
-    def _no_grasp(self, target: AttemptTarget, outcome: str, steps: int) -> Attempt:
+    def _no_grasp(self, target: AttemptTarget, outcome: Outcome, steps: int) -> Attempt:
         if self.memory is not None:
             self.memory.record(target.chosen, None, False)
         lifted = None if self.identify is None else ()
         return Attempt(
-            target.chosen.class_name,
-            outcome,
-            False,
-            steps,
-            target.compute_ms,
-            None,
-            target.instance,
-            lifted,
-            lifted,
+            target_class=target.chosen.class_name,
+            outcome=outcome,
+            success=False,
+            steps=steps,
+            compute_ms=target.compute_ms,
+            target_instance=target.instance,
+            lifted=lifted,
+            removed=lifted,
         )
 
     # -------------------------------------------------------------- choosing a target
@@ -350,7 +350,7 @@ class GraspingSystem:
     def planner(self) -> LandingPlanner:
         """The grasp planner on the camera's model (built at first use: after connect)."""
         if self._planner is None:
-            s = self.settings
+            s = self.config
             self._planner = LandingPlanner(
                 self.camera.model, self.robot.jaws, s.grasp_height, s.landing
             )
@@ -358,7 +358,7 @@ class GraspingSystem:
 
     def _preferred(self, choose: Chooser) -> Chooser:
         """``choose``, after the memory's order and preferring a free landing."""
-        if self.settings.landing:  # on the depth of the look that ``choose`` is given
+        if self.config.landing:  # on the depth of the look that ``choose`` is given
             choose = preferring(choose, lambda d: self.planner.is_free(d, self._depth))
         return choose if self.memory is None else self.memory.prefer(choose)
 

@@ -13,7 +13,7 @@ Writing, hashing and shipping are :data:`POLICY`'s (a
 :class:`~decograsp.storage.ModelFolder`); :func:`load_policy` rebuilds the network and
 loads the weights strictly once their hash is checked, refusing non-finite ones. Trainer
 checkpoints (``policy train``'s and the end-to-end baseline's) keep the optimizer beside
-the weights in the same pickle-free way (:func:`decograsp.runs.save_torch`).
+the weights in the same pickle-free way (:func:`decograsp.run_folders.save_torch`).
 """
 
 from __future__ import annotations
@@ -31,9 +31,10 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 
 from decograsp.errors import CheckpointError
 from decograsp.policy import ENV_ID
+from decograsp.policy.action import Controller, ControllerKind
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW
-from decograsp.runs import non_finite
+from decograsp.run_folders import non_finite
 from decograsp.storage import ModelFolder, model_folder
 
 WEIGHTS = "policy.safetensors"
@@ -134,3 +135,12 @@ def load_policy(folder: str | Path) -> LoadedPolicy:
             "retrain or ship the policy again"
         )
     return LoadedPolicy(policy, config)
+
+
+def load_controller(kind: ControllerKind, folder: str) -> Controller:
+    """The PPO policy in ``folder`` (see :func:`~decograsp.storage.model_folder`), or scripted."""
+    from decograsp.policy.scripted import ScriptedController
+
+    if kind == ControllerKind.scripted:
+        return ScriptedController()
+    return load_policy(folder)

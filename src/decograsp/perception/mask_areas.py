@@ -16,7 +16,7 @@ does not hold, or holds at another size, ``decograsp calibrate areas`` measures 
 view of it alone (:func:`measure_areas`) into the same file.
 
 (The training data's rule for which instances are labelled visible keeps the areas measured
-once by rendering at 600 x 600, :mod:`decograsp.objects.mask_area`, so datasets stay
+once by rendering at 600 x 600, :mod:`decograsp.objects.reference_areas`, so datasets stay
 byte-identical; the test ``test_full_mask_areas`` holds the two within a few percent.)
 """
 
@@ -191,3 +191,22 @@ def measure_areas(
         best = max(found, key=lambda i: i.score)
         out[name] = float(np.count_nonzero(best.mask))
     return out
+
+
+def update_areas(
+    calibration: str | Path,
+    camera: PinholeCamera,
+    segmenter: Segmenter,
+    views: dict[str, NDArray[np.uint8]],
+) -> tuple[Path, dict[str, float], FullMaskAreas]:
+    """Measure ``views`` of ``camera`` into the areas file beside its ``calibration`` file.
+
+    The other classes keep their areas (the file's, else the catalog's geometry). Returns
+    the file, the areas measured (:func:`measure_areas`), and the areas known before.
+    """
+    measured = measure_areas(segmenter, camera, views)
+    path = areas_path(calibration)
+    known = load_areas(path, camera) if path.exists() else areas_for(camera)
+    k = camera.intrinsics
+    save_areas(path, FullMaskAreas(k.width, k.height, {**known.pixels, **measured}))
+    return path, measured, known

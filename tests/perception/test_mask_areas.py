@@ -2,25 +2,25 @@
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from builders import SHIPPED_PERCEPTION
 from decograsp.cameras.model import PinholeCamera
 from decograsp.cameras.sim import SimCamera
 from decograsp.errors import CalibrationError, ConfigError
 from decograsp.objects.catalog import CATALOG
-from decograsp.objects.mask_area import full_mask_area
-from decograsp.perception.areas import areas_for, areas_path, load_areas, save_areas
+from decograsp.objects.reference_areas import full_mask_area
 from decograsp.perception.checkpoint import load_segmenter
-from decograsp.perception.data.mask_areas import OUT_OF_VIEW_Q
+from decograsp.perception.data.reference_areas import OUT_OF_VIEW_Q
 from decograsp.perception.detect import OracleDetector, SegmenterDetector
+from decograsp.perception.mask_areas import areas_for, areas_path, load_areas, save_areas
 from decograsp.sim.scene import SceneConfig
 from decograsp.sim.world import Placement, SimWorld
 from decograsp.types import Frame
 
-MODEL = Path(__file__).resolve().parents[2] / "models" / "perception"
+MODEL = SHIPPED_PERCEPTION
 
 
 def _raised(camera: PinholeCamera, dz: float) -> PinholeCamera:
