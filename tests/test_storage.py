@@ -139,24 +139,36 @@ def test_card_reports_are_test_split_json_objects(tmp_path: Path) -> None:
         path.write_text(json.dumps(fields))
         return path
 
-    test = report("test", split="test", model="policy")
+    ours, theirs = "a" * 64, "b" * 64
+    test = report("test", split="test", model="policy", weights_sha256=ours)
     scripted = report("scripted", split="test", model="scripted")
-    assert read_card_reports([test, scripted], "cmd") == [
-        {"split": "test", "model": "policy"},
+
+    def policy(r: dict) -> bool:
+        return r["model"] != "scripted"
+
+    need = "an evaluation JSON of the policy"
+    assert read_card_reports([test, scripted], "cmd", ours, need, policy) == [
+        {"split": "test", "model": "policy", "weights_sha256": ours},
         {"split": "test", "model": "scripted"},
     ]
     with pytest.raises(ConfigError, match="needs at least one evaluation JSON"):
-        read_card_reports([], "cmd")
+        read_card_reports([], "cmd", ours)
     with pytest.raises(ConfigError, match="needs an evaluation JSON of the policy"):
-        need = "an evaluation JSON of the policy"
-        read_card_reports([scripted], "cmd", need, lambda r: r["model"] != "scripted")
+        read_card_reports([scripted], "cmd", ours, need, policy)
+    # A card describes only its own weights: of others, or of weights not named, refused.
+    with pytest.raises(ConfigError, match=r"scored weights a{12}\.\.\., not these \(b{12}"):
+        read_card_reports([test], "cmd", theirs)
+    unnamed = report("unnamed", split="test", model="policy")
+    with pytest.raises(ConfigError, match="scored weights it does not name"):
+        read_card_reports([unnamed], "cmd", ours)
+    dev = report("dev", split="dev", weights_sha256=ours)
     with pytest.raises(ConfigError, match=r"dev split.*`decograsp x eval --split test`"):
-        read_card_reports([test, report("dev", split="dev")], "decograsp x eval")
+        read_card_reports([test, dev], "decograsp x eval", ours)
     with pytest.raises(ConfigError, match="cannot read evaluation JSON"):
-        read_card_reports([tmp_path / "absent.json"], "cmd")
+        read_card_reports([tmp_path / "absent.json"], "cmd", ours)
     (tmp_path / "list.json").write_text("[]")
     with pytest.raises(ConfigError, match="not an evaluation report"):
-        read_card_reports([tmp_path / "list.json"], "cmd")
+        read_card_reports([tmp_path / "list.json"], "cmd", ours)
 
 
 def test_loaders_find_shipped_models_by_name_from_any_directory(tmp_path, monkeypatch) -> None:

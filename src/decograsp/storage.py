@@ -109,6 +109,7 @@ def sha256_file(path: str | os.PathLike[str]) -> str:
 # list, metrics, weights): an edit by hand, a swapped class name, is refused at load. It
 # is a checksum, not a signature: whoever can run this code can re-seal a folder.
 MANIFEST_HASH = "manifest_sha256"
+WEIGHTS_HASH = "weights_sha256"  # in an evaluation report: the weights it scored
 
 
 def manifest_digest(manifest: Mapping[str, Any]) -> str:
@@ -336,6 +337,7 @@ class ModelFolder:
 def read_card_reports(
     paths: Sequence[str | Path],
     command: str,
+    weights: str,
     need: str = "at least one evaluation JSON",
     counts: Callable[[Mapping[str, Any]], bool] | None = None,
 ) -> list[dict[str, Any]]:
@@ -344,12 +346,15 @@ def read_card_reports(
     Args:
         paths: The JSON files (``--eval``), in the card's order.
         command: The command that scores them, named when one is on another split.
+        weights: The sha256 of the card's weights: every report that counts must have
+            scored them (its ``weights_sha256``), so a card cannot describe other weights.
         need: What the card needs at least one of (for the error when there is none).
         counts: Which reports are of that kind; every one when None.
 
     Raises:
-        ConfigError: a file that is not a JSON object, no report that counts, or one
-            scored on another split (dev figures chose things).
+        ConfigError: a file that is not a JSON object, no report that counts, one that
+            scored other weights (or does not say which), or one scored on another split
+            (dev figures chose things).
     """
     reports: list[dict[str, Any]] = []
     for path in paths:
@@ -363,4 +368,14 @@ def read_card_reports(
     if not any(counts is None or counts(r) for r in reports):
         raise ConfigError(f"a model card needs {need} (--eval)")
     require_test(paths, reports, command)
+    for path, report in zip(paths, reports, strict=True):
+        if counts is not None and not counts(report):
+            continue
+        scored = report.get(WEIGHTS_HASH)
+        if scored != weights:
+            what = f"weights {str(scored)[:12]}..." if scored else "weights it does not name"
+            raise ConfigError(
+                f"{path} scored {what}, not these ({weights[:12]}...): evaluate these "
+                f"weights with `{command} --json FILE` and give that"
+            )
     return reports

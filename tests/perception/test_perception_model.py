@@ -208,6 +208,14 @@ def test_show_and_eval_commands_run_on_a_model(tiny_model, tmp_path) -> None:
         app, ["perception", "card", "--model", str(shipped), "--eval", str(dev)]
     )
     assert refused.exit_code == 2 and "dev split" in refused.output
+    # ... and from evaluations of its own weights only (the report names them).
+    assert data["weights_sha256"] == json.loads((shipped / CONFIG).read_text())["sha256"]
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({**data, "weights_sha256": "0" * 64}))
+    refused = runner.invoke(
+        app, ["perception", "card", "--model", str(shipped), "--eval", str(other)]
+    )
+    assert refused.exit_code == 2 and "scored weights 000000000000" in refused.output
     for key in (
         "mask_ap",
         "mask_ap50",

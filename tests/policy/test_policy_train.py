@@ -12,6 +12,7 @@ from decograsp.policy.checkpoint import CONFIG, WEIGHTS, load_policy
 from decograsp.policy.env import GraspEnv
 from decograsp.policy.evaluate import evaluate
 from decograsp.policy.scripted import ScriptedController
+from decograsp.storage import SHIPPED_POLICY, WEIGHTS_HASH
 
 runner = CliRunner()
 
@@ -155,10 +156,16 @@ def test_ship_writes_a_loadable_folder_with_metrics_and_card(smoke_run, tmp_path
         assert result.exit_code == 0, result.output
         evals += ["--eval", str(path)]
     out = tmp_path / "shipped"
-    result = runner.invoke(
-        app, ["policy", "ship", "--run", str(smoke_run), "--out", str(out), *evals]
-    )
+    ship = ["policy", "ship", "--run", str(smoke_run), "--out", str(out), "--checkpoint", "model"]
+    # A card describes only the weights it ships: an evaluation of others is refused.
+    other = tmp_path / "other.json"
+    args = ["policy", "eval", "--model", SHIPPED_POLICY, "--episodes", "1", "--json", str(other)]
+    assert runner.invoke(app, [*args, "--split", "test"]).exit_code == 0
+    refused = runner.invoke(app, [*ship, "--eval", str(other), *evals[2:]])
+    assert refused.exit_code == 2 and "scored weights" in refused.output, refused.output
+    result = runner.invoke(app, [*ship, *evals])
     assert result.exit_code == 0, result.output
+    assert json.loads(Path(evals[1]).read_text())[WEIGHTS_HASH] == load_policy(out).config["sha256"]
     loaded = load_policy(out)
     assert set(loaded.config["metrics"]) == {"policy_train", "scripted_train"}
     card = (out / "MODEL_CARD.md").read_text()
@@ -181,9 +188,7 @@ def test_ship_writes_a_loadable_folder_with_metrics_and_card(smoke_run, tmp_path
     again = runner.invoke(app, ["policy", "card", "--model", str(out), *evals])
     assert again.exit_code == 0, again.output
     assert (out / "MODEL_CARD.md").read_text() == card
-    only_scripted = runner.invoke(
-        app, ["policy", "ship", "--run", str(smoke_run), "--out", str(out), *evals[2:]]
-    )
+    only_scripted = runner.invoke(app, [*ship, *evals[2:]])
     assert only_scripted.exit_code == 2 and "evaluation JSON of the policy" in only_scripted.output
 
 

@@ -244,8 +244,9 @@ def perception_eval(
     """
     import json
 
-    from decograsp.perception.checkpoint import load_segmenter
+    from decograsp.perception.checkpoint import load_segmenter, read_manifest
     from decograsp.perception.training.evaluate import write_report
+    from decograsp.storage import WEIGHTS_HASH, model_folder
 
     _check_data_options(ctx, data, calibration)
     if json_out is not None:
@@ -257,6 +258,7 @@ def perception_eval(
     else:
         report = rendered.score(segmenter, model, scale)
     report["model"] = str(model)
+    report[WEIGHTS_HASH] = read_manifest(model_folder(model))["sha256"]
     if json_out is not None:
         write_report(json_out, report)
     summary = {k: v for k, v in report.items() if k != "per_class_ap50"}

@@ -159,7 +159,7 @@ def ship(
     if checkpoint == BEST:
         manifest["selected"] = chosen.get("evaluation")
     manifest["sha256"] = chosen["sha256"]
-    reports = card_reports(evals)
+    reports = card_reports(evals, chosen["sha256"])
     curve = json.loads((run / EVALS).read_text()) if (run / EVALS).is_file() else []
     manifest["machine"] = machine
     manifest["metrics"] = _metrics(reports)
@@ -182,16 +182,20 @@ def _metrics(reports: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def card_reports(evals: Sequence[str | Path]) -> list[dict[str, Any]]:
+def card_reports(evals: Sequence[str | Path], weights: str) -> list[dict[str, Any]]:
     """The ``policy eval`` JSONs of a model card, each on the test split.
+
+    The policy's own evaluations must be of ``weights`` (their sha256); the scripted
+    references have none.
 
     Raises:
         ConfigError: no evaluation of the policy itself (scripted references alone), one
-            unreadable, or one scored on another split.
+            unreadable, one of other weights, or one scored on another split.
     """
     return read_card_reports(
         evals,
         "decograsp policy eval",
+        weights,
         need="an evaluation JSON of the policy",
         counts=lambda r: r.get("model") != "scripted",
     )
@@ -205,5 +209,5 @@ def recard(folder: str | Path, evals: Sequence[str | Path]) -> Path:
     """
     folder = model_folder(folder)
     load_policy(folder)  # the weights must still fit the network
-    reports = card_reports(evals)
+    reports = card_reports(evals, POLICY.read_manifest(folder)["sha256"])
     return POLICY.recard(folder, _metrics(reports), lambda m: _card(m, reports))

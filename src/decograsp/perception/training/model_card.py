@@ -159,14 +159,14 @@ def _metrics(reports: list[dict[str, Any]]) -> dict[str, Any]:
     return {key(r): r for r in reports}
 
 
-def card_reports(evals: Sequence[str | Path]) -> list[dict[str, Any]]:
-    """The ``perception eval`` JSONs of a model card, each on the test split.
+def card_reports(evals: Sequence[str | Path], weights: str) -> list[dict[str, Any]]:
+    """The ``perception eval`` JSONs of a model card, each of ``weights`` on the test split.
 
     Raises:
-        ConfigError: none given, one unreadable, or one scored on another split (dev
-            figures chose things).
+        ConfigError: none given, one unreadable, one of other weights (``weights``: their
+            sha256), or one scored on another split (dev figures chose things).
     """
-    return read_card_reports(evals, "decograsp perception eval")
+    return read_card_reports(evals, "decograsp perception eval", weights)
 
 
 def ship(
@@ -187,7 +187,7 @@ def ship(
     load_segmenter(model)  # refuse to ship anything that does not load cleanly
     manifest = read_manifest(model)
     manifest["lineage"] = _lineage(manifest)  # read before ``out`` may be overwritten
-    reports = card_reports(evals)
+    reports = card_reports(evals, manifest["sha256"])
     data_dir = Path(manifest.get("training", {}).get("data", ""))
     gen = data_dir / "generator.json"
     # The card can be rewritten (recard) once the data are gone.
@@ -216,5 +216,5 @@ def recard(folder: str | Path, evals: Sequence[str | Path]) -> Path:
     """
     folder = model_folder(folder)
     load_segmenter(folder)  # the weights must still fit the network
-    reports = card_reports(evals)
+    reports = card_reports(evals, read_manifest(folder)["sha256"])
     return SEGMENTER.recard(folder, _metrics(reports), lambda m: _card(m, reports))
