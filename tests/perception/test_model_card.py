@@ -17,7 +17,9 @@ def _report(base: dict, **changes: object) -> dict:
 def test_card_rows_cover_empty_tables_the_filters_and_the_generator(tmp_path: Path) -> None:
     folder = tmp_path / "model"
     shutil.copytree(MODEL, folder)
-    scattered = json.loads((MODEL / "config.json").read_text())["metrics"]["white_scattered"]
+    manifest = json.loads((MODEL / "config.json").read_text())
+    # The shipped model's own evaluation, as `perception eval` writes it: naming its weights.
+    scattered = {**manifest["metrics"]["white_scattered"], "weights_sha256": manifest["sha256"]}
     empty = _report(
         scattered,
         layout="empty",
