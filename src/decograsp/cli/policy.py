@@ -174,9 +174,9 @@ def policy_eval(
     import json
 
     from decograsp.policy.action import ControllerKind
-    from decograsp.policy.checkpoint import POLICY, load_controller
+    from decograsp.policy.checkpoint import load_controller, scored_weights
     from decograsp.policy.evaluate import check_episodes, evaluate, evaluate_on
-    from decograsp.storage import WEIGHTS_HASH, atomic_write_json, model_folder
+    from decograsp.storage import atomic_write_json
 
     check_episodes(episodes, seed, split)  # bad --seed or --episodes: no work
     if json_out is not None:
@@ -188,9 +188,7 @@ def policy_eval(
     else:
         load_controller(kind, model)  # a bad model folder: one line here, not per worker
         report = evaluate_on(scale, kind, model, episodes, seed, objects, split, moving=moving)
-    report["model"] = model
-    if kind == ControllerKind.policy:
-        report[WEIGHTS_HASH] = POLICY.read_manifest(model_folder(model))["sha256"]
+    report |= {"model": model, **scored_weights(kind, model)}
     if json_out is not None:
         atomic_write_json(json_out, report)
     typer.echo(json.dumps({k: v for k, v in report.items() if k != "episodes"}, indent=2))

@@ -35,7 +35,7 @@ from decograsp.policy.action import Controller, ControllerKind
 from decograsp.policy.network import PaperPolicy
 from decograsp.policy.observation import OBS_HIGH, OBS_LOW
 from decograsp.run_folders import non_finite
-from decograsp.storage import ModelFolder, model_folder
+from decograsp.storage import WEIGHTS_HASH, ModelFolder, model_folder
 
 WEIGHTS = "policy.safetensors"
 CONFIG = "config.json"
@@ -144,3 +144,10 @@ def load_controller(kind: ControllerKind, folder: str) -> Controller:
     if kind == ControllerKind.scripted:
         return ScriptedController()
     return load_policy(folder)
+
+
+def scored_weights(kind: ControllerKind, folder: str) -> dict[str, str]:
+    """What an evaluation report records of the weights it scored (none for scripted)."""
+    if kind == ControllerKind.scripted:
+        return {}
+    return {WEIGHTS_HASH: POLICY.read_manifest(model_folder(folder))["sha256"]}
