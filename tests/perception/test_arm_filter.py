@@ -66,7 +66,7 @@ def test_the_setting_reaches_the_detector_and_the_loop_stamps_the_arm(
 
         robot = SimUR5(clean_world)
         system = GraspingSystem(camera, filtered, ScriptedController(), robot)
-        stamped, arm = system._read()
+        stamped, arm = system.eyes.read()
         assert arm == robot.state()
         assert stamped.arm == robot.state()
         assert len(filtered.detect(stamped)) == len(plain.detect(stamped)) >= 5

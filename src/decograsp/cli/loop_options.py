@@ -108,6 +108,15 @@ TYPES: dict[str, Any] = {
             "own cores (its time added to its step) instead of a device of its own.",
         ),
     ],
+    "pipeline": Annotated[
+        bool,
+        _option(
+            "--pipeline",
+            help="Choose the next target from above the drop zone (the arm out of view) "
+            "and go straight to the hover point above it, where the policy takes over "
+            "(default: from home each time, the policy's steps the whole way).",
+        ),
+    ],
     "speed_profile": Annotated[
         ProfileName,
         _option(

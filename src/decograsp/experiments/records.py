@@ -49,6 +49,7 @@ class TrialRecord:
         left_classes: Classes of the objects left (simulation).
         fates: Instance -> fate (:class:`~decograsp.types.Fate`; simulation).
         sim_seconds: Simulated duration: arm motion plus the loop's compute (simulation).
+        phase_seconds: Those seconds by phase of a pick (:mod:`decograsp.robots.phases`).
         planned_motions: Every motion sent or, in a dry run, planned (a real cell).
         fault: Why the trial ended early, when it raised (``SafetyViolation: ...``, a
             physics fault): a failed trial, counted in every rate; None: it ran to its end.
@@ -69,6 +70,7 @@ class TrialRecord:
     left_classes: tuple[str, ...] | None = None
     fates: dict[str, Fate] | None = None
     sim_seconds: float | None = None
+    phase_seconds: dict[str, float] | None = None
     planned_motions: tuple[str, ...] | None = None
     fault: str | None = None
 
@@ -99,6 +101,8 @@ class Rates:
     named_targets: Count | None = None
     sim_seconds: float | None = None
     picks_per_hour: float | None = None
+    picks: int | None = None
+    phase_seconds: dict[str, float] | None = None
     fates: dict[str, int] | None = None
     faults: dict[str, int] | None = None
 

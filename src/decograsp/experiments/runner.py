@@ -63,6 +63,7 @@ class TrialEnd:
     left_classes: tuple[str, ...] | None = None
     fates: dict[str, str] | None = None
     sim_seconds: float | None = None
+    phase_seconds: dict[str, float] | None = None
     planned_motions: tuple[str, ...] | None = None
 
 
@@ -179,7 +180,7 @@ def run_trial(
         cell.stop()
     end = TrialEnd(objects_left=start.objects)
     if system is not None:
-        times.extend(system.times)
+        times.extend(system.eyes.times)
         if system.passes is not None:
             times.passes += system.passes.seconds
         try:
@@ -200,6 +201,7 @@ def run_trial(
         left_classes=end.left_classes,
         fates=end.fates,
         sim_seconds=end.sim_seconds,
+        phase_seconds=end.phase_seconds,
         planned_motions=end.planned_motions,
         fault=fault,
     )

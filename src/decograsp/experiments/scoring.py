@@ -204,9 +204,22 @@ def rates(rows: Sequence[TrialRecord], spec: ExperimentSpec) -> Rates:
         picks_per_hour=(round(3600 * picks / sum(seconds), 1) if sum(seconds) else 0.0)
         if timed
         else None,
+        picks=picks if timed else None,
+        phase_seconds=_phase_totals(rows) if timed else None,
         fates={f.value: fates.count(f) for f in Fate} if fates else None,
         faults={c: faults.count(c) for c in sorted(set(faults))} if faults else None,
     )
+
+
+def _phase_totals(rows: Sequence[TrialRecord]) -> dict[str, float] | None:
+    """The trials' seconds by phase, summed (None: a trial has no breakdown)."""
+    if any(r.phase_seconds is None for r in rows):
+        return None
+    totals: dict[str, float] = {}
+    for r in rows:
+        for phase, seconds in (r.phase_seconds or {}).items():
+            totals[phase] = totals.get(phase, 0.0) + seconds
+    return {phase: round(seconds, 1) for phase, seconds in totals.items()}
 
 
 def summarise(trials: Sequence[TrialRecord], spec: ExperimentSpec) -> Summary:

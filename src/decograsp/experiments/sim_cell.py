@@ -38,6 +38,7 @@ from decograsp.loop.config import PerceptionKind
 from decograsp.loop.system import GraspingSystem
 from decograsp.loop.view import LoopView
 from decograsp.policy.checkpoint import load_controller
+from decograsp.robots.phases import Timeline
 from decograsp.robots.safety import CartesianTarget
 from decograsp.robots.sim_ur5 import HOVER_Z, SimUR5
 from decograsp.sim import layouts
@@ -165,7 +166,7 @@ class SimCell:
             SimulatedClock(self.world.settle, latency) if moving or s.loop.stream else WallClock()
         )
         detector = make_detector(self.segmenter, self.world, self.camera, s.loop)
-        return GraspingSystem(
+        system = GraspingSystem(
             self.camera,
             detector,
             self.controller,
@@ -177,6 +178,17 @@ class SimCell:
             passes=simulated_passes(s.loop.tracker, detector),
             view=self.view,
         )
+        self.robot.timeline = Timeline(lambda: self.cell_seconds(system))
+        return system
+
+    def cell_seconds(self, system: GraspingSystem) -> float:
+        """The trial's time on a real cell's clock, seconds.
+
+        The arm's motions as simulated, plus the loop's compute where the world was not
+        made to wait for it (still scenes).
+        """
+        waited = system.clock.waited_s
+        return self.world.time - self.t_start - waited + system.eyes.compute_s
 
     def present(self) -> list[str]:
         """The classes on the table (ground truth)."""
@@ -198,10 +210,7 @@ class SimCell:
         if self.frames and self.video_dir is not None:
             gif = self.video_dir / f"{self.video_name}_{self.background}.gif"
             atomic_write_gif(gif, self.frames, 0.15)
-        # Simulated time: the arm's motions as simulated, plus the loop's compute time
-        # where the world was not made to wait for it (static scenes).
-        world = self.world
-        sim_seconds = world.time - self.t_start - system.clock.waited_s + system.compute_s
+        world, sim_seconds = self.world, self.cell_seconds(system)
         fates = object_fates(self.names, attempts, world.object_state, in_image(self.camera.model))
         on_table = [n for n in self.names if fates[n].on_table]
         return TrialEnd(
@@ -209,6 +218,7 @@ class SimCell:
             left_classes=tuple(sorted(world.class_of(n) for n in on_table)),
             fates=fates,
             sim_seconds=round(sim_seconds, 2),
+            phase_seconds={k: round(v, 2) for k, v in self.robot.timeline.stop().items()},
         )
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from decograsp.errors import UnreachableError
 from decograsp.geometry import wrap_half_turn
 from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW, Velocity
-from decograsp.robots.base import GRASP_Z, HOVER_Z, Robot
+from decograsp.robots.base import GRASP_Z, HOVER_Z, Robot, grasp_descent
 from decograsp.types import ObjectPose, RobotState
 
 HOVER_TOLERANCE = 0.01  # m: closer to HOVER_Z than this, the arm does not move there first
@@ -65,12 +65,19 @@ def aim_point(
     return ObjectPose(x + vx * (age + lead), y + vy * (age + lead), tcp.theta + dyaw)
 
 
-def go_to_hover(robot: Robot) -> bool:
-    """Lower the TCP to the hover height the policy was trained at; whether it moved.
+def go_to_hover(robot: Robot, over: ObjectPose | None = None) -> bool:
+    """Put the TCP at the hover height the policy was trained at; whether it moved.
 
     Home is higher, so the arm's silhouette in the overhead view is larger there, and the
-    grasp's descent longer.
+    grasp's descent longer. ``over``: straight to the hover point above this pose, the
+    jaws at its angle (kept inside the workspace), in one move from wherever the arm is;
+    None: straight down from where the TCP is.
     """
+    if over is not None:
+        here = robot.current_target()
+        with contextlib.suppress(UnreachableError):
+            robot.move_to(grasp_descent(here, over, robot.limits, HOVER_Z))
+        return True
     dz = HOVER_Z - robot.state().z
     if abs(dz) < HOVER_TOLERANCE:
         return False

@@ -84,6 +84,10 @@ class LoopConfig:
         inline_passes: Detection passes at their own rate run on the loop's own cores:
             each pass's time is the loop's compute (the world waits for it in
             simulation); False: on a device of their own, beside the loop.
+        pipeline: The next target is chosen from above the drop zone (the arm out of the
+            camera's view) and the arm goes straight to the hover point above each chosen
+            target, where the policy takes over; False: the paper's, every attempt from
+            home, the policy's steps the whole way.
         speed_profile: How fast the arm moves (:data:`decograsp.robots.motion.PROFILES`):
             ``pendant``, ``cobot`` or ``rated``; a real cell's file can cap it.
     """
@@ -101,6 +105,7 @@ class LoopConfig:
     aim: bool = True
     descend: bool = False
     inline_passes: bool = False
+    pipeline: bool = False
     speed_profile: ProfileName = ProfileName.pendant
 
     def __post_init__(self) -> None:

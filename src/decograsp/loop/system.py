@@ -33,7 +33,6 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable
-from dataclasses import replace
 
 import numpy as np
 
@@ -42,9 +41,10 @@ from decograsp.errors import UnreachableError
 from decograsp.loop.aiming import aim_point, followed, go_to_hover, moved
 from decograsp.loop.clock import Clock, WallClock
 from decograsp.loop.config import AttemptLimits, LoopConfig
+from decograsp.loop.eyes import Eyes
 from decograsp.loop.landing import LandingPlanner
 from decograsp.loop.memory import FailureMemory
-from decograsp.loop.passes import DetectionPasses, follow
+from decograsp.loop.passes import DetectionPasses
 from decograsp.loop.target import AttemptTarget, Look
 from decograsp.loop.view import LoopView
 from decograsp.perception.arm_filter import Silhouette
@@ -61,7 +61,8 @@ from decograsp.policy.action import (
 )
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, Robot
-from decograsp.types import Attempt, Detection, Frame, ObjectPose, Outcome, RobotState, StepTimes
+from decograsp.robots.phases import Phase
+from decograsp.types import Attempt, Detection, Frame, ObjectPose, Outcome
 
 
 class GraspingSystem:
@@ -102,18 +103,15 @@ class GraspingSystem:
         self.camera, self.detector, self.policy, self.robot = camera, detector, policy, robot
         self.clock = clock or WallClock()
         self.config, self.limits = config or LoopConfig(), limits or AttemptLimits()
-        self.on_step, self.identify = on_step, identify
-        self.passes, self.silhouette = passes, silhouette
+        self.on_step, self.identify, self.passes = on_step, identify, passes
         self.view = view or LoopView()
-        self.times = StepTimes()
-        self.compute_s = 0.0  # every look and policy call, measured (seconds)
-        self._look: Look = (0.0, 0.0)  # the last look of _look_once; and the seconds
-        self._look_elapsed = 0.0  # the world moved on during it (charged when made)
+        self.eyes = Eyes(
+            camera, detector, robot, self.clock, self.config, self.view, passes, silhouette
+        )
         self._step_s = 0.0  # how long the last control step's motion took
         self.memory: FailureMemory | None = None  # the failures of the table being cleared
         self._planner: LandingPlanner | None = None
-        self._depth: np.ndarray | None = None  # of the last look's frame
-        self._frame_time = 0.0  # the capture time of the last frame read
+        self._out_of_view = False  # the arm waits above the drop zone (pipelined)
 
     def grasp(self, choose: Chooser = largest_mask_ratio, wanted: str | None = None) -> Attempt:
         """One closed-loop attempt: choose a target, track it, move, grasp, place.
@@ -122,7 +120,8 @@ class GraspingSystem:
         lifted object to be of that class (where the robot can tell, i.e. in simulation).
         Otherwise lifting the chosen object is success, whatever label perception gave it.
         """
-        attempt = self._attempt(self._preferred(choose), wanted)
+        with self.robot.timeline.during(Phase.approach):
+            attempt = self._attempt(self._preferred(choose), wanted)
         self.view.attempted(attempt)
         return attempt
 
@@ -138,11 +137,13 @@ class GraspingSystem:
             )
         self.view.chose(first)
         target = self._track(first, frame, self.limits.redetections)
-        stale = go_to_hover(self.robot)  # the choosing frame shows the world before it
+        over = first.pose if self.config.pipeline else None
+        stale = go_to_hover(self.robot, over)  # the choosing frame shows the world before it
+        self._out_of_view = False
         step, started = 0, frame.timestamp
         while not self._spent(step, started):
             step += 1
-            pose, look, elapsed = self._perceive(target, fresh=step > 1 or stale)
+            pose, look, elapsed = self.eyes.perceive(target, fresh=step > 1 or stale)
             if pose is None and target.redetections > 0:
                 target, pose, look, elapsed = self._look_again(target, choose)
             if pose is None:
@@ -195,7 +196,7 @@ class GraspingSystem:
     def _spent(self, steps: int, started: float) -> bool:
         """The attempt's budget is used up: its steps, or streamed, its seconds of frames."""
         streamed, s = self.config.stream, self.limits
-        return self._frame_time - started >= s.max_track_s if streamed else steps >= s.max_steps
+        return self.eyes.frame_time - started >= s.max_track_s if streamed else steps >= s.max_steps
 
     # ------------------------------------------------------------------ the stages
     def _track(
@@ -211,32 +212,9 @@ class GraspingSystem:
         instance = None if self.identify is None else self.identify(chosen, frame)
         return AttemptTarget(chosen, tracker, instance, redetections, frame.depth)
 
-    def _perceive(
-        self, target: AttemptTarget, fresh: bool
-    ) -> tuple[ObjectPose | None, Look, float]:
-        """Pose in a new frame (or the choosing one), the look's compute, seconds since it."""
-        if not fresh:
-            return target.chosen.pose, self._look, self._look_elapsed
-        t0 = time.perf_counter()
-        frame, arm = self._read()
-        t1 = time.perf_counter()
-        tracker, offloaded = target.tracker, 0.0
-        if self.passes is not None:
-            pose, offloaded = follow(tracker, self.passes, frame, arm.tcp, self.silhouette)
-            self.view.looked(frame, ())
-        else:  # the arm has not moved since the frame
-            seen = self.detector.detect(frame)
-            self.view.looked(frame, seen)
-            pose = tracker.update(seen, frame.timestamp, arm.tcp)
-        # A pass on the loop's own cores is the loop's compute; on a device of its own not.
-        kept = 0.0 if self.config.inline_passes else offloaded
-        look = (t1 - t0, time.perf_counter() - t1 - kept)
-        self.compute_s += sum(look)
-        return pose, look, self.clock.elapse(sum(look), 1.0)
-
     def _where(self, target: AttemptTarget) -> tuple[ObjectPose, tuple[float, float]] | None:
         """The target now, in a new frame, and its motion (None: not in this frame)."""
-        pose, _, elapsed = self._perceive(target, fresh=True)
+        pose, _, elapsed = self.eyes.perceive(target, fresh=True)
         if pose is None:
             return None
         velocity = followed(target.tracker.velocity, self.config.aim)
@@ -251,19 +229,19 @@ class GraspingSystem:
         for hidden targets. The same object, most likely, moves on as it did.
         """
         self.robot.home()
-        seen, frame = self._look_once()
+        seen, frame = self.eyes.look_once()
         again = choose(seen)
         left = target.redetections - 1
         if again is None:
             target.redetections = left
-            return target, None, self._look, self._look_elapsed
+            return target, None, self.eyes.look, self.eyes.look_elapsed
         self.view.chose(again)
         old = target.tracker
         same = again.class_name == old.class_name and old.measured
         new = self._track(again, frame, left, old.velocity if same else None)
         new.compute = target.compute
-        go_to_hover(self.robot)
-        return new, again.pose, self._look, self._look_elapsed
+        go_to_hover(self.robot, again.pose if self.config.pipeline else None)
+        return new, again.pose, self.eyes.look, self.eyes.look_elapsed
 
     def _decide(
         self, pose: ObjectPose, look: Look, elapsed: float, target: AttemptTarget
@@ -273,11 +251,10 @@ class GraspingSystem:
         obs = build_observation(pose, self.robot.state().tcp)
         action = clip_action(self.policy.predict(obs, deterministic=True)[0])
         policy_s = time.perf_counter() - t2
-        self.compute_s += policy_s
-        age = self.clock.elapse(policy_s, 0.0)
+        age = self.eyes.computed(policy_s, 0.0)
         # The detection the action rests on: this frame's, or an earlier pass's.
-        detection_age = self._frame_time - target.tracker.last_time + elapsed + age
-        self.times.add(*look, policy_s, detection_age)
+        detection_age = self.eyes.frame_time - target.tracker.last_time + elapsed + age
+        self.eyes.times.add(*look, policy_s, detection_age)
         target.compute.append(look[1] + policy_s)
         return action, age
 
@@ -312,10 +289,12 @@ class GraspingSystem:
             self.memory.record(target.chosen, variant, ok)
         removed: tuple[str, ...] | None = None if result.lifted is None else ()
         if result.success:
-            removed = self.robot.place_outside()
+            removed = self.robot.place_outside(home=not self.config.pipeline)
+            self._out_of_view = self.config.pipeline
         else:
-            self.robot.open_gripper()
-            self.robot.home()
+            with self.robot.timeline.during(Phase.ret):
+                self.robot.open_gripper()
+                self.robot.home()
         return Attempt(
             target_class=target.chosen.class_name,
             outcome=Outcome.GRASPED if ok else Outcome.MISSED,
@@ -359,41 +338,21 @@ class GraspingSystem:
     def _preferred(self, choose: Chooser) -> Chooser:
         """``choose``, after the memory's order and preferring a free landing."""
         if self.config.landing:  # on the depth of the look that ``choose`` is given
-            choose = preferring(choose, lambda d: self.planner.is_free(d, self._depth))
+            choose = preferring(choose, lambda d: self.planner.is_free(d, self.eyes.depth))
         return choose if self.memory is None else self.memory.prefer(choose)
 
     def _choose(self, choose: Chooser) -> tuple[Detection | None, Frame]:
         """The target and the frame it was chosen in."""
-        seen, frame = self._look_once()
+        seen, frame = self.eyes.look_once()
         first = choose(seen)
-        if first is None or first.mask_ratio < MIN_VISIBLE:
+        if not self._out_of_view and (first is None or first.mask_ratio < MIN_VISIBLE):
             # Nothing seen, or the best target partly hidden - often by the arm itself
             # (even at home, on the simulated cell): look again without it, before
             # committing, and believe that look where this one confirms it.
             self.robot.clear_view()
-            clear, clear_frame = self._look_once()
+            clear, clear_frame = self.eyes.look_once()
             self.robot.home()  # the policy starts from home's hover point, as on every attempt
             again = choose(confirmed(clear, seen))
             if again is not None:
                 first, frame = again, clear_frame
         return first, frame
-
-    def _read(self) -> tuple[Frame, RobotState]:
-        """A camera frame stamped with the arm's state (perception masks the robot out)."""
-        arm = self.robot.state()
-        frame = replace(self.camera.read(), arm=arm)
-        self._frame_time = frame.timestamp
-        return frame, arm
-
-    def _look_once(self) -> tuple[list[Detection], Frame]:
-        """One frame and its detections; their compute time is kept for the first step."""
-        t0 = time.perf_counter()
-        frame, _ = self._read()
-        t1 = time.perf_counter()
-        seen = self.detector.detect(frame)
-        self._look = (t1 - t0, time.perf_counter() - t1)
-        self.view.looked(frame, seen)
-        self._depth = frame.depth
-        self.compute_s += sum(self._look)
-        self._look_elapsed = self.clock.elapse(sum(self._look), 1.0)  # the world moves on
-        return seen, frame

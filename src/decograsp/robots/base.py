@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from decograsp.devices import Closing
 from decograsp.geometry import wrap_half_turn
 from decograsp.robots.motion import PENDANT, SpeedProfile
+from decograsp.robots.phases import Timeline
 from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity
 from decograsp.robots.streaming import STREAM_HOLD
 from decograsp.types import GraspResult, ObjectPose, RobotState
@@ -115,11 +116,14 @@ class Robot(Closing, abc.ABC):
         grasp_speed: TCP speed of the grasp's descent and lift, m/s (the loop needs it to
             time a grasp on a moving object).
         jaws: The open gripper's shape, for the loop's landing check.
+        timeline: Where the arm charges the time of its phases
+            (:mod:`decograsp.robots.phases`); records nothing until given a clock.
     """
 
     limits: SafetyLimits
     grasp_speed: float = PENDANT.contact_speed
     jaws: JawGeometry = JawGeometry()
+    timeline: Timeline = Timeline()
 
     def close(self) -> None:
         """Release connections; the robot accepts no commands afterwards."""
@@ -127,6 +131,10 @@ class Robot(Closing, abc.ABC):
     @abc.abstractmethod
     def state(self) -> RobotState:
         """Current TCP pose, joint angles and gripper opening."""
+
+    @abc.abstractmethod
+    def current_target(self) -> CartesianTarget:
+        """The TCP pose as a motion target (the yaw as the wrist holds it, a full turn)."""
 
     @abc.abstractmethod
     def move_to(self, target: CartesianTarget, speed: float | None = None) -> MoveReport:
@@ -166,11 +174,12 @@ class Robot(Closing, abc.ABC):
         """
 
     @abc.abstractmethod
-    def place_outside(self) -> tuple[str, ...] | None:
+    def place_outside(self, home: bool = True) -> tuple[str, ...] | None:
         """Carry whatever is held out of the workspace, release it, and return home.
 
-        Returns the instances that reached the drop zone where the cell can tell (the
-        simulator), None where it cannot (hardware).
+        ``home=False``: stay over the drop zone (out of the camera's view), for a loop
+        that looks for its next target from there. Returns the instances that reached the
+        drop zone where the cell can tell (the simulator), None where it cannot (hardware).
         """
 
     @abc.abstractmethod

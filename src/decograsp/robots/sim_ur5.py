@@ -31,6 +31,7 @@ from decograsp.robots.motion import (
     Trapezoid,
     linear_move,
 )
+from decograsp.robots.phases import Phase, Timeline
 from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity
 from decograsp.robots.sim_servo import follow_path, settle_arm
 from decograsp.robots.streaming import CONTROL_PERIOD, STREAM_HOLD, VelocityRamp
@@ -85,6 +86,7 @@ class SimUR5(Robot):
         self.profile = profile
         self.speed = profile.speed
         self.grasp_speed = profile.contact_speed
+        self.timeline = Timeline()
         self._carried: tuple[str, ...] = ()  # what the last grasp lifted
         self.ik = DLSSolver(world.model, JOINT_NAMES, world.gripper.tcp_site)
         self._ramp: VelocityRamp | None = None  # a streamed motion's setpoint
@@ -320,24 +322,27 @@ class SimUR5(Robot):
         and the opening stayed above ``CLOSED_WIDTH`` (the fingers did not close fully).
         ``lifted`` names every object that rose that far, held or resting on what is.
         """
-        w = self.world
+        w, timeline = self.world, self.timeline
         half = STROKE / 2 if opening is None else min(max(opening, 0.0), STROKE) / 2
-        if abs(w.gripper_width() - 2 * half) > 0.002:
-            self._ramp_fingers(half, hold=0.1)
-        z_before = {s.name: s.z for s in w.objects_on_table()}
-        if carry is None:
+        with timeline.during(Phase.descent):
+            if abs(w.gripper_width() - 2 * half) > 0.002:
+                self._ramp_fingers(half, hold=0.1)
+            z_before = {s.name: s.z for s in w.objects_on_table()}
             here = self.current_target()
             low = grasp_descent(here, at, self.limits, z)
-            for leg, speed in grasp_legs(here, low, self.profile):
-                self.move_to(leg, speed=speed)
+            if carry is None:
+                for leg, speed in grasp_legs(here, low, self.profile):
+                    self.move_to(leg, speed=speed)
+        with timeline.during(Phase.close):
+            if carry is not None:  # closing rides along with the target; the lift brakes it
+                self.stream(carry, hold=CARRY_HOLD)
             self.close_gripper()
-        else:  # closing rides along with the target; the lift brakes it
-            self.stream(carry, hold=CARRY_HOLD)
-            self.close_gripper()
+        if carry is not None:  # carried along: lift from where the close left it
             low = self.current_target()
-        for leg, speed in grasp_legs(low, low, self.profile, lift=True):
-            self.move_to(leg, speed=speed)
-        w.settle(0.3)
+        with timeline.during(Phase.lift):
+            for leg, speed in grasp_legs(low, low, self.profile, lift=True):
+                self.move_to(leg, speed=speed)
+            w.settle(0.3)
         width = w.gripper_width()
         rise = {name: w.object_state(name).z - z0 for name, z0 in z_before.items()}
         lifted = tuple(name for name, dz in rise.items() if dz > LIFT_CLEAR)
@@ -355,8 +360,10 @@ class SimUR5(Robot):
             lifted=lifted,
         )
 
-    def place_outside(self) -> tuple[str, ...]:
+    def place_outside(self, home: bool = True) -> tuple[str, ...]:
         """Carry what the last grasp lifted to the drop zone, release it, go home.
+
+        ``home=False``: stay above the drop zone.
 
         The drop zone is the table beyond ``DROP_ZONE_X`` (out of the camera's view) and
         the floor past its edge. Of the objects the last grasp lifted, those that come to
@@ -364,18 +371,22 @@ class SimUR5(Robot):
         returned; nothing else is moved: an object dropped on the way, or pushed out of
         view by a grasp, stays where physics put it.
         """
-        w = self.world
+        w, timeline = self.world, self.timeline
         here = self.current_target()
-        if here.z < DROP_TARGET.z:
-            self.move_to(CartesianTarget(here.x, here.y, DROP_TARGET.z, here.yaw))
-        self.move_to(DROP_TARGET)
-        self.open_gripper()
-        w.settle(0.4)
+        with timeline.during(Phase.carry):
+            if here.z < DROP_TARGET.z:
+                self.move_to(CartesianTarget(here.x, here.y, DROP_TARGET.z, here.yaw))
+            self.move_to(DROP_TARGET)
+        with timeline.during(Phase.release):
+            self.open_gripper()
+            w.settle(0.4)
         removed = tuple(n for n in self._carried if w.object_state(n).pose.x >= DROP_ZONE_X)
         for name in removed:
             w.park(name)
         self._carried = ()
-        self.home()
+        if home:
+            with timeline.during(Phase.ret):
+                self.home()
         return removed
 
     def move_to_hover(self, pose: ObjectPose) -> MoveReport:

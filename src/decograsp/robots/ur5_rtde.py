@@ -37,6 +37,7 @@ from decograsp.robots.base import (
     grasp_legs,
 )
 from decograsp.robots.motion import PENDANT, SpeedProfile, linear_move
+from decograsp.robots.phases import Phase, Timeline
 from decograsp.robots.rg2 import MAX_WIDTH, RG2Gripper
 from decograsp.robots.rtde_link import RTDELink
 from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity
@@ -97,6 +98,7 @@ class UR5Robot(Robot):
         self._streaming = False  # a speedL is in force (a moveL must stop it first)
         self._dry_stream: tuple[float, TcpVelocity, float] | None = None  # since, what, hold
         self.planned_motions: list[str] = []
+        self.timeline = Timeline(time.monotonic if execute else None)
 
     # ------------------------------------------------------------------ connection
     def connect(self) -> UR5Robot:
@@ -283,34 +285,23 @@ class UR5Robot(Robot):
         fingers close while a ``speedL`` carries the TCP along. A gripper fault ends the
         grasp as failed (the arm has lifted, or never descended); the fault is logged.
         """
-        here = self.current_target()
+        here, timeline = self.current_target(), self.timeline
         low = grasp_descent(here, at, self.limits, z)
-        if opening is not None:
-            width = min(max(opening, 0.0), MAX_WIDTH)
-            self.planned_motions.append(f"gripper to {width * 1000:.0f} mm")
-            if self.execute:
-                try:
-                    self.gripper.move(width, PRE_GRASP_FORCE)
-                except GripperError as e:
-                    log.error("grasp not started: %s", e)
-                    return GraspResult(False, 0.0, 0.0, None, False)
-        if carry is None:
-            for leg, speed in grasp_legs(here, low, self.profile):
-                self.move_to(leg, speed=speed)
-        else:  # speedL runs on while the Compute Box closes the fingers
-            self.stream(carry, hold=CARRY_HOLD)
-        self.planned_motions.append("gripper grip")
-        gripped, width, fully_closed = False, 0.0, False
-        if self.execute:
-            try:
-                gripped = self.gripper.grip()
-                width = self.gripper.status().width
-            except GripperError as e:
-                log.error("grasp failed: %s", e)
+        with timeline.during(Phase.descent):
+            if opening is not None and not self._pre_open(opening):
+                return GraspResult(False, 0.0, 0.0, None, False)
+            if carry is None:
+                for leg, speed in grasp_legs(here, low, self.profile):
+                    self.move_to(leg, speed=speed)
+        with timeline.during(Phase.close):
+            if carry is not None:  # speedL runs on while the Compute Box closes the fingers
+                self.stream(carry, hold=CARRY_HOLD)
+            gripped, width = self._grip()
         if carry is not None:
             low = self._here()  # carried along: lift from where the close left it
-        for leg, speed in grasp_legs(low, low, self.profile, lift=True):
-            self.move_to(leg, speed=speed)
+        with timeline.during(Phase.lift):
+            for leg, speed in grasp_legs(low, low, self.profile, lift=True):
+                self.move_to(leg, speed=speed)
         if self.execute and gripped:
             try:
                 status = self.gripper.status()
@@ -321,14 +312,41 @@ class UR5Robot(Robot):
         fully_closed = self.execute and width < CLOSED_WIDTH
         return GraspResult(gripped and not fully_closed, width, 0.0, None, fully_closed)
 
-    def place_outside(self) -> None:
-        """Carry the object beside the workspace, release it, go home.
+    def place_outside(self, home: bool = True) -> None:
+        """Carry the object beside the workspace, release it, go home (if ``home``).
 
         Returns None: what landed where is not known to the hardware.
         """
         here = self.current_target()
-        self.move_to(CartesianTarget(here.x, here.y, max(here.z, HOVER_Z), here.yaw))
-        self.move_to(DROP)
-        self.open_gripper()
-        self.home()
+        with self.timeline.during(Phase.carry):
+            self.move_to(CartesianTarget(here.x, here.y, max(here.z, HOVER_Z), here.yaw))
+            self.move_to(DROP)
+        with self.timeline.during(Phase.release):
+            self.open_gripper()
+        if home:
+            with self.timeline.during(Phase.ret):
+                self.home()
         return None
+
+    def _pre_open(self, opening: float) -> bool:
+        """Drive the fingers to ``opening`` before a descent; False on a gripper fault."""
+        width = min(max(opening, 0.0), MAX_WIDTH)
+        self.planned_motions.append(f"gripper to {width * 1000:.0f} mm")
+        if self.execute:
+            try:
+                self.gripper.move(width, PRE_GRASP_FORCE)
+            except GripperError as e:
+                log.error("grasp not started: %s", e)
+                return False
+        return True
+
+    def _grip(self) -> tuple[bool, float]:
+        """Close with the grip force: whether a grip was detected, and the width."""
+        self.planned_motions.append("gripper grip")
+        if not self.execute:
+            return False, 0.0
+        try:
+            return self.gripper.grip(), self.gripper.status().width
+        except GripperError as e:
+            log.error("grasp failed: %s", e)
+            return False, 0.0
