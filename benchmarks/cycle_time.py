@@ -8,7 +8,7 @@ compute (Mask R-CNN on this machine's cores, the policy), so the figures depend 
 machine and the script must run alone on it. The phases add up to the trial's time, whose
 picks per hour the experiment report gives.
 
-    python benchmarks/cycle_time.py --tables 1 --profiles pendant,cobot,rated --loops paper
+    python benchmarks/cycle_time.py --configs pendant:paper,rated:paper,rated:pipelined
 """
 
 from __future__ import annotations
@@ -35,9 +35,11 @@ from report import BENCHMARKS, write_section
 
 RAW = Path(__file__).resolve().parent / "results" / "cycle_time.json"
 FIGURE = "cycle_time.png"
-LOOPS = {  # the loop's name -> its tracker
-    "paper": TrackerKind.detections,  # a Mask R-CNN pass and a rest-to-rest move per step
-    "streamed": TrackerKind.template,  # passes at their own rate, each step streamed
+LOOPS: dict[str, dict[str, Any]] = {  # the loop's name -> its options
+    "paper": {},  # from home each attempt: a Mask R-CNN pass and a rest-to-rest move a step
+    "pipelined": {"pipeline": True},  # chosen from the drop zone, straight to its hover
+    # and with passes at their own rate, each step streamed
+    "streamed": {"pipeline": True, "tracker": TrackerKind.template},
 }
 PHASES = [p.value for p in Phase]
 COLOURS = ["#9e9e9e", "#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f", "#edc948", "#b07aa1"]
@@ -46,7 +48,7 @@ COLOURS = ["#9e9e9e", "#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f", "#e
 def run_config(profile: str, loop: str, background: str, tables: int, seed: int) -> dict[str, Any]:
     """One configuration on ``tables`` dev tables of one colour: its picks and phases."""
     spec = replace(specs.get("multi-object"), backgrounds=(background,))
-    config = LoopConfig(speed_profile=ProfileName(profile), tracker=LOOPS[loop])
+    config = LoopConfig(speed_profile=ProfileName(profile), **LOOPS[loop])
     report = run_sim(spec, RunSettings(tables, seed, Split.dev, config), progress=False)
     s = report.summary
     assert s is not None and s.picks is not None and s.phase_seconds is not None
@@ -124,11 +126,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--tables", type=int, default=1, help="dev tables per colour")
     parser.add_argument("--seed", type=int, default=0, help="the dev scenes' seed")
-    parser.add_argument("--profiles", default="pendant,cobot,rated")
-    parser.add_argument("--loops", default="paper,streamed", help="paper, streamed or both")
+    parser.add_argument(
+        "--configs",
+        default="pendant:paper,rated:paper,cobot:pipelined,rated:pipelined",
+        help=f"profile:loop pairs; loops: {', '.join(LOOPS)}",
+    )
     parser.add_argument("--backgrounds", default="white,brown,green")
     args = parser.parse_args()
-    configs = [(p, lp) for lp in args.loops.split(",") for p in args.profiles.split(",")]
+    configs = [tuple(c.split(":")) for c in args.configs.split(",")]
     rows: list[dict[str, Any]] = []
     for background in args.backgrounds.split(","):  # interleaved: one load for all
         for profile, loop in configs:

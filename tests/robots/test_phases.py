@@ -1,8 +1,13 @@
 """Phases of a pick: every second of the cell's clock charged to exactly one phase."""
 
+import itertools
+from dataclasses import replace
+
+import numpy as np
 import pytest
 
-from decograsp.robots.motion import RATED
+from decograsp.robots.base import GRASP_Z
+from decograsp.robots.motion import CONTACT_HEIGHT, RATED
 from decograsp.robots.phases import Phase, Timeline
 from decograsp.robots.sim_ur5 import SimUR5
 from decograsp.sim.world import Placement, SimWorld
@@ -56,3 +61,37 @@ def test_a_simulated_pick_charges_all_its_time_to_its_phases(world: SimWorld) ->
     assert all(seconds[p] > 0 for p in arm), seconds
     assert sum(seconds.values()) == pytest.approx(world.time - t0, abs=1e-9)
     assert seconds.get("approach", 0.0) < 1e-9  # the arm's phases cover its motions whole
+
+
+def rest_between_lift_and_release(world: SimWorld, profile) -> float:
+    """Seconds the TCP stood still after the lift's gentle leg and before the release."""
+    robot = SimUR5(world, profile=profile)
+    world.reset()
+    world.place([Placement("corn", 0.05, 0.02, 0.3)])
+    world.settle(0.5)
+    robot.move_to_hover(world.object_state("corn").pose)
+    robot.timeline = Timeline(lambda: world.time)
+    samples: list[tuple[str | None, float, np.ndarray]] = []
+    world.observe(
+        lambda: samples.append((robot.timeline.phase, world.time, world.tcp_position())), 0.01
+    )
+    try:
+        assert robot.grasp().success
+        assert robot.place_outside(home=False) == ("corn",)
+    finally:
+        world.observe(None)
+    rest = 0.0
+    for (phase, t0, p0), (_, t1, p1) in itertools.pairwise(samples):
+        past_gentle = p0[2] > GRASP_Z + CONTACT_HEIGHT + 0.01
+        moving = np.linalg.norm(p1 - p0) / (t1 - t0) > 0.005
+        if phase in ("lift", "carry") and past_gentle and not moving:
+            rest += t1 - t0
+    return rest
+
+
+@pytest.mark.slow
+def test_a_blended_transfer_does_not_wait_on_its_way_to_the_drop_zone(world: SimWorld) -> None:
+    assert RATED.blended
+    assert rest_between_lift_and_release(world, RATED) < 0.05
+    # The same arm, each leg to rest: it waits for its servos at the top and over the drop.
+    assert rest_between_lift_and_release(world, replace(RATED, blended=False)) > 0.25

@@ -25,6 +25,7 @@ from decograsp.types import GraspResult, ObjectPose, RobotState
 HOVER_Z = 0.18  # TCP height while the policy moves: pads clear the tallest object
 GRASP_Z = 0.02  # fixed grasp height (the RG2 pads span 5..35 mm above the table)
 LIFT_Z = 0.20  # TCP height after lifting
+RELEASE_MARGIN = 0.02  # m: a blended release opens the fingers this much past the object
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,10 @@ class SpeedProfile:
         contact_height: A grasp descends at ``speed`` to this height above its grasp
             height, and only the rest at ``contact_speed`` (the lift likewise, the other
             way), m; None: the whole way at ``contact_speed``.
+        blended: The transfer after a grasp runs without rest stops: the lift goes on
+            into the carry and the carry is one move to the drop zone, where the
+            fingers open only as wide as the held object needs to fall clear; False: each
+            leg to rest, and the fingers fully open.
     """
 
     name: str
@@ -76,6 +80,7 @@ class SpeedProfile:
     max_yaw_rate: float
     trapezoids: bool = True
     contact_height: float | None = None
+    blended: bool = False
 
     def capped(self, speed: float | None) -> SpeedProfile:
         """The profile with its TCP speeds held to ``speed`` (a cell file's cap; None: none)."""
@@ -96,7 +101,7 @@ PENDANT = SpeedProfile("pendant", 0.25, 0.5, 0.5, 1.0, 0.1, 0.5, 3.0)
 # A cell beside people: every TCP speed at the 250 mm/s of collaborative operation,
 # PolyScope's default accelerations (1.2 m/s^2, 80 deg/s^2), and joints slow enough
 # (0.29 rad/s) that the flange at the UR5's 850 mm reach stays under 250 mm/s; the grasp
-# gentle for its last 3 cm only.
+# gentle for its last 3 cm only, the transfer blended.
 COBOT = SpeedProfile(
     "cobot",
     COBOT_TCP_SPEED,
@@ -107,6 +112,7 @@ COBOT = SpeedProfile(
     COBOT_TCP_SPEED,
     1.0,
     contact_height=CONTACT_HEIGHT,
+    blended=True,
 )
 # The UR5's own limits: 1 m/s at the tool, 180 deg/s at every joint (the datasheet; the
 # wrist's 180 deg/s caps the jaws' rotation). The datasheet rates no acceleration: 2.5
@@ -122,6 +128,7 @@ RATED = SpeedProfile(
     UR5_RATED_TCP_SPEED,
     UR5_RATED_JOINT_SPEED,
     contact_height=CONTACT_HEIGHT,
+    blended=True,
 )
 PROFILES = {p.name: p for p in (PENDANT, COBOT, RATED)}
 

@@ -1,4 +1,4 @@
-"""Joint paths tracked by the simulated UR5's position servos, under full physics.
+"""Joint paths tracked by the simulated UR5's (and RG2's) position servos, under full physics.
 
 :class:`~decograsp.robots.sim_ur5.SimUR5` plans a motion as joint waypoints (its IK) and a
 timing profile (:mod:`decograsp.robots.motion`); here the servo targets are moved along
@@ -44,3 +44,17 @@ def settle_arm(
         if np.abs(world.arm_joints() - q_goal).max() < tol:
             break
         world.step()
+
+
+def ramp_fingers(world: SimWorld, half: float, speed: float, hold: float) -> None:
+    """Drive the fingers to the half-opening ``half`` at ``speed`` m/s, then hold.
+
+    The physics then runs ``hold`` seconds more (a grip's force builds up, a released
+    object falls clear).
+    """
+    start = float(world.data.ctrl[world.gripper_act])
+    steps = max(1, round(abs(half - start) / speed / world.model.opt.timestep))
+    for k in range(1, steps + 1):
+        world.data.ctrl[world.gripper_act] = start + (half - start) * (k / steps)
+        world.step()
+    world.settle(hold)

@@ -19,6 +19,7 @@ from decograsp.geometry import tool_yaw, wrap_half_turn
 from decograsp.robots.base import (
     GRASP_Z,
     HOVER_Z,
+    RELEASE_MARGIN,
     MoveReport,
     Robot,
     grasp_descent,
@@ -33,10 +34,10 @@ from decograsp.robots.motion import (
 )
 from decograsp.robots.phases import Phase, Timeline
 from decograsp.robots.safety import CartesianTarget, SafetyLimits, TcpVelocity
-from decograsp.robots.sim_servo import follow_path, settle_arm
+from decograsp.robots.sim_servo import follow_path, ramp_fingers, settle_arm
 from decograsp.robots.streaming import CONTROL_PERIOD, STREAM_HOLD, VelocityRamp
 from decograsp.sim.gripper import STROKE
-from decograsp.sim.ik import DLSSolver, down_quat
+from decograsp.sim.ik import DLSSolver, solve_down
 from decograsp.sim.ur5 import JOINT_NAMES
 from decograsp.sim.world import HOME_Q, VIEW_Q, SimWorld
 from decograsp.types import GraspResult, ObjectPose, RobotState
@@ -124,24 +125,8 @@ class SimUR5(Robot):
 
         """
         seed = self.world.arm_joints() if q_seed is None else q_seed
-        self.ik.site_pose(seed)
-        seed_yaw = tool_yaw(self.ik.data.site_xmat[self.ik.site_id])
-        yaw = seed_yaw + wrap_half_turn(target.yaw - seed_yaw)
         pos = np.array([target.x, target.y, target.z])
-        best = None
-        for s in (seed, HOME_Q):
-            res = self.ik.solve(pos, down_quat(yaw), s)
-            if res.success:
-                return res.q
-            if best is None or res.pos_error < best.pos_error:
-                best = res
-        assert best is not None
-        where = f" (joints at limit: {', '.join(best.at_limit)})" if best.at_limit else ""
-        raise UnreachableError(
-            f"target ({target.x:.3f}, {target.y:.3f}, {target.z:.3f}) m, yaw "
-            f"{math.degrees(target.yaw):.1f} deg is out of reach: best IK error "
-            f"{best.pos_error * 1000:.1f} mm / {math.degrees(best.rot_error):.2f} deg{where}"
-        )
+        return solve_down(self.ik, pos, target.yaw, (seed, HOME_Q))
 
     # ------------------------------------------------------------------------ motions
     def move_to(self, target: CartesianTarget, speed: float | None = None) -> MoveReport:
@@ -208,8 +193,20 @@ class SimUR5(Robot):
             self.world.control(None)
         self._ramp = None
 
+    def _transfer(self, target: CartesianTarget, speed: float | None = None) -> MoveReport:
+        """A move of a blended transfer: on into the next without waiting at rest."""
+        self.limits.check_target(target)
+        speed = self.speed if speed is None else speed
+        self.limits.check_speed(speed)
+        return self._move(target, speed, clamped=(), settle=False)
+
     def _move(
-        self, target: CartesianTarget, speed: float, clamped: tuple[str, ...], jump: bool = False
+        self,
+        target: CartesianTarget,
+        speed: float,
+        clamped: tuple[str, ...],
+        jump: bool = False,
+        settle: bool = True,
     ) -> MoveReport:
         self._end_stream()
         start = self.current_target()
@@ -245,7 +242,8 @@ class SimUR5(Robot):
             elapsed = duration
         else:
             follow_path(self.world, waypoints, duration, profile)
-            settle_arm(self.world, waypoints[-1])
+            if settle:
+                settle_arm(self.world, waypoints[-1])
             elapsed = self.world.time - t0
         reached = self.current_target()
         pos_err = float(np.linalg.norm(np.array([reached.x, reached.y, reached.z]) - p1))
@@ -287,22 +285,13 @@ class SimUR5(Robot):
         self._joint_move(VIEW_Q.copy())
 
     # ------------------------------------------------------------------------ gripper
-    def _ramp_fingers(self, goal: float, hold: float) -> None:
-        w = self.world
-        start = float(w.data.ctrl[w.gripper_act])
-        steps = max(1, round(abs(goal - start) / FINGER_SPEED / w.model.opt.timestep))
-        for k in range(1, steps + 1):
-            w.data.ctrl[w.gripper_act] = start + (goal - start) * (k / steps)
-            w.step()
-        w.settle(hold)
-
-    def open_gripper(self) -> None:
-        """Open fully (110 mm)."""
-        self._ramp_fingers(STROKE / 2, hold=0.1)
+    def open_gripper(self, width: float = STROKE) -> None:
+        """Open to ``width`` (default: fully, 110 mm)."""
+        ramp_fingers(self.world, min(width, STROKE) / 2, FINGER_SPEED, hold=0.1)
 
     def close_gripper(self) -> None:
         """Close until the force limit stops the fingers (or they meet)."""
-        self._ramp_fingers(0.0, hold=0.3)
+        ramp_fingers(self.world, 0.0, FINGER_SPEED, hold=0.3)
 
     # -------------------------------------------------------------------------- grasp
     def grasp(
@@ -326,7 +315,7 @@ class SimUR5(Robot):
         half = STROKE / 2 if opening is None else min(max(opening, 0.0), STROKE) / 2
         with timeline.during(Phase.descent):
             if abs(w.gripper_width() - 2 * half) > 0.002:
-                self._ramp_fingers(half, hold=0.1)
+                ramp_fingers(w, half, FINGER_SPEED, hold=0.1)
             z_before = {s.name: s.z for s in w.objects_on_table()}
             here = self.current_target()
             low = grasp_descent(here, at, self.limits, z)
@@ -339,10 +328,16 @@ class SimUR5(Robot):
             self.close_gripper()
         if carry is not None:  # carried along: lift from where the close left it
             low = self.current_target()
+        blended = self.profile.blended
         with timeline.during(Phase.lift):
-            for leg, speed in grasp_legs(low, low, self.profile, lift=True):
-                self.move_to(leg, speed=speed)
-            w.settle(0.3)
+            *gentle, (top, speed) = grasp_legs(low, low, self.profile, lift=True)
+            for leg, slow in gentle:
+                self.move_to(leg, speed=slow)
+            if blended:  # judged at the top, on the way: the carry follows at once
+                self._transfer(top, speed)
+            else:
+                self.move_to(top, speed=speed)
+                w.settle(0.3)
         width = w.gripper_width()
         rise = {name: w.object_state(name).z - z0 for name, z0 in z_before.items()}
         lifted = tuple(name for name, dz in rise.items() if dz > LIFT_CLEAR)
@@ -373,12 +368,16 @@ class SimUR5(Robot):
         """
         w, timeline = self.world, self.timeline
         here = self.current_target()
+        blended = self.profile.blended
         with timeline.during(Phase.carry):
-            if here.z < DROP_TARGET.z:
-                self.move_to(CartesianTarget(here.x, here.y, DROP_TARGET.z, here.yaw))
-            self.move_to(DROP_TARGET)
+            if blended:
+                self._transfer(DROP_TARGET)
+            else:
+                if here.z < DROP_TARGET.z:
+                    self.move_to(CartesianTarget(here.x, here.y, DROP_TARGET.z, here.yaw))
+                self.move_to(DROP_TARGET)
         with timeline.during(Phase.release):
-            self.open_gripper()
+            self.open_gripper(w.gripper_width() + RELEASE_MARGIN if blended else STROKE)
             w.settle(0.4)
         removed = tuple(n for n in self._carried if w.object_state(n).pose.x >= DROP_ZONE_X)
         for name in removed:

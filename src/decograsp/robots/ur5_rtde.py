@@ -31,6 +31,7 @@ from decograsp.geometry import wrap_half_turn
 from decograsp.robots.base import (
     GRASP_Z,
     HOVER_Z,
+    RELEASE_MARGIN,
     MoveReport,
     Robot,
     grasp_descent,
@@ -287,6 +288,8 @@ class UR5Robot(Robot):
         """
         here, timeline = self.current_target(), self.timeline
         low = grasp_descent(here, at, self.limits, z)
+        if opening is None and self.profile.blended:  # a blended release left them ajar
+            opening = MAX_WIDTH
         with timeline.during(Phase.descent):
             if opening is not None and not self._pre_open(opening):
                 return GraspResult(False, 0.0, 0.0, None, False)
@@ -317,12 +320,15 @@ class UR5Robot(Robot):
 
         Returns None: what landed where is not known to the hardware.
         """
-        here = self.current_target()
+        here, blended = self.current_target(), self.profile.blended
         with self.timeline.during(Phase.carry):
-            self.move_to(CartesianTarget(here.x, here.y, max(here.z, HOVER_Z), here.yaw))
+            if not blended:
+                self.move_to(CartesianTarget(here.x, here.y, max(here.z, HOVER_Z), here.yaw))
             self.move_to(DROP)
         with self.timeline.during(Phase.release):
-            self.open_gripper()
+            # Blended: only as wide as the object needs to fall clear (fully on a fault).
+            if not (blended and self._pre_open(self._width() + RELEASE_MARGIN)):
+                self.open_gripper()
         if home:
             with self.timeline.during(Phase.ret):
                 self.home()
@@ -339,6 +345,16 @@ class UR5Robot(Robot):
                 log.error("grasp not started: %s", e)
                 return False
         return True
+
+    def _width(self) -> float:
+        """The fingers' opening now (0 in a dry run, or when the gripper cannot say)."""
+        if not self.execute:
+            return 0.0
+        try:
+            return self.gripper.status().width
+        except GripperError as e:
+            log.error("gripper status failed: %s", e)
+            return 0.0
 
     def _grip(self) -> tuple[bool, float]:
         """Close with the grip force: whether a grip was detected, and the width."""

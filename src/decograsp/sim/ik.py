@@ -15,7 +15,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from decograsp.geometry import down_rotation
+from decograsp.errors import UnreachableError
+from decograsp.geometry import down_rotation, tool_yaw, wrap_half_turn
 
 
 @dataclass(frozen=True)
@@ -163,3 +164,33 @@ def down_quat(yaw: float) -> NDArray[np.float64]:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, down_rotation(yaw).reshape(-1))
     return quat
+
+
+def solve_down(
+    ik: DLSSolver, pos: NDArray[np.float64], yaw: float, seeds: Sequence[NDArray[np.float64]]
+) -> NDArray[np.float64]:
+    """Joint angles that put the site at ``pos``, pointing down, the jaws at ``yaw``.
+
+    The jaws are symmetric under a half turn: ``yaw`` is met the way nearer the first
+    seed's wrist angle. Each seed is tried in turn.
+
+    Raises:
+        UnreachableError: no seed gives a solution within tolerance and joint limits.
+    """
+    ik.site_pose(seeds[0])
+    seed_yaw = tool_yaw(ik.data.site_xmat[ik.site_id])
+    yaw = seed_yaw + wrap_half_turn(yaw - seed_yaw)
+    best = None
+    for seed in seeds:
+        res = ik.solve(pos, down_quat(yaw), seed)
+        if res.success:
+            return res.q
+        if best is None or res.pos_error < best.pos_error:
+            best = res
+    assert best is not None
+    where = f" (joints at limit: {', '.join(best.at_limit)})" if best.at_limit else ""
+    raise UnreachableError(
+        f"target ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) m, yaw "
+        f"{math.degrees(yaw):.1f} deg is out of reach: best IK error "
+        f"{best.pos_error * 1000:.1f} mm / {math.degrees(best.rot_error):.2f} deg{where}"
+    )
