@@ -207,8 +207,9 @@ def run_demo(
         console.print(f"[red]the trial stopped: {trial.fault}")
     console.print(
         f"{ok}/{grasps} grasps lifted their target, {summary['objects_left']} objects not "
-        f"removed; loop median {summary['loop_ms_median']} ms; {cell.world.time:.0f} s "
-        f"simulated in {wall:.0f} s; wrote {out}/demo.gif and summary.json"
+        f"removed; {summary['picks_per_hour']} picks per simulated hour; loop median "
+        f"{summary['loop_ms_median']} ms; {cell.world.time:.0f} s simulated in {wall:.0f} s; "
+        f"wrote {out}/demo.gif and summary.json"
     )
     return summary
 
@@ -231,6 +232,8 @@ def _summary(
         "fault": trial.fault,
         "loop_ms_median": round(float(np.median(ms)), 1),
         "sim_seconds": round(sim_s, 2),
+        "picks_per_hour": score.picks_per_hour,
+        "phase_seconds": score.phase_seconds,
         "wall_seconds": round(wall_s, 2),
         "attempts": [a.as_dict() for a in trial.attempts],
     }
