@@ -6,6 +6,7 @@ import pytest
 from decograsp.experiments.grasp_trials import aligned_grasp
 from decograsp.objects.catalog import CATALOG
 from decograsp.robots.base import GRASP_Z, grasp_descent
+from decograsp.robots.motion import PENDANT, RATED, SpeedProfile
 from decograsp.robots.safety import CartesianTarget, SafetyLimits
 from decograsp.robots.sim_ur5 import CLOSED_WIDTH, SimUR5
 from decograsp.sim.layouts import footprint_half_extents
@@ -16,8 +17,9 @@ YAWS_PER_CLASS = 4
 
 
 @pytest.mark.slow
-def test_aligned_grasps_succeed_on_every_class(world: SimWorld) -> None:
-    robot = SimUR5(world)
+@pytest.mark.parametrize("profile", [PENDANT, RATED], ids=lambda p: p.name)
+def test_aligned_grasps_succeed_on_every_class(world: SimWorld, profile: SpeedProfile) -> None:
+    robot = SimUR5(world, profile=profile)  # rated: the RG2's own speed, a blended lift
     rng = np.random.default_rng(77)
     outcomes: dict[str, list[bool]] = {}
     for name in CATALOG:

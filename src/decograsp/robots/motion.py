@@ -68,6 +68,10 @@ class SpeedProfile:
             into the carry and the carry is one move to the drop zone, where the
             fingers open only as wide as the held object needs to fall clear; False: each
             leg to rest, and the fingers fully open.
+        rated_gripper: The simulated RG2 moves its fingers at its rated top speed, from
+            where they are, and closes only until its grip force holds; False: the
+            fingers' target ramps through its whole travel at 110 mm/s (every figure
+            before the profiles). A real RG2 moves at its own speed either way.
     """
 
     name: str
@@ -81,6 +85,7 @@ class SpeedProfile:
     trapezoids: bool = True
     contact_height: float | None = None
     blended: bool = False
+    rated_gripper: bool = False
 
     def capped(self, speed: float | None) -> SpeedProfile:
         """The profile with its TCP speeds held to ``speed`` (a cell file's cap; None: none)."""
@@ -113,6 +118,7 @@ COBOT = SpeedProfile(
     1.0,
     contact_height=CONTACT_HEIGHT,
     blended=True,
+    rated_gripper=True,
 )
 # The UR5's own limits: 1 m/s at the tool, 180 deg/s at every joint (the datasheet; the
 # wrist's 180 deg/s caps the jaws' rotation). The datasheet rates no acceleration: 2.5
@@ -129,6 +135,7 @@ RATED = SpeedProfile(
     UR5_RATED_JOINT_SPEED,
     contact_height=CONTACT_HEIGHT,
     blended=True,
+    rated_gripper=True,
 )
 PROFILES = {p.name: p for p in (PENDANT, COBOT, RATED)}
 

@@ -46,15 +46,34 @@ def settle_arm(
         world.step()
 
 
-def ramp_fingers(world: SimWorld, half: float, speed: float, hold: float) -> None:
+def ramp_fingers(
+    world: SimWorld, half: float, speed: float, hold: float, as_rated: bool = False
+) -> None:
     """Drive the fingers to the half-opening ``half`` at ``speed`` m/s, then hold.
 
     The physics then runs ``hold`` seconds more (a grip's force builds up, a released
-    object falls clear).
+    object falls clear). ``as_rated``: like the RG2's own controller, an opening starts
+    from where the fingers are (a grip leaves their target inside them), and a closing
+    ends once the fingers, stopped by an object, press with the actuator's whole force;
+    otherwise the target ramps through its whole travel.
     """
-    start = float(world.data.ctrl[world.gripper_act])
+    act = world.gripper_act
+    start = float(world.data.ctrl[act])
+    if as_rated and half > start:
+        start = max(start, world.gripper_width() / 2)
     steps = max(1, round(abs(half - start) / speed / world.model.opt.timestep))
     for k in range(1, steps + 1):
-        world.data.ctrl[world.gripper_act] = start + (half - start) * (k / steps)
+        world.data.ctrl[act] = start + (half - start) * (k / steps)
         world.step()
+        pressing = world.gripper_width() / 2 - world.data.ctrl[act] > full_force_gap(world)
+        if as_rated and half < start and pressing:
+            world.data.ctrl[act] = half  # the force is capped: the same grip, at once
+            break
     world.settle(hold)
+
+
+def full_force_gap(world: SimWorld) -> float:
+    """How far the fingers' target must lie inside them for the actuator's whole force, m."""
+    act = world.gripper_act
+    kp = float(world.model.actuator_gainprm[act, 0])
+    return float(world.model.actuator_forcerange[act, 1]) / kp

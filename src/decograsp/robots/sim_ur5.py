@@ -48,16 +48,15 @@ DROP_TARGET = CartesianTarget(0.42, 0.0, 0.22, 0.0)  # above the drop zone
 DROP_ZONE_X = 0.36  # m: the drop zone is the table beyond this x, outside the camera's view
 CARRY_HOLD = 2.0  # s: a carried close lasts at most this long (the RG2's full stroke is 1 s)
 FINGER_SPEED = 0.055  # half-opening rate, m/s (110 mm/s full stroke, like the RG2)
+RATED_FINGER_SPEED = 0.0635  # the RG2 datasheet's top closing speed, 127 mm/s full stroke
 WAYPOINT_STEP = 0.01  # Cartesian path resolution, m
 
 
 class SimUR5(Robot):
     """UR5 with an RG2-style gripper in the simulated cell.
 
-    By default the arm moves like the real UR5 of :mod:`decograsp.robots.motion`:
-    trapezoidal profiles under its speed and acceleration caps, so that simulated time is
-    a real cell's. The training environment passes ``acceleration=None`` for constant-speed
-    moves at its own, faster, ``speed`` and ``yaw_rate``.
+    The arm moves like the real UR5 at its speed profile (:mod:`decograsp.robots.motion`),
+    so that simulated time is a real cell's.
 
     Args:
         world: The simulated world the arm lives in.
@@ -69,7 +68,6 @@ class SimUR5(Robot):
             stepped and no simulated time passing (the report keeps the move's duration).
             For training's approach at the hover height, where nothing is touched; the
             grasp, streams and joint moves stay physical.
-
     """
 
     def __init__(
@@ -122,7 +120,6 @@ class SimUR5(Robot):
 
         Raises:
             UnreachableError: when no solution within tolerance and joint limits exists.
-
         """
         seed = self.world.arm_joints() if q_seed is None else q_seed
         pos = np.array([target.x, target.y, target.z])
@@ -131,10 +128,7 @@ class SimUR5(Robot):
     # ------------------------------------------------------------------------ motions
     def move_to(self, target: CartesianTarget, speed: float | None = None) -> MoveReport:
         """Straight-line TCP motion to ``target``; rejected by the safety layer if unsafe."""
-        self.limits.check_target(target)
-        speed = self.speed if speed is None else speed
-        self.limits.check_speed(speed)
-        return self._move(target, speed, clamped=())
+        return self._transfer(target, speed, settle=True)
 
     def move_by(self, dx: float, dy: float, dyaw: float, dz: float = 0.0) -> MoveReport:
         """Planar step (and ``dz``), clamped to the step caps and the workspace."""
@@ -193,12 +187,14 @@ class SimUR5(Robot):
             self.world.control(None)
         self._ramp = None
 
-    def _transfer(self, target: CartesianTarget, speed: float | None = None) -> MoveReport:
-        """A move of a blended transfer: on into the next without waiting at rest."""
+    def _transfer(
+        self, target: CartesianTarget, speed: float | None = None, settle: bool = False
+    ) -> MoveReport:
+        """``move_to``; without ``settle``, on into the next motion without waiting at rest."""
         self.limits.check_target(target)
         speed = self.speed if speed is None else speed
         self.limits.check_speed(speed)
-        return self._move(target, speed, clamped=(), settle=False)
+        return self._move(target, speed, clamped=(), settle=settle)
 
     def _move(
         self,
@@ -287,11 +283,16 @@ class SimUR5(Robot):
     # ------------------------------------------------------------------------ gripper
     def open_gripper(self, width: float = STROKE) -> None:
         """Open to ``width`` (default: fully, 110 mm)."""
-        ramp_fingers(self.world, min(width, STROKE) / 2, FINGER_SPEED, hold=0.1)
+        self._fingers(min(width, STROKE) / 2, hold=0.1)
 
     def close_gripper(self) -> None:
         """Close until the force limit stops the fingers (or they meet)."""
-        ramp_fingers(self.world, 0.0, FINGER_SPEED, hold=0.3)
+        self._fingers(0.0, hold=0.3)
+
+    def _fingers(self, half: float, hold: float) -> None:
+        rated = self.profile.rated_gripper
+        speed = RATED_FINGER_SPEED if rated else FINGER_SPEED
+        ramp_fingers(self.world, half, speed, hold, as_rated=rated)
 
     # -------------------------------------------------------------------------- grasp
     def grasp(
@@ -315,7 +316,7 @@ class SimUR5(Robot):
         half = STROKE / 2 if opening is None else min(max(opening, 0.0), STROKE) / 2
         with timeline.during(Phase.descent):
             if abs(w.gripper_width() - 2 * half) > 0.002:
-                ramp_fingers(w, half, FINGER_SPEED, hold=0.1)
+                self._fingers(half, hold=0.1)
             z_before = {s.name: s.z for s in w.objects_on_table()}
             here = self.current_target()
             low = grasp_descent(here, at, self.limits, z)
