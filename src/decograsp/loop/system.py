@@ -348,7 +348,8 @@ class GraspingSystem:
         if not self._out_of_view and (first is None or first.mask_ratio < MIN_VISIBLE):
             # Nothing seen, or the best target partly hidden - often by the arm itself
             # (even at home, on the simulated cell): look again without it, before
-            # committing, and believe that look where this one confirms it.
+            # committing, and believe that look where this one confirms it. Over the drop
+            # zone the arm is out of view already.
             self.robot.clear_view()
             clear, clear_frame = self.eyes.look_once()
             self.robot.home()  # the policy starts from home's hover point, as on every attempt
