@@ -9,6 +9,7 @@ from decograsp.cameras.model import PinholeCamera
 from decograsp.loop.landing import (
     ABOVE_MIDDLE,
     CLEARANCE,
+    CONTACT_MARGIN,
     OPENING_MARGIN,
     VARIANTS,
     LandingPlanner,
@@ -72,6 +73,8 @@ def test_the_grasp_height_follows_an_object_raised_on_a_block() -> None:
     # The pads clear the block and grip the carrot's side, not the table's 2 cm.
     assert plan.z - jaws.pad_half_height == pytest.approx(0.030 + CLEARANCE, abs=1e-3)
     assert plan.z - jaws.pad_half_height < plan.top
+    # The descent turns gentle before a pad could reach the carrot's top.
+    assert plan.contact == pytest.approx(plan.top + jaws.pad_half_height + CONTACT_MARGIN)
     # The paper's rule (height=False) would put the pads into the block: not free.
     assert not LandingPlanner(CAMERA, height=False).plan(carrot.pose, carrot, depth).free
 
@@ -144,7 +147,13 @@ def test_tried_variants_are_skipped_and_the_robot_above_the_scene_is_no_obstacle
 def test_without_depth_the_aimed_grasp_at_the_papers_height() -> None:
     _, (carrot,) = scene([CARROT])
     plan = LandingPlanner(CAMERA).plan(carrot.pose, carrot, None)
-    assert (plan.variant, plan.z, plan.free, plan.top) == (0, GRASP_Z, True, None)
+    assert (plan.variant, plan.z, plan.free, plan.top, plan.contact) == (
+        0,
+        GRASP_Z,
+        True,
+        None,
+        None,
+    )
     # A retry still changes the grasp, but never goes below the paper's height.
     retry = LandingPlanner(CAMERA).plan(carrot.pose, carrot, None, tried={0, 1, 2})
     assert VARIANTS[retry.variant].dz >= 0 and retry.variant not in {0, 1, 2}

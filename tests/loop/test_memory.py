@@ -72,13 +72,14 @@ class GripsNothingAt(SimUR5):
         z: float = GRASP_Z,
         opening: float | None = None,
         carry: TcpVelocity | None = None,
+        contact: float | None = None,
     ) -> GraspResult:
         assert at is not None and carry is None
         self.grasps.append((at.x, at.y, at.theta, z))
         if math.hypot(at.x - self.where[0], at.y - self.where[1]) < 0.05:
             self.move_by(0.0, 0.0, 0.0, -0.05)  # down and back up, holding nothing
             return GraspResult(False, 0.0, 0.0, None, True)
-        return super().grasp(at, z, opening, carry)
+        return super().grasp(at, z, opening, carry, contact)
 
 
 def test_a_failed_grasp_is_not_repeated_unchanged_and_the_other_object_goes_first(

@@ -124,6 +124,19 @@ def test_a_grasp_is_gentle_only_for_its_last_centimetres() -> None:
     assert grasp_legs(close, low, RATED) == [(low, RATED.contact_speed)]
 
 
+def test_the_descent_turns_gentle_above_what_depth_says_a_finger_could_touch() -> None:
+    here = CartesianTarget(0.1, 0.0, HOVER_Z, 0.0)
+    low = CartesianTarget(0.1, 0.0, 0.06, 0.0)  # a tall object, grasped at its middle
+    contact = 0.12  # its top, the pads' reach and a margin
+    (near, fast), (end, gentle) = grasp_legs(here, low, RATED, contact=contact)
+    assert near.z == pytest.approx(contact) and (fast, gentle) == (RATED.speed, RATED.contact_speed)
+    assert end == low
+    # Never less gentle than the profile's last 3 cm, whatever depth says.
+    near, _ = grasp_legs(here, low, RATED, contact=low.z + 0.005)[0]
+    assert near.z == pytest.approx(low.z + CONTACT_HEIGHT)
+    assert grasp_legs(here, low, PENDANT, contact=contact) == [(low, PENDANT.contact_speed)]
+
+
 def test_a_simulated_grasp_meets_the_table_at_the_contact_speed(clean_world: SimWorld) -> None:
     robot = SimUR5(clean_world, profile=RATED)
     robot.move_to(CartesianTarget(0.05, 0.05, HOVER_Z, 0.0))

@@ -51,6 +51,7 @@ from decograsp.robots.base import GRASP_Z, HOVER_Z, JawGeometry
 from decograsp.types import Detection, ObjectPose
 
 CLEARANCE = 0.003  # m between the pads (or the body) and what they pass over
+CONTACT_MARGIN = 0.01  # m above the first touch possible where the descent turns gentle
 MIN_GRIP = 0.010  # m of the target's side the pads must cover below its top
 ABOVE_MIDDLE = 0.012  # m the pads' centre may be above the target's middle (3 mm of pad below it)
 BASE_PERCENTILE = 25.0
@@ -111,6 +112,9 @@ class GraspPlan:
         top: The target's top height near the grasp line; None without depth evidence.
         floor: The highest obstacle under either finger; None without depth evidence.
         base: What the target stands on; None without depth evidence.
+        contact: The TCP height below which a finger could first touch the target's top
+            or what lies under the fingers, plus a margin: the descent is gentle from
+            there (:func:`~decograsp.robots.base.grasp_legs`); None without depth evidence.
     """
 
     pose: ObjectPose
@@ -121,6 +125,7 @@ class GraspPlan:
     top: float | None = None
     floor: float | None = None
     base: float | None = None
+    contact: float | None = None
 
 
 @dataclass(frozen=True)
@@ -262,7 +267,10 @@ class LandingPlanner:
         z_grasp = min(max(low, middle + v.dz), high) if self.height else GRASP_Z + max(v.dz, 0.0)
         excess = max(low - high, low - z_grasp)
         opening = 2 * half if self.landing else None
-        plan = GraspPlan(pose, z_grasp, index, opening, excess <= 0, top, floor, scene.base)
+        contact = max(top, floor) + j.pad_half_height + CONTACT_MARGIN
+        plan = GraspPlan(
+            pose, z_grasp, index, opening, excess <= 0, top, floor, scene.base, contact
+        )
         return plan, excess
 
     def _half_opening(self, across: NDArray[np.float64]) -> float:

@@ -272,16 +272,17 @@ class GraspingSystem:
         self, target: AttemptTarget, wanted: str | None, steps: int, at: ObjectPose | None = None
     ) -> Attempt:
         if at is None:  # the paper's rule: straight down, at its fixed height
-            where, z, variant, opening = self.robot.state().tcp, GRASP_Z, None, None
+            where, z, variant, opening, contact = self.robot.state().tcp, GRASP_Z, None, None, None
         else:
             tried = () if self.memory is None else self.memory.tried(target.chosen)
             plan = self.planner.plan(at, target.chosen, target.depth, tried)
             where, z, variant, opening = plan.pose, plan.z, plan.variant, plan.opening
+            contact = plan.contact
         carry = None
         if at is not None and self.config.stream:  # down with the target, in its frame
             carry = track_down(self.robot, lambda: self._where(target), z)
             where = self.robot.state().tcp
-        result = self.robot.grasp(None if at is None else where, z, opening, carry)
+        result = self.robot.grasp(None if at is None else where, z, opening, carry, contact)
         grasp = (round(where.x, 4), round(where.y, 4), round(where.theta, 3), round(z, 4))
         # On hardware only "something was gripped" is known; in simulation, also what.
         ok = result.success and (wanted is None or result.object_class in (None, wanted))

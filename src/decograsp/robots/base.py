@@ -90,17 +90,25 @@ def grasp_descent(
 
 
 def grasp_legs(
-    start: CartesianTarget, low: CartesianTarget, profile: SpeedProfile, lift: bool = False
+    start: CartesianTarget,
+    low: CartesianTarget,
+    profile: SpeedProfile,
+    lift: bool = False,
+    contact: float | None = None,
 ) -> list[tuple[CartesianTarget, float]]:
     """The legs (target, TCP speed) of a grasp's descent to ``low``, or of its lift.
 
     The descent goes from ``start``; with ``lift``, the lift from ``low`` to ``LIFT_Z``.
-    Within ``profile.contact_height`` of ``low`` the arm moves at the gentle
+    Below ``profile.contact_height`` above ``low``, and below ``contact`` (the TCP height
+    where a finger could first touch something, from depth), the arm moves at the gentle
     ``contact_speed``, the rest at the profile's ``speed``; without a contact height, the
     whole way gently.
     """
     top = CartesianTarget(low.x, low.y, LIFT_Z, low.yaw)
-    far, h = (top.z if lift else start.z) - low.z, profile.contact_height
+    h = profile.contact_height
+    if h is not None and contact is not None:
+        h = max(h, contact - low.z)
+    far = (top.z if lift else start.z) - low.z
     if h is None or far <= h:
         return [(top if lift else low, profile.contact_speed)]
     near = CartesianTarget(low.x, low.y, low.z + h, low.yaw)
@@ -162,6 +170,7 @@ class Robot(Closing, abc.ABC):
         z: float = GRASP_Z,
         opening: float | None = None,
         carry: TcpVelocity | None = None,
+        contact: float | None = None,
     ) -> GraspResult:
         """Descend to the grasp height, close, lift, and check success (the paper's rule).
 
@@ -172,6 +181,8 @@ class Robot(Closing, abc.ABC):
         rather than on its neighbours (None: fully open, as the paper). ``carry``: the
         caller has streamed the jaws down to ``z`` over a moving target; they close while
         the TCP keeps this velocity (the target's), with no descent of their own.
+        ``contact``: the TCP height where a finger could first touch the target or its
+        neighbours (from depth); the descent is gentle below it (:func:`grasp_legs`).
         """
 
     @abc.abstractmethod

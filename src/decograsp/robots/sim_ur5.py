@@ -301,12 +301,11 @@ class SimUR5(Robot):
         z: float = GRASP_Z,
         opening: float | None = None,
         carry: TcpVelocity | None = None,
+        contact: float | None = None,
     ) -> GraspResult:
         """The paper's 3-DOF grasp: descend to height ``z`` (at ``at``), close, lift.
 
-        The fingers move to ``opening`` (None: fully open) at the RG2's speed before the
-        descent. With ``carry`` there is no descent: the loop has streamed the jaws down,
-        and they close while the TCP moves on at that velocity (a moving target's).
+        The arguments are :meth:`Robot.grasp <decograsp.robots.base.Robot.grasp>`'s.
 
         Success: some object rose by at least ``LIFT_CLEAR`` while touching the gripper,
         and the opening stayed above ``CLOSED_WIDTH`` (the fingers did not close fully).
@@ -321,7 +320,7 @@ class SimUR5(Robot):
             here = self.current_target()
             low = grasp_descent(here, at, self.limits, z)
             if carry is None:
-                for leg, speed in grasp_legs(here, low, self.profile):
+                for leg, speed in grasp_legs(here, low, self.profile, contact=contact):
                     self.move_to(leg, speed=speed)
         with timeline.during(Phase.close):
             if carry is not None:  # closing rides along with the target; the lift brakes it

@@ -278,6 +278,7 @@ class UR5Robot(Robot):
         z: float = GRASP_Z,
         opening: float | None = None,
         carry: TcpVelocity | None = None,
+        contact: float | None = None,
     ) -> GraspResult:
         """Descend to TCP height ``z`` (at ``at``), close, lift; success = grip detected.
 
@@ -294,7 +295,7 @@ class UR5Robot(Robot):
             if opening is not None and not self._pre_open(opening):
                 return GraspResult(False, 0.0, 0.0, None, False)
             if carry is None:
-                for leg, speed in grasp_legs(here, low, self.profile):
+                for leg, speed in grasp_legs(here, low, self.profile, contact=contact):
                     self.move_to(leg, speed=speed)
         with timeline.during(Phase.close):
             if carry is not None:  # speedL runs on while the Compute Box closes the fingers
