@@ -2,12 +2,15 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from decograsp.loop.aiming import aim_point
 from decograsp.policy.action import MAX_STEP_XY, MAX_STEP_YAW, track_down
 from decograsp.robots.base import GRASP_Z
+from decograsp.robots.motion import PENDANT, RATED, SpeedProfile
 from decograsp.robots.sim_ur5 import SimUR5
+from decograsp.sim.world import SimWorld
 from decograsp.types import ObjectPose, RobotState
 
 
@@ -72,3 +75,26 @@ def test_a_streamed_descent_follows_the_target_through_a_bounce(robot: SimUR5) -
     assert (carry.vx, carry.vy) == velocity  # the jaws close carried along with it
     # A prediction made at the top would have the jaws 8 cm on, past the wall.
     assert world.time - t0 > 1.3
+
+
+@pytest.mark.parametrize("profile", [PENDANT, RATED], ids=lambda p: p.name)
+def test_a_streamed_descent_is_gentle_only_where_a_finger_could_touch(
+    clean_world: SimWorld, profile: SpeedProfile
+) -> None:
+    robot = SimUR5(clean_world, profile=profile)
+    robot.move_to_hover(ObjectPose(0.0, 0.0, 0.0))
+    contact = GRASP_Z + 0.05  # from depth: above the profile's 3 cm
+    heights: list[tuple[float, float]] = []
+
+    def where() -> tuple[ObjectPose, tuple[float, float]]:
+        clean_world.settle(0.02)  # a frame's compute
+        heights.append((clean_world.time, robot.state().z))
+        return ObjectPose(0.0, 0.0, 0.0), (0.0, 0.0)
+
+    track_down(robot, where, GRASP_Z, contact)
+    t, z = np.array(heights).T
+    sink = -np.diff(z) / np.diff(t)
+    below = z[1:] < contact - 0.005
+    assert sink[below].max() < profile.contact_speed + 0.02  # gentle where it may touch
+    fast = profile.contact_height is not None
+    assert (sink[~below].max() > 3 * profile.contact_speed) == fast  # pendant: gentle throughout

@@ -280,7 +280,7 @@ class GraspingSystem:
             contact = plan.contact
         carry = None
         if at is not None and self.config.stream:  # down with the target, in its frame
-            carry = track_down(self.robot, lambda: self._where(target), z)
+            carry = track_down(self.robot, lambda: self._where(target), z, contact)
             where = self.robot.state().tcp
         result = self.robot.grasp(None if at is None else where, z, opening, carry, contact)
         grasp = (round(where.x, 4), round(where.y, 4), round(where.theta, 3), round(z, 4))

@@ -118,18 +118,27 @@ def stream_velocity(action: np.ndarray, velocity: Velocity, z: float, descend: b
 
 
 def track_down(
-    robot: Robot, where: Callable[[], tuple[ObjectPose, Velocity] | None], z: float
+    robot: Robot,
+    where: Callable[[], tuple[ObjectPose, Velocity] | None],
+    z: float,
+    contact: float | None = None,
 ) -> TcpVelocity:
     """Stream the jaws down to TCP height ``z`` over a moving target, following it.
 
     Every frame, ``where`` says where the target is now and how it moves (None: not seen
     this frame, the last command is renewed); the TCP moves with it, closes the offset in
-    ``STREAM_HORIZON`` and sinks at the robot's grasp speed. So the jaws arrive over the
+    ``STREAM_HORIZON`` and sinks: fast down to the profile's contact height above ``z``
+    (or ``contact``, the TCP height where a finger could first touch, from depth, if
+    higher), braking to the robot's gentle grasp speed there. So the jaws arrive over the
     target where it is then, bounces included, rather than where a prediction made at the
     top said it would be. Returns the target's velocity at the bottom: the jaws close
     carried along at it (``Robot.grasp(carry=...)``).
     """
     h, command, carry = STREAM_HORIZON, TcpVelocity(), TcpVelocity()
+    profile = robot.profile
+    gentle = math.inf if profile.contact_height is None else z + profile.contact_height
+    if contact is not None and profile.contact_height is not None:
+        gentle = max(gentle, contact)
     for _ in range(MAX_DESCENT_FRAMES):
         seen = where()
         state = robot.state()
@@ -139,7 +148,11 @@ def track_down(
             pose, (vx, vy) = seen
             carry = TcpVelocity(vx, vy)
             dyaw = wrap_half_turn(pose.theta - state.tcp.theta)
-            vz = -min(robot.grasp_speed, (state.z - z) / h)
+            # As fast as lets it brake to the grasp speed by ``gentle``, at half the
+            # profile's acceleration (a frame's delay before the next command).
+            above = max(state.z - gentle, 0.0)
+            brake = math.sqrt(robot.grasp_speed**2 + profile.acceleration * above)
+            vz = -min(profile.speed, brake, (state.z - z) / h)
             dx, dy = pose.x - state.tcp.x, pose.y - state.tcp.y
             command = TcpVelocity(vx + dx / h, vy + dy / h, vz, dyaw / h)
         robot.stream(command)

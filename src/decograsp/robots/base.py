@@ -124,6 +124,7 @@ class Robot(Closing, abc.ABC):
         limits: The safety layer every command passes.
         grasp_speed: TCP speed of the grasp's descent and lift, m/s (the loop needs it to
             time a grasp on a moving object).
+        profile: The speeds of every motion (:mod:`decograsp.robots.motion`).
         jaws: The open gripper's shape, for the loop's landing check.
         timeline: Where the arm charges the time of its phases
             (:mod:`decograsp.robots.phases`); records nothing until given a clock.
@@ -131,6 +132,7 @@ class Robot(Closing, abc.ABC):
 
     limits: SafetyLimits
     grasp_speed: float = PENDANT.contact_speed
+    profile: SpeedProfile = PENDANT
     jaws: JawGeometry = JawGeometry()
     timeline: Timeline = Timeline()
 
