@@ -19,8 +19,10 @@ last (:mod:`decograsp.loop.memory`).
 
 The trigger, the action scaling and the motions are the training env's own
 (:mod:`decograsp.policy.action`), so the policy acts exactly as it was trained; where the
-grasp aims, :mod:`decograsp.loop.aiming`; how the world's time passes while the loop
-computes, :mod:`decograsp.loop.clock`. With ``passes`` (:mod:`decograsp.loop.passes`)
+grasp aims, :mod:`decograsp.loop.aiming`; frames, looks and what their compute costs,
+:mod:`decograsp.loop.eyes`. With ``pipeline``, the next target is chosen while the arm
+waits over the drop zone, out of view, and the arm goes straight to its hover point
+(``LoopConfig.pipeline``). With ``passes`` (:mod:`decograsp.loop.passes`)
 Mask R-CNN runs at its own rate and the tracker (:mod:`decograsp.perception.tracking`)
 follows the target in every frame between them.
 
