@@ -38,8 +38,10 @@ FIGURE = "cycle_time.png"
 LOOPS: dict[str, dict[str, Any]] = {  # the loop's name -> its options
     "paper": {},  # from home each attempt: a Mask R-CNN pass and a rest-to-rest move a step
     "pipelined": {"pipeline": True},  # chosen from the drop zone, straight to its hover
-    # and with passes at their own rate, each step streamed
+    # and with passes at their own rate, each step streamed; passes on a device of their
+    # own (a GPU beside the loop), or charged to the loop's own cores
     "streamed": {"pipeline": True, "tracker": TrackerKind.template},
+    "streamed-inline": {"pipeline": True, "tracker": TrackerKind.template, "inline_passes": True},
 }
 PHASES = [p.value for p in Phase]
 COLOURS = ["#9e9e9e", "#4e79a7", "#f28e2b", "#e15759", "#76b7b2", "#59a14f", "#edc948", "#b07aa1"]
@@ -151,7 +153,12 @@ def main() -> None:
         "the shipped Mask R-CNN and policy; each configuration on the same tables, "
         "interleaved. Seconds per pick by phase (`decograsp.robots.phases`): "
         "`perception` is the arm waiting for the loop's compute on this machine; the "
-        "phases add up to the trials' time. Raw: "
+        "phases add up to the trials' time. Loops: `paper`, every attempt from home, a Mask "
+        "R-CNN pass and a rest-to-rest move per step; `pipelined` (`--pipeline`), the next "
+        "target chosen over the drop zone and the arm straight to its hover; `streamed` "
+        "(`--pipeline --tracker template`), each step streamed at camera rate, the Mask "
+        "R-CNN passes on a device of their own beside the loop (not charged; "
+        "`streamed-inline`, `--inline-passes`: on the loop's cores). Raw: "
         f"`{RAW.relative_to(RAW.parents[2])}`.\n\n"
         f"{table(summed)}\n\n![seconds per pick by phase]"
         f"({figure.relative_to(BENCHMARKS.parent)})",

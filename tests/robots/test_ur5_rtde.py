@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from decograsp.errors import GripperError, RobotError, SafetyViolation
-from decograsp.robots.motion import PENDANT
+from decograsp.robots.motion import PENDANT, RATED
 from decograsp.robots.rg2 import RG2Gripper
 from decograsp.robots.safety import CartesianTarget, TcpVelocity
 from decograsp.robots.units import BaseFromTable
@@ -217,3 +217,21 @@ def test_a_carried_grasp_closes_under_speed_l_and_lifts_from_where_it_ended() ->
         assert lifted.z == pytest.approx(0.20) and lifted.tcp.x > 0.0  # carried on, then up
         assert robot.planned_motions[-3].startswith("speedL")
         assert robot.planned_motions[-2] == "gripper grip"
+
+
+def test_a_blended_transfer_is_one_carry_and_a_release_only_as_wide_as_the_object() -> None:
+    fake = FakeUR(FRAME)
+    box = FakeComputeBox(object_width=0.05)
+    gripper = RG2Gripper("box", client_factory=box)
+    robot = UR5Robot("ur", gripper, FRAME, HOME, profile=RATED, execute=True, rtde=fake.modules())
+    with robot.connect():
+        robot.move_to(CartesianTarget(0.1, 0.05, 0.18, 0.4))
+        assert robot.grasp().success
+        moves, joints = fake.calls.count("moveL"), fake.calls.count("moveJ")
+        robot.place_outside(home=False)  # a pipelined loop looks for its next target there
+        assert fake.calls.count("moveL") == moves + 1  # straight to the drop zone
+        assert fake.calls.count("moveJ") == joints  # and no return home
+        assert robot.planned_motions[-1] == "gripper to 70 mm"  # 5 cm held, 2 cm more
+        robot.move_to(CartesianTarget(0.0, 0.0, 0.18, 0.0))
+        robot.grasp()  # the paper's grasp, fully open: the release left the fingers ajar
+        assert "gripper to 110 mm" in robot.planned_motions[-6:]

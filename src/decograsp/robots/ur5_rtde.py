@@ -292,7 +292,7 @@ class UR5Robot(Robot):
         if opening is None and self.profile.blended:  # a blended release left them ajar
             opening = MAX_WIDTH
         with timeline.during(Phase.descent):
-            if opening is not None and not self._pre_open(opening):
+            if opening is not None and not self._fingers_to(opening):
                 return GraspResult(False, 0.0, 0.0, None, False)
             if carry is None:
                 for leg, speed in grasp_legs(here, low, self.profile, contact=contact):
@@ -328,15 +328,15 @@ class UR5Robot(Robot):
             self.move_to(DROP)
         with self.timeline.during(Phase.release):
             # Blended: only as wide as the object needs to fall clear (fully on a fault).
-            if not (blended and self._pre_open(self._width() + RELEASE_MARGIN)):
+            if not (blended and self._fingers_to(self._width() + RELEASE_MARGIN)):
                 self.open_gripper()
         if home:
             with self.timeline.during(Phase.ret):
                 self.home()
         return None
 
-    def _pre_open(self, opening: float) -> bool:
-        """Drive the fingers to ``opening`` before a descent; False on a gripper fault."""
+    def _fingers_to(self, opening: float) -> bool:
+        """Drive the fingers to ``opening`` (a pre-grasp or a release); False on a gripper fault."""
         width = min(max(opening, 0.0), MAX_WIDTH)
         self.planned_motions.append(f"gripper to {width * 1000:.0f} mm")
         if self.execute:
