@@ -20,7 +20,7 @@ from decograsp.loop.config import LoopConfig, PerceptionKind
 # Transfer on one table with the true masks: a trial in seconds, perception numerics aside.
 SPEC = replace(specs.get("transfer"), backgrounds=("brown",))
 SETTINGS = RunSettings(trials=4, seed=3, loop=LoopConfig(perception=PerceptionKind.oracle))
-TIMING = ("compute_ms", "sim_seconds")
+TIMING = ("compute_ms", "sim_seconds", "phase_seconds")
 
 
 def records(report) -> list[dict]:

@@ -71,7 +71,7 @@ def test_between_passes_the_loop_follows_its_target_and_grasps_it(clean_world) -
     # Fewer passes than control steps: between them the loop ran on the template.
     assert 0 < len(passes.seconds) < attempt.steps
     # The loop's own perception never waited for a pass (they run beside it).
-    assert max(system.eyes.times.perception) < PASS_S
+    assert max(system.times.perception) < PASS_S
 
 
 def test_a_pass_is_released_at_its_frames_time_plus_its_compute(clean_world) -> None:
@@ -164,7 +164,7 @@ def test_each_step_records_how_old_its_detection_is(clean_world) -> None:
     _, camera, system, _ = streamed(clean_world, 0.0, detector=SlowerDetector)
     with camera:
         system.grasp()
-    times = system.eyes.times
+    times = system.times
     assert len(times.age) == len(times.policy) > 0
     assert min(times.age) >= 0.0
     assert max(times.age) >= SlowerDetector.seconds  # a pass's frame, used once released
@@ -175,7 +175,7 @@ def test_passes_on_the_loops_own_cores_are_charged_to_its_steps(clean_world) -> 
     with camera:
         system.grasp()
     assert len(passes.seconds) > 0
-    assert max(system.eyes.times.perception) >= PASS_S  # the step that ran a pass waited for it
+    assert max(system.times.perception) >= PASS_S  # the step that ran a pass waited for it
 
 
 def test_the_choosing_look_advances_the_simulated_clock_before_the_arm_moves(clean_world) -> None:

@@ -180,7 +180,7 @@ def run_trial(
         cell.stop()
     end = TrialEnd(objects_left=start.objects)
     if system is not None:
-        times.extend(system.eyes.times)
+        times.extend(system.times)
         if system.passes is not None:
             times.passes += system.passes.seconds
         try:

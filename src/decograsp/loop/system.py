@@ -64,7 +64,7 @@ from decograsp.policy.action import (
 from decograsp.policy.observation import build_observation
 from decograsp.robots.base import GRASP_Z, Robot
 from decograsp.robots.phases import Phase
-from decograsp.types import Attempt, Detection, Frame, ObjectPose, Outcome
+from decograsp.types import Attempt, Detection, Frame, ObjectPose, Outcome, StepTimes
 
 
 class GraspingSystem:
@@ -114,6 +114,11 @@ class GraspingSystem:
         self.memory: FailureMemory | None = None  # the failures of the table being cleared
         self._planner: LandingPlanner | None = None
         self._out_of_view = False  # the arm waits above the drop zone (pipelined)
+
+    @property
+    def times(self) -> StepTimes:
+        """Every control step's compute, by stage (kept by :mod:`decograsp.loop.eyes`)."""
+        return self.eyes.times
 
     def grasp(self, choose: Chooser = largest_mask_ratio, wanted: str | None = None) -> Attempt:
         """One closed-loop attempt: choose a target, track it, move, grasp, place.
