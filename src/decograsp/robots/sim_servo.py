@@ -61,12 +61,12 @@ def ramp_fingers(
     start = float(world.data.ctrl[act])
     if as_rated and half > start:
         start = max(start, world.gripper_width() / 2)
+    gap = full_force_gap(world) if as_rated and half < start else None  # a rated closing
     steps = max(1, round(abs(half - start) / speed / world.model.opt.timestep))
     for k in range(1, steps + 1):
         world.data.ctrl[act] = start + (half - start) * (k / steps)
         world.step()
-        pressing = world.gripper_width() / 2 - world.data.ctrl[act] > full_force_gap(world)
-        if as_rated and half < start and pressing:
+        if gap is not None and world.gripper_width() / 2 - world.data.ctrl[act] > gap:
             world.data.ctrl[act] = half  # the force is capped: the same grip, at once
             break
     world.settle(hold)
