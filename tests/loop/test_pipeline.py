@@ -1,8 +1,10 @@
 """The pipelined loop: the next target chosen from above the drop zone, no return home."""
 
 import math
+import time
 
 import numpy as np
+import pytest
 
 from decograsp.cameras.sim import SimCamera
 from decograsp.loop.clock import WallClock
@@ -12,6 +14,7 @@ from decograsp.loop.view import LoopView
 from decograsp.perception.detect import OracleDetector
 from decograsp.policy.scripted import ScriptedController
 from decograsp.robots.base import HOVER_Z
+from decograsp.robots.phases import Timeline
 from decograsp.robots.sim_ur5 import DROP_ZONE_X, SimUR5
 from decograsp.sim import layouts
 
@@ -79,3 +82,39 @@ def test_the_papers_loop_returns_home_and_steps_from_there(clean_world) -> None:
     assert all(x < DROP_ZONE_X for x in view.chosen_from)
     assert len(homes) == 3  # after each pick, and after the clear view of the empty table
     assert all(gap > 0.01 for gap, _, _ in view.first_steps)
+
+
+class SlowDetector:
+    """The oracle, taking ``seconds`` of real compute per look (a Mask R-CNN pass)."""
+
+    def __init__(self, detector: OracleDetector, seconds: float) -> None:
+        self.detector, self.seconds, self.looks = detector, seconds, 0
+
+    def detect(self, frame):
+        self.looks += 1
+        time.sleep(self.seconds)
+        return self.detector.detect(frame)
+
+
+def test_a_look_while_the_arm_waits_advances_the_cells_clock_by_its_measured_time(
+    clean_world,
+) -> None:
+    layouts.apply(
+        clean_world, layouts.scattered(clean_world, np.random.default_rng(3), n_objects=1)
+    )
+    camera = SimCamera(clean_world)
+    robot = SimUR5(clean_world)
+    detector = SlowDetector(OracleDetector(clean_world.class_of, camera.model), 0.05)
+    system = GraspingSystem(
+        camera, detector, ScriptedController(), robot, clock=WallClock(),
+        config=LoopConfig(pipeline=True),
+    )  # fmt: skip
+    t0 = clean_world.time
+    robot.timeline = Timeline(lambda: clean_world.time - t0 + system.eyes.compute_s)
+    with camera:
+        assert system.grasp().success
+    seconds = robot.timeline.stop()
+    # Every look's sleep is on the clock, as the arm's wait; the arm's motions are not.
+    assert seconds["perception"] >= 0.05 * detector.looks
+    assert seconds["perception"] == pytest.approx(system.eyes.compute_s)
+    assert sum(seconds.values()) == pytest.approx(clean_world.time - t0 + system.eyes.compute_s)
