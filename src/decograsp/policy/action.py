@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from decograsp.geometry import wrap_half_turn
-from decograsp.robots.base import GRASP_Z, Robot
+from decograsp.robots.base import GRASP_Z, Robot, gentle_from
 from decograsp.robots.safety import TcpVelocity
 from decograsp.types import ObjectPose
 
@@ -127,18 +127,17 @@ def track_down(
 
     Every frame, ``where`` says where the target is now and how it moves (None: not seen
     this frame, the last command is renewed); the TCP moves with it, closes the offset in
-    ``STREAM_HORIZON`` and sinks: fast down to the profile's contact height above ``z``
-    (or ``contact``, the TCP height where a finger could first touch, from depth, if
-    higher), braking to the robot's gentle grasp speed there. So the jaws arrive over the
+    ``STREAM_HORIZON`` and sinks: fast down to where a grasp turns gentle
+    (:func:`~decograsp.robots.base.gentle_from`, with ``contact`` from depth), braking
+    to the robot's gentle grasp speed there. So the jaws arrive over the
     target where it is then, bounces included, rather than where a prediction made at the
     top said it would be. Returns the target's velocity at the bottom: the jaws close
     carried along at it (``Robot.grasp(carry=...)``).
     """
     h, command, carry = STREAM_HORIZON, TcpVelocity(), TcpVelocity()
     profile = robot.profile
-    gentle = math.inf if profile.contact_height is None else z + profile.contact_height
-    if contact is not None and profile.contact_height is not None:
-        gentle = max(gentle, contact)
+    gentle = gentle_from(profile, z, contact)
+    gentle = math.inf if gentle is None else gentle
     for _ in range(MAX_DESCENT_FRAMES):
         seen = where()
         state = robot.state()

@@ -8,6 +8,7 @@ Implementations: :class:`~decograsp.robots.sim_ur5.SimUR5` (MuJoCo) and, behind 
 from __future__ import annotations
 
 import abc
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +90,18 @@ def grasp_descent(
     return CartesianTarget(x, y, z, start.yaw + wrap_half_turn(at.theta - start.yaw))
 
 
+def gentle_from(profile: SpeedProfile, z: float, contact: float | None) -> float | None:
+    """The TCP height below which a grasp down to ``z`` moves at the gentle contact speed.
+
+    The profile's contact height above ``z``, or ``contact`` (the TCP height where a finger
+    could first touch something, from depth) where that is higher; None: the profile has
+    no contact height, the whole descent is gentle.
+    """
+    if profile.contact_height is None:
+        return None
+    return max(z + profile.contact_height, -math.inf if contact is None else contact)
+
+
 def grasp_legs(
     start: CartesianTarget,
     low: CartesianTarget,
@@ -99,15 +112,12 @@ def grasp_legs(
     """The legs (target, TCP speed) of a grasp's descent to ``low``, or of its lift.
 
     The descent goes from ``start``; with ``lift``, the lift from ``low`` to ``LIFT_Z``.
-    Below ``profile.contact_height`` above ``low``, and below ``contact`` (the TCP height
-    where a finger could first touch something, from depth), the arm moves at the gentle
-    ``contact_speed``, the rest at the profile's ``speed``; without a contact height, the
-    whole way gently.
+    Below :func:`gentle_from` the arm moves at the gentle ``contact_speed``, the rest at
+    the profile's ``speed``.
     """
     top = CartesianTarget(low.x, low.y, LIFT_Z, low.yaw)
-    h = profile.contact_height
-    if h is not None and contact is not None:
-        h = max(h, contact - low.z)
+    gentle = gentle_from(profile, low.z, contact)
+    h = None if gentle is None else gentle - low.z
     far = (top.z if lift else start.z) - low.z
     if h is None or far <= h:
         return [(top if lift else low, profile.contact_speed)]
